@@ -1,0 +1,5 @@
+"""Not implemented yet (issue #3)."""
+
+from mike_ros.commands._pending import pending
+
+main = pending(3, "the paper figures")

@@ -1,0 +1,51 @@
+"""Locate and load the YAML files in ``config/`` wherever the package is installed.
+
+Search order: ``$MIKE_ROS_CONFIG_DIR``; the ament share directory (``<prefix>/share/mike_ros/config``,
+found through ``AMENT_PREFIX_PATH`` or next to the running interpreter's prefix); the source tree.
+"""
+
+import os
+import sys
+
+from mike_ros.errors import UserError
+
+
+def config_dirs():
+    dirs = []
+    env = os.environ.get("MIKE_ROS_CONFIG_DIR")
+    if env:
+        dirs.append(env)
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    prefixes.append(sys.prefix)
+    for prefix in prefixes:
+        dirs.append(os.path.join(prefix, "share", "mike_ros", "config"))
+    here = os.path.dirname(os.path.abspath(__file__))
+    dirs.append(os.path.join(os.path.dirname(here), "config"))
+    return dirs
+
+
+def find_config(name):
+    """Return the path of config file ``name`` (e.g. ``"mike.yaml"``); a path is returned as is."""
+    if os.path.sep in name or os.path.exists(name):
+        if not os.path.exists(name):
+            raise UserError(f"config file '{name}' does not exist; give an existing YAML file")
+        return name
+    for d in config_dirs():
+        path = os.path.join(d, name)
+        if os.path.exists(path):
+            return path
+    raise UserError(f"config file '{name}' not found in {config_dirs()}; reinstall with 'make setup'")
+
+
+def load_yaml(name):
+    """Load a YAML config file by name or path; a syntax error becomes a one-line UserError."""
+    import yaml
+
+    path = find_config(name)
+    try:
+        with open(path, encoding="utf-8") as f:
+            return yaml.safe_load(f) or {}
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise UserError(f"config file '{path}' is not valid YAML{where}; fix the file") from None

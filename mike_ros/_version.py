@@ -18,7 +18,12 @@ def _read_version():
             continue
         if m:
             return m.group(1)
-    return "0+unknown"
+    try:  # a plain `pip install .` carries the version in its metadata
+        from importlib.metadata import version
+
+        return version("mike_ros")
+    except Exception:
+        return "0+unknown"
 
 
 __version__ = _read_version()

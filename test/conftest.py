@@ -1,0 +1,112 @@
+"""Shared test fixtures.
+
+ROS isolation (DEVELOPERS.md): every test session takes a ROS_DOMAIN_ID no other running session on
+this machine holds (an flock on /tmp/mike_ros_domain_<id>.lock), restricts discovery to localhost, and
+every process a test starts is killed (whole process group) when the test ends.
+"""
+
+import fcntl
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+VENV_BIN = os.path.join(REPO, ".venv", "bin")
+PYTHON = os.path.join(VENV_BIN, "python") if os.path.exists(os.path.join(VENV_BIN, "python")) else sys.executable
+MIKE_ROS = os.path.join(VENV_BIN, "mike-ros")
+
+_domain_lock = None
+
+
+def _claim_domain():
+    global _domain_lock
+    ids = list(range(1, 101))
+    random.Random(os.getpid()).shuffle(ids)
+    for d in ids:
+        f = open(f"/tmp/mike_ros_domain_{d}.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        _domain_lock = f
+        return d
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
+
+
+def pytest_configure(config):
+    if "ROS_DOMAIN_ID_FIXED" not in os.environ:
+        os.environ["ROS_DOMAIN_ID"] = str(_claim_domain())
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    os.environ.setdefault("MPLBACKEND", "Agg")
+
+
+class Procs:
+    """Start processes for one test; all of them (and their children) are killed at teardown."""
+
+    def __init__(self):
+        self.procs = []
+
+    def start(self, argv, env=None, **kw):
+        full_env = dict(os.environ)
+        full_env.update(env or {})
+        kw.setdefault("stdout", subprocess.PIPE)
+        kw.setdefault("stderr", subprocess.PIPE)
+        p = subprocess.Popen(argv, env=full_env, start_new_session=True, text=True, **kw)
+        self.procs.append(p)
+        return p
+
+    def stop(self, p, sig=signal.SIGINT, timeout=10.0):
+        """Ask ``p`` to stop with ``sig``; kill its process group if it does not; returns (out, err)."""
+        if p.poll() is None:
+            try:
+                os.killpg(p.pid, sig)
+            except ProcessLookupError:
+                pass
+        try:
+            return p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            return p.communicate()
+
+    def stop_all(self):
+        for p in self.procs:
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            try:
+                p.communicate(timeout=5)
+            except Exception:
+                pass
+
+
+@pytest.fixture
+def procs():
+    ps = Procs()
+    yield ps
+    ps.stop_all()
+
+
+def run(argv, timeout=120, env=None, **kw):
+    """Run a command to completion (text mode, captured); a test helper."""
+    full_env = dict(os.environ)
+    full_env.update(env or {})
+    return subprocess.run(argv, env=full_env, capture_output=True, text=True, timeout=timeout, **kw)
+
+
+def wait_for(predicate, timeout=10.0, interval=0.05):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(interval)
+    return False

@@ -320,10 +320,11 @@ class _McapFile:
             op, length = _PREFIX.unpack_from(m, pos)
             if op == 0 or op > MAX_OPCODE or pos + 9 + length > size:
                 if 0 < op <= MAX_OPCODE and pos + 9 + length > size:
-                    what = "chunk" if op == OP_CHUNK else "record"
+                    what = {OP_CHUNK: "chunk", OP_MESSAGE: "message"}.get(op, "index record")
+                    lost = {OP_CHUNK: "the messages in it are lost",
+                            OP_MESSAGE: "that message is lost"}.get(op, "no messages lost")
                     self._warn(f"{self.path}: file is truncated: the last {what} at offset {pos} "
-                               f"is incomplete ({size - pos} of {9 + length} bytes); its messages "
-                               f"are lost (the writer was probably killed)")
+                               f"is incomplete ({size - pos} of {9 + length} bytes); {lost}")
                     break
                 nxt = self._resync(pos + 1)
                 if nxt is None:
@@ -361,13 +362,14 @@ class _McapFile:
             pos += 9 + length
             if ended:
                 break
-        if not ended and pos >= size:
-            self._warn(f"{self.path}: no summary or footer (the writer did not finish the file); "
-                       f"read {self.chunk_count} complete chunks"
-                       + (f", {lost_chunks} damaged" if lost_chunks else ""))
-        elif ended:
+        if not ended:
+            self._warn(f"{self.path}: no summary or footer (the writer did not finish the file: "
+                       f"killed, crashed or out of disk space); read {self.chunk_count} complete "
+                       f"chunks" + (f", skipped {lost_chunks} damaged" if lost_chunks else ""))
+        else:
             self._warn(f"{self.path}: summary section missing or damaged; recovered the data by a "
-                       f"full scan ({self.chunk_count} chunks)")
+                       f"full scan ({self.chunk_count} chunks"
+                       + (f", skipped {lost_chunks} damaged)" if lost_chunks else ")"))
         self.units.sort(key=lambda u: (u.start, u.offset))
         unknown = {cid for cid in self.counts if cid not in self.channels}
         if unknown:
@@ -560,6 +562,8 @@ class BagReader:
         self.end_ns = max(ends) if ends else None
 
     def _warn(self, text):
+        if text in self.warnings:
+            return
         self.warnings.append(text)
         if self._emit:
             warnings.warn(text, BagWarning, stacklevel=3)

@@ -276,8 +276,9 @@ class BagWriter:
             raise UserError(self._error) from None
 
     def _readable_hint(self):
-        return (f"{self.message_count - self._chunk_messages} of {self.message_count} messages "
-                f"were written before (readable up to the last complete chunk)")
+        return (f"at least {self.message_count - self._chunk_messages} of the "
+                f"{self.message_count} messages written stay readable (up to the last complete "
+                f"chunk)")
 
     def _open_next(self):
         index = len(self.paths)

@@ -1,5 +1,155 @@
-"""Not implemented yet (issue #5)."""
+"""`ros2 run mike_ros controller`: the valve-controller node, a thin shell over
+:class:`mike_ros.control.valve_controller.ValveControllerCore` (debounce, feet-forward law, watchdog).
 
-from mike_ros.commands._pending import pending
+Subscribes ``foot_switches`` (mike_ros/FootSwitches), publishes ``valve_command`` (mike_ros/ValveCommand,
+reliable) once per received sample (the full valve state, echoing the sample's ``seq``) and whenever a
+timer changes the valves. Event times are the samples' header stamps (node clock when a stamp is zero);
+timers run on the node clock, so with ``use_sim_time`` the knee timer follows ``/clock``. The node never
+imports anything of the simulator: which side of the wire it is on is a matter of topic configuration
+(``config/topics_sim.yaml`` / ``config/topics_hardware.yaml``).
+"""
 
-main = pending(5, "the valve-controller node")
+from mike_ros.control.valve_controller import ControllerParams, ValveControllerCore
+from mike_ros.errors import UserError
+from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, s_to_stamp, stamp_to_s, \
+    warn_unknown_parameters
+
+PARAMS = {
+    # name: (default, description)
+    "foot_switch_topic": ("foot_switches", "topic of mike_ros/FootSwitches samples"),
+    "valve_command_topic": ("valve_command", "topic of mike_ros/ValveCommand output"),
+    "knee_release_s": (0.400, "knee extensors off time after a foot contact [s] (paper: 400 ms)"),
+    "debounce_s": (0.010, "foot-switch lockout after an accepted change [s]"),
+    "watchdog_timeout_s": (0.5, "foot-switch silence that puts the valves in the safe state [s]"),
+    "max_double_support_s": (2.0, "both switches closed longer than this is implausible [s]"),
+    "max_flight_s": (2.0, "both switches open longer than this is implausible [s]"),
+    "min_step_period_s": (0.15, "alternating contacts closer than this are implausible [s]"),
+    "safe_valves": ([False, False, True, True], "valve state [A, B, C, D] the watchdog commands"),
+}
+
+
+def _params_from(values):
+    return ControllerParams(
+        knee_release_s=float(values["knee_release_s"]),
+        debounce_s=float(values["debounce_s"]),
+        watchdog_timeout_s=float(values["watchdog_timeout_s"]),
+        max_double_support_s=float(values["max_double_support_s"]),
+        max_flight_s=float(values["max_flight_s"]),
+        min_step_period_s=float(values["min_step_period_s"]),
+        safe_valves=tuple(values["safe_valves"]),
+    )
+
+
+def make_node():
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.node import Node
+
+    from mike_ros.msg import FootSwitches, ValveCommand
+
+    class ControllerNode(Node):
+        def __init__(self):
+            super().__init__("mike_controller")
+            warn_unknown_parameters(self, PARAMS)
+            values = {}
+            for name, (default, desc) in PARAMS.items():
+                read_only = name.endswith("_topic")
+                values[name] = declare(self, name, default, desc, read_only=read_only)
+            params = _params_from(values)
+            reason = params.validate()
+            if reason:
+                raise UserError(f"parameter refused: {reason}")
+            self.core = ValveControllerCore(params)
+            self.values = values
+            self.pub = self.create_publisher(ValveCommand, values["valve_command_topic"], reliable_qos())
+            self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
+                                                reliable_qos())
+            self.deadline_timer = None
+            self.watchdog_timer = self.create_timer(params.watchdog_timeout_s / 5.0, self.on_watchdog)
+            self.add_on_set_parameters_callback(self.on_set_parameters)
+            self.ValveCommand = ValveCommand
+            self.SetParametersResult = SetParametersResult
+            self.get_logger().info(
+                f"feet-forward controller: {values['foot_switch_topic']} -> {values['valve_command_topic']}, "
+                f"knee release {params.knee_release_s:.3f} s, clock "
+                f"{'sim' if self.get_parameter('use_sim_time').value else 'wall'}")
+
+        def now_s(self):
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        def publish(self, out, t):
+            v = out.valves
+            msg = self.ValveCommand(hip_a=v.a, hip_b=v.b, knee_c=v.c, knee_d=v.d,
+                                    foot_switch_seq=self.core.last_seq, reason=out.reason)
+            msg.header.stamp = s_to_stamp(t)
+            deadline = self.core.next_deadline()
+            if deadline is not None:
+                msg.next_deadline = s_to_stamp(deadline)
+            self.pub.publish(msg)
+            for level, text in out.log:
+                (self.get_logger().warn if level == "warn" else self.get_logger().info)(text)
+            self.arm_deadline(deadline)
+
+        def arm_deadline(self, deadline):
+            if self.deadline_timer is not None:
+                self.destroy_timer(self.deadline_timer)
+                self.deadline_timer = None
+            if deadline is not None:
+                dt = max(deadline - self.now_s(), 1e-4)
+                self.deadline_timer = self.create_timer(dt, self.on_deadline)
+
+        def on_deadline(self):
+            self.destroy_timer(self.deadline_timer)
+            self.deadline_timer = None
+            t = self.now_s()
+            out = self.core.on_time(t)
+            if out is not None:
+                self.publish(out, t)
+            else:
+                self.arm_deadline(self.core.next_deadline())
+
+        def on_watchdog(self):
+            t = self.now_s()
+            out = self.core.on_time(t)
+            if out is not None:
+                self.publish(out, t)
+
+        def on_sample(self, msg):
+            t = stamp_to_s(msg.header.stamp)
+            if t == 0.0:
+                t = self.now_s()
+            out = self.core.on_sample(t, msg.inner, msg.outer, msg.seq)
+            self.publish(out, t)
+
+        def on_set_parameters(self, params):
+            values = dict(self.values)
+            for p in params:
+                if p.name in PARAMS:
+                    if p.name.endswith("_topic"):
+                        return self.SetParametersResult(successful=False, reason=f"{p.name} is read-only")
+                    values[p.name] = p.value
+            try:
+                new = _params_from(values)
+            except (TypeError, ValueError) as exc:
+                return self.SetParametersResult(successful=False, reason=f"bad value: {exc}")
+            reason = self.core.set_params(new)
+            if reason:
+                self.get_logger().warn(f"parameter change refused: {reason}")
+                return self.SetParametersResult(successful=False, reason=reason)
+            self.values = values
+            return self.SetParametersResult(successful=True)
+
+        def spin(self):
+            import rclpy
+
+            rclpy.spin(self)
+
+        def close(self):
+            pass
+
+    return ControllerNode()
+
+
+def main(argv, prog="mike-ros controller"):
+    _, ros_argv = parse_cli(argv, prog, "Valve-controller node: feet-forward hip switching (paper Section "
+                                        "IV-B), the 400 ms knee timer, debounce and watchdog.")
+    return run_node(make_node, ros_argv, prog)

@@ -1,0 +1,98 @@
+"""Shared plumbing of the rclpy nodes: the Jazzy main() idiom, parameter declaration with clear
+errors, time conversion and QoS profiles. No physics and no control logic here."""
+
+import argparse
+
+from mike_ros.errors import UserError
+
+ROS_ARGS_HELP = ("ROS arguments go after --ros-args, e.g. --ros-args -p time_mode:=lockstep "
+                 "--params-file config/sim.yaml -r foot_switches:=/mike/foot_switches")
+
+
+def split_ros_args(argv):
+    """(our argv, ROS argv) — everything from ``--ros-args`` on belongs to rclpy."""
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        return argv[:i], argv[i:]
+    return argv, []
+
+
+def parse_cli(argv, prog, description, add_arguments=None):
+    """argparse for a node: handles --help; returns (args, ros_argv)."""
+    ours, ros_argv = split_ros_args(list(argv))
+    parser = argparse.ArgumentParser(prog=prog, description=description, epilog=ROS_ARGS_HELP)
+    if add_arguments:
+        add_arguments(parser)
+    args = parser.parse_args(ours)
+    return args, ros_argv
+
+
+def stamp_to_s(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def s_to_stamp(t, msg_cls=None):
+    from builtin_interfaces.msg import Time
+
+    ns = int(round(t * 1e9))
+    if ns < 0:
+        ns = 0
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def reliable_qos(depth=50):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def declare(node, name, default, description, read_only=False):
+    """Declare a parameter; a value of the wrong type becomes a one-line UserError naming it."""
+    from rcl_interfaces.msg import ParameterDescriptor
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    try:
+        node.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        raise UserError(f"parameter '{name}' has the wrong type ({type(default).__name__} expected: "
+                        f"{description}); fix the --params-file or -p {name}:=...") from None
+    return node.get_parameter(name).value
+
+
+def run_node(make_node, ros_argv, prog):
+    """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM."""
+    import signal
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        rclpy.init(args=["mike_ros"] + ros_argv)
+    except Exception as exc:  # malformed --ros-args
+        raise UserError(f"bad ROS arguments {' '.join(ros_argv)!r}: {exc}") from None
+    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    node = None
+    try:
+        node = make_node()
+        node.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except Exception:
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def warn_unknown_parameters(node, known):
+    """Parameters given for this node that it does not know are a typo: refuse them with a clear line."""
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    unknown = sorted(set(overrides) - set(known) - {"use_sim_time", "start_type_description_service"})
+    if unknown:
+        raise UserError(f"unknown parameter(s) {', '.join(unknown)} for node '{node.get_name()}'; "
+                        f"known: {', '.join(sorted(known))}")

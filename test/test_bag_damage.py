@@ -212,3 +212,25 @@ def test_disk_full_is_user_error_and_bag_stays_readable(tmp_path):
     assert msgs == [f"m{i}" for i in range(len(msgs))]
     at_least = int(lines[0].split("; at least ")[1].split(" of ")[0])
     assert at_least <= len(msgs) <= at_least + 10
+
+
+def test_valid_unindexed_and_unchunked_files_read_without_warnings(tmp_path):
+    """MCAP files without summary (footer says so) or without chunks are valid: no warnings."""
+    from mcap.writer import CompressionType, IndexType, Writer
+
+    for name, kw in {"nosummary": dict(repeat_channels=False, repeat_schemas=False,
+                                       use_statistics=False, use_summary_offsets=False,
+                                       index_types=IndexType.NONE),
+                     "unchunked": dict(use_chunking=False)}.items():
+        path = tmp_path / f"{name}.mcap"
+        with open(path, "wb") as f:
+            w = Writer(f, compression=CompressionType.NONE, **kw)
+            w.start("ros2", "test")
+            sid = w.register_schema("std_msgs/msg/String", "ros2msg", b"string data\n")
+            cid = w.register_channel("/chatter", "cdr", sid, {})
+            for i in (3, 1, 2):  # out of log-time order in the file
+                w.add_message(cid, T0 + i, serialize_message(String(data=f"m{i}")), T0 + i)
+            w.finish()
+        msgs, (count, warns, damaged, _) = read_all(str(path))
+        assert msgs == ["m1", "m2", "m3"] and count == 3, name
+        assert not warns and not damaged, name

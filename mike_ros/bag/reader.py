@@ -190,7 +190,8 @@ class _McapFile:
 
     def __init__(self, path, warn):
         self.path = path
-        self._warn = warn
+        self._warn_cb = warn
+        self.warning_count = 0
         self.schemas = {}   # id -> (name, encoding, data)
         self.channels = {}  # id -> (topic, encoding, schema_id, metadata)
         self.counts = {}    # channel id -> count
@@ -215,9 +216,13 @@ class _McapFile:
             raise UserError(f"{path} is not an MCAP file (bad magic bytes); "
                             f"give a .mcap bag written by rosbag2 or mike_ros")
         self._read_header()
-        if not self._read_summary():
-            self.damaged = True
-            self._scan()
+        status = self._read_summary()
+        if status != "ok":
+            self._scan(status)
+
+    def _warn(self, text):
+        self.warning_count += 1
+        self._warn_cb(text)
 
     def close(self):
         try:
@@ -239,22 +244,25 @@ class _McapFile:
                     pass
 
     def _read_summary(self):
-        """Use footer + summary if they are intact; False -> scan the file instead."""
+        """Use footer + summary if intact -> "ok"; else "no_footer", "bad_summary" or "unindexed"
+        (a complete file without chunk indexes or statistics): the file is then scanned."""
         m, size = self._m, self.size
         if size < 8 + FOOTER_SIZE + 8 or m[size - 8:] != MAGIC:
-            return False
+            return "no_footer"
         op, length, summary_start, _, _ = _FOOTER.unpack_from(m, size - 8 - FOOTER_SIZE)
-        if op != OP_FOOTER or length != 20 or summary_start == 0:
-            return False
+        if op != OP_FOOTER or length != 20:
+            return "no_footer"
+        if summary_start == 0:
+            return "unindexed"
         if not 8 <= summary_start <= size - 8 - FOOTER_SIZE:
-            return False
+            return "bad_summary"
         schemas, channels, chunk_idx, stats = {}, {}, [], None
         pos, end = summary_start, size - 8 - FOOTER_SIZE
         try:
             while pos < end:
                 op, length = _PREFIX.unpack_from(m, pos)
                 if pos + 9 + length > end:
-                    return False
+                    return "bad_summary"
                 body = m[pos + 9:pos + 9 + length]
                 if op == OP_SCHEMA:
                     sid, name, enc, data = _parse_schema(body)
@@ -268,23 +276,23 @@ class _McapFile:
                     chunk_idx.append(self._parse_chunk_index(body))
                 pos += 9 + length
         except (struct.error, _ChunkError, UnicodeDecodeError, ValueError):
-            return False
+            return "bad_summary"
         if stats is None:
-            return False
+            return "unindexed"
         msg_count, start, end_t, counts = stats
         if msg_count and not chunk_idx:
-            return False  # unchunked file: scan it
+            return "unindexed"  # messages outside chunks: scan
         units = []
         for start_c, end_c, off, clen, chans in chunk_idx:
             if off + clen > size or clen < 9 or off < 8:
-                return False
+                return "bad_summary"
             units.append(_Unit(off, clen, start_c, end_c, chans))
         self.schemas, self.channels, self.counts = schemas, channels, counts
         self.units = sorted(units, key=lambda u: (u.start, u.offset))
         self.chunk_count = len(units)
         if msg_count:
             self.start, self.end = start, end_t
-        return True
+        return "ok"
 
     @staticmethod
     def _parse_statistics(body):
@@ -306,8 +314,9 @@ class _McapFile:
         chans = frozenset(_U16.unpack_from(body, 36 + i)[0] for i in range(0, n, 10))
         return start, end, off, clen, (chans if chans else None)
 
-    def _scan(self):
+    def _scan(self, reason):
         """Walk the data section record by record; keep what is complete and valid."""
+        self.damaged = reason != "unindexed"
         m, size = self._m, self.size
         pos = 8
         lost_chunks = 0
@@ -362,11 +371,14 @@ class _McapFile:
             pos += 9 + length
             if ended:
                 break
+        if lost_chunks or self.warning_count:
+            self.damaged = True
         if not ended:
+            self.damaged = True
             self._warn(f"{self.path}: no summary or footer (the writer did not finish the file: "
                        f"killed, crashed or out of disk space); read {self.chunk_count} complete "
                        f"chunks" + (f", skipped {lost_chunks} damaged" if lost_chunks else ""))
-        else:
+        elif reason != "unindexed":
             self._warn(f"{self.path}: summary section missing or damaged; recovered the data by a "
                        f"full scan ({self.chunk_count} chunks"
                        + (f", skipped {lost_chunks} damaged)" if lost_chunks else ")"))

@@ -19,7 +19,9 @@ Splitting (``split_size_bytes`` / ``split_duration_s``): files ``<base>_0.mcap``
 """
 
 import errno
+import functools
 import os
+import threading
 import time
 
 import mcap
@@ -93,6 +95,14 @@ class _Topic:
         self.sequence = 0
 
 
+def _locked(method):
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+    return wrapper
+
+
 def split_path(path, index):
     """Path of split file ``index`` for the bag ``path``: ``<base>_<index>.mcap``."""
     base = path[:-5] if path.endswith(".mcap") else path
@@ -132,6 +142,7 @@ class BagWriter:
         self.library = library or DefinitionLibrary()
         self.fsync = fsync
         self.paths = []
+        self._lock = threading.RLock()
         self._topics = {}
         self._sink = None
         self._writer = None
@@ -158,6 +169,7 @@ class BagWriter:
         """Bytes handed to the OS so far (all files; the open chunk is not included)."""
         return self._bytes_closed_files + (self._sink.count if self._sink else 0)
 
+    @_locked
     def add_topic(self, name, type_name, qos=None, definition=None, type_hash=None):
         """Declare a topic. ``type_name``: ``pkg/msg/Type``; ``qos``: offered profile(s) (see
         :func:`~mike_ros.bag.qos.as_profiles`); ``definition``: full schema text to use instead of
@@ -181,12 +193,16 @@ class BagWriter:
         self._topics[name] = topic
         self._guard(self._declare, topic)
 
+    @_locked
     def write(self, topic, data, log_time_ns, publish_time_ns=None):
         """Append one message: ``data`` = serialized CDR bytes (as ``serialize_message`` returns)."""
         self._check_usable()
         t = self._topics.get(topic)
         if t is None:
             raise UserError(f"topic {topic} was not added to the bag before writing to it")
+        if not isinstance(data, (bytes, bytearray, memoryview)):
+            raise UserError(f"message data for {topic} must be serialized bytes, "
+                            f"got {type(data).__name__}")
         log_time_ns = int(log_time_ns)
         publish_time_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
         if log_time_ns < 0 or publish_time_ns < 0:
@@ -214,6 +230,7 @@ class BagWriter:
         elif self._chunk_messages % 64 == 0:
             self.maybe_flush()
 
+    @_locked
     def maybe_flush(self):
         """Close the open chunk if it is older than ``chunk_interval_s`` of wall time (call this
         from a timer so a quiet topic still reaches the disk)."""
@@ -221,6 +238,7 @@ class BagWriter:
                 and time.monotonic() - self._chunk_wall >= self.chunk_interval_ns * 1e-9):
             self.flush()
 
+    @_locked
     def flush(self):
         """Close the open chunk (if any) and hand it to the OS."""
         self._check_usable()
@@ -230,6 +248,7 @@ class BagWriter:
             self._chunk_messages = 0
             self._chunk_bytes = 0
 
+    @_locked
     def close(self):
         """Finish the file(s): last chunk, message indexes, summary with statistics, footer.
         After a write error only the descriptor is closed (the file stays readable up to the last

@@ -1,0 +1,254 @@
+"""Simple cell mapping after Hsu (1987), as described in Section II-D of Wisse et al. 2005.
+
+The (theta, theta_dot) window is divided into N = n x n regular cells; failures go to z = 3 sink cells
+(falling forward, falling backward, running) plus, for a window smaller than the feasible region, an
+"outside" sink for images that leave the window while still able to walk. The step map S is applied to
+each cell's centre (batched, both cores); the image cell is the cell containing S(centre). Sinks map to
+themselves. Starting from cell 1, the sequence of images is followed until it ends in a sink, in a cell
+already labelled (the sequence merges with that cell's group), or in a cell of the current sequence (a new
+periodic group: a period-1 or period-k attractor). Every cell ends up labelled.
+
+Dimensionless units (time in sqrt(l/g)). Cells whose centre lies outside Lines (1)-(3) (eqs. (6), (8),
+theta > 0) are mapped too (they fail at once: running beyond Line 2, backward below Line 1) so that the
+figure shows all regions; the basin is reported as a fraction of the *feasible* cells, as in Section III-A.
+"""
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from mike_ros.analysis import feasible as fz
+from mike_ros.errors import UserError
+from mike_ros.models.simplest import BACKWARD, FORWARD, RUNNING, WALK, contact_force
+
+N_SINKS = 4  # forward, backward, running, outside
+SINK_OF = {FORWARD: 0, BACKWARD: 1, RUNNING: 2}
+SINK_NAMES = ("forward", "backward", "running", "outside")
+MAX_GRID = 6000  # 36e6 cells ~ 1.5 GB of work arrays
+
+
+@dataclass
+class Grid:
+    n_theta: int
+    n_theta_dot: int
+    theta_min: float
+    theta_max: float
+    theta_dot_min: float
+    theta_dot_max: float
+
+    @property
+    def n(self):
+        return self.n_theta * self.n_theta_dot
+
+    @property
+    def d_theta(self):
+        return (self.theta_max - self.theta_min) / self.n_theta
+
+    @property
+    def d_theta_dot(self):
+        return (self.theta_dot_max - self.theta_dot_min) / self.n_theta_dot
+
+    def centres(self):
+        """Cell centres, flattened row-major with theta_dot the slow index: (theta, theta_dot)."""
+        th = self.theta_min + (np.arange(self.n_theta) + 0.5) * self.d_theta
+        thd = self.theta_dot_min + (np.arange(self.n_theta_dot) + 0.5) * self.d_theta_dot
+        TH, THD = np.meshgrid(th, thd)
+        return TH.ravel(), THD.ravel()
+
+    def cell_of(self, theta, theta_dot):
+        """Cell index of points (-1 outside the window)."""
+        i = np.floor((np.asarray(theta) - self.theta_min) / self.d_theta).astype(np.int64)
+        j = np.floor((np.asarray(theta_dot) - self.theta_dot_min) / self.d_theta_dot).astype(np.int64)
+        inside = (i >= 0) & (i < self.n_theta) & (j >= 0) & (j < self.n_theta_dot)
+        return np.where(inside, j * self.n_theta + i, -1)
+
+    def window(self):
+        return [self.theta_min, self.theta_max, self.theta_dot_min, self.theta_dot_max]
+
+
+def make_grid(n, window=None):
+    """n x n cells over window (theta_min, theta_max, theta_dot_min, theta_dot_max); checks memory."""
+    if not isinstance(n, (int, np.integer)) or n < 4:
+        raise UserError(f"grid must be an integer >= 4 cells per axis (got {n})")
+    if n > MAX_GRID:
+        gb = n * n * 60 / 1e9
+        raise UserError(f"grid {n}x{n} needs about {gb:.0f} GB of memory; use --grid {MAX_GRID} or less")
+    w = fz.default_window() if window is None else tuple(float(v) for v in window)
+    if len(w) != 4 or not (w[0] < w[1] and w[2] < w[3]) or not all(math.isfinite(v) for v in w):
+        raise UserError(f"window must be theta_min theta_max theta_dot_min theta_dot_max, increasing (got {w})")
+    return Grid(n, n, *w)
+
+
+def images(grid, code, th1, thd1, gamma):
+    """Image cell of each cell: >= 0 a cell, -1-s sink s. Walking images outside the window are judged by
+    the start-of-step checks (theta_dot >= 0 -> backward, f_v < 0 -> running, below Line 1 -> backward)."""
+    img = np.full(code.shape, -1 - SINK_OF[BACKWARD], dtype=np.int64)
+    for c, s in SINK_OF.items():
+        img[code == c] = -1 - s
+    w = code == WALK
+    cell = grid.cell_of(th1[w], thd1[w])
+    out = cell < 0
+    if out.any():
+        tho, thdo = th1[w][out], thd1[w][out]
+        sink = np.full(tho.shape, -1 - SINK_NAMES.index("outside"), dtype=np.int64)
+        fv = -np.cos(tho) * (thdo ** 2 - np.cos(tho - gamma))
+        back = (thdo >= 0) | (np.abs(thdo) <= fz.line1(tho))
+        sink[back] = -1 - SINK_OF[BACKWARD]
+        sink[fv < 0] = -1 - SINK_OF[RUNNING]
+        cell[out] = sink
+    img[w] = cell
+    return img
+
+
+@njit(cache=True)
+def hsu_label(img, n_sinks):
+    """Follow each cell's sequence of images (Section II-D). Returns (group, cyc_start, cyc_cells).
+
+    group[i] in 0..n_sinks-1: the sink reached; >= n_sinks: periodic group (attractor) number.
+    The cycle cells of attractor a (group n_sinks + a) are cyc_cells[cyc_start[a]:cyc_start[a + 1]]."""
+    n = img.size
+    group = np.full(n, -1, dtype=np.int64)  # -1 unlabelled, -2 on the current sequence
+    pos = np.zeros(n, dtype=np.int64)
+    path = np.empty(n, dtype=np.int64)
+    cyc_cells = np.empty(n, dtype=np.int64)
+    cyc_start = np.zeros(n + 1, dtype=np.int64)
+    n_att = 0
+    n_cyc = 0
+    for i0 in range(n):
+        if group[i0] != -1:
+            continue
+        m = 0
+        j = i0
+        while True:
+            if j < 0:  # sink
+                g = -1 - j
+                break
+            gj = group[j]
+            if gj >= 0:  # merges with a labelled sequence
+                g = gj
+                break
+            if gj == -2:  # closes a cycle: new attractor
+                g = n_sinks + n_att
+                for q in range(pos[j], m):
+                    cyc_cells[n_cyc] = path[q]
+                    n_cyc += 1
+                n_att += 1
+                cyc_start[n_att] = n_cyc
+                break
+            group[j] = -2
+            pos[j] = m
+            path[m] = j
+            m += 1
+            j = img[j]
+        for q in range(m):
+            group[path[q]] = g
+    return group, cyc_start[: n_att + 1].copy(), cyc_cells[:n_cyc].copy()
+
+
+@dataclass
+class BasinResult:
+    grid: Grid
+    group: np.ndarray  # per cell
+    feasible: np.ndarray  # per cell (bool)
+    attractors: list
+    seconds: float
+    model: str
+    params: dict
+    first_code: np.ndarray = None
+
+    @property
+    def basin_mask(self):
+        return self.group >= N_SINKS
+
+    def label_image(self):
+        """Per cell: 0 forward, 1 backward, 2 running, 3 outside, 4 basin (any attractor), as (n_thd, n_th)."""
+        lab = np.where(self.group >= N_SINKS, N_SINKS, self.group)
+        return lab.reshape(self.grid.n_theta_dot, self.grid.n_theta)
+
+    def summary(self):
+        g = self.grid
+        basin = self.basin_mask
+        feas = self.feasible
+        n_feas = int(feas.sum())
+        n_basin = int((basin & feas).sum())
+        sinks = {name: int(((self.group == s) & feas).sum()) for s, name in enumerate(SINK_NAMES)}
+        if sinks["outside"] == 0:
+            sinks.pop("outside")
+        return {
+            "model": self.model,
+            **self.params,
+            "grid": g.n_theta,
+            "window": g.window(),
+            "cells": g.n,
+            "feasible_cells": n_feas,
+            "basin_cells": n_basin,
+            "basin_cells_in_window": int(basin.sum()),
+            "fraction_of_feasible": (n_basin / n_feas) if n_feas else 0.0,
+            "attractors": self.attractors,
+            "sink_counts": sinks,
+            "seconds": self.seconds,
+        }
+
+
+def _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=20):
+    n_att = cyc_start.size - 1
+    counts = np.bincount(group[group >= N_SINKS] - N_SINKS, minlength=n_att) if n_att else np.zeros(0, int)
+    order = np.argsort(-counts)
+    out = []
+    for a in order[:max_list]:
+        cells = cyc_cells[cyc_start[a]:cyc_start[a + 1]]
+        out.append({
+            "period": int(cells.size),
+            "cells": [[float(th_c[c]), float(thd_c[c])] for c in cells[:16]],
+            "basin_cells": int(counts[a]),
+            "basin_cells_feasible": int(((group == N_SINKS + a) & feas).sum()),
+        })
+    return out
+
+
+def cell_map(grid, step_fn, gamma, model, params, progress=None):
+    """Run the cell mapping with ``step_fn(theta, theta_dot) -> (code, theta+, theta_dot+, t)``."""
+    t0 = time.perf_counter()
+    th_c, thd_c = grid.centres()
+    if progress:
+        progress(f"mapping {grid.n} cells")
+    code, th1, thd1, _ = step_fn(th_c, thd_c)
+    img = images(grid, code, th1, thd1, gamma)
+    if progress:
+        progress("following sequences")
+    group, cyc_start, cyc_cells = hsu_label(img, N_SINKS)
+    feas = fz.feasible(th_c, thd_c)
+    atts = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas)
+    secs = time.perf_counter() - t0
+    return BasinResult(grid, group, feas, atts, secs, model, params, first_code=code)
+
+
+def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
+    """Basin of attraction of the simplest walker (k = 0 passive, k > 0 hip spring), Figs. 4, 5, 7."""
+    from mike_ros.analysis import stepmap
+
+    grid = make_grid(n, window)
+    rt = stepmap.BASIN_RTOL if rtol is None else rtol
+    at = stepmap.BASIN_ATOL if atol is None else atol
+
+    def fn(th, thd):
+        return stepmap.step_map_batch(th, thd, params, rt, at)
+
+    meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
+    return cell_map(grid, fn, params.gamma, "simplest", meta, progress)
+
+
+def rimless_basin(n, gamma, alpha, window=None, progress=None):
+    """Basin of the rimless wheel (interspoke angle 2 alpha, Fig. 6) with its exact step map."""
+    from mike_ros.models import rimless
+
+    grid = make_grid(n, window)
+
+    def fn(th, thd):
+        return rimless.step_map_batch(th, thd, gamma, alpha)
+
+    meta = {"gamma": gamma, "alpha": alpha}
+    return cell_map(grid, fn, gamma, "rimless", meta, progress)

@@ -1,0 +1,95 @@
+# Mike's parameters (Wisse, Schwab, van der Linde, van der Helm, IEEE T-RO 21(3), 2005, Sections IV-V).
+# SI units unless a key says otherwise (pressures are given in MPa, gauge, as the paper does).
+# "PAPER" = a published figure (section cited). "EST" = an estimate; the reasoning is written beside it.
+# Mike's own segment data are not published in any source reachable here, so the mass distribution
+# follows McGeer's kneed walker ("Passive walking with knees", 1990) scaled to Mike's size and mass.
+
+mass:
+  total_kg: 7.0            # PAPER IV-A: "Mike weighs 7 kg"
+  # EST: McGeer's dimensionless kneed walker (total mass 1): thigh 0.1, shank 0.062 per leg, hip 0.676.
+  # One "leg" of the 2-D model is a PAIR of Mike's legs, so the fractions apply per pair.
+  thigh_fraction: 0.100    # EST (McGeer): thigh pair 0.70 kg
+  shank_fraction: 0.062    # EST (McGeer): shank pair incl. arc foot 0.43 kg
+  # the rest (4.73 kg: CO2 bottle, regulator, valves, LART board, batteries) is a point mass at the hip
+
+geometry:
+  height_m: 0.70           # PAPER IV-A: h x b = 0.7 x 0.4 m (overall height)
+  width_m: 0.40            # PAPER IV-A (out of plane; irrelevant to the 2-D model, kept for the record)
+  # EST: hip axle to the sole of a straight leg. The 0.7 m overall height includes the hardware carried
+  # above the hip axle (bottle, valves, electronics); about 0.1 m of it is taken to be above the axle.
+  leg_length_m: 0.60
+  # EST (McGeer): thigh 0.46 and shank 0.54 of the leg length; CoM 0.20 l below the hip on the thigh and
+  # 0.24 l below the knee on the shank; radii of gyration 0.135 l (thigh) and 0.186 l (shank).
+  thigh_length_frac: 0.46
+  thigh_com_frac: 0.20
+  thigh_gyration_frac: 0.135
+  shank_com_frac: 0.24
+  shank_gyration_frac: 0.186
+  # EST (McGeer): arc foot radius 0.2 l = 0.12 m, arc centre on the shank axis, feet rigidly fixed to the
+  # shanks (PAPER IV-A: "the arc feet are rigidly attached to the shanks").
+  foot_radius_frac: 0.20
+
+environment:
+  g: 9.81                  # m/s^2
+  slope_rad: 0.0           # PAPER IV-A: Mike walks on a level floor ("no slope!")
+
+hip:
+  # PAPER IV-B: regulator 0.1-0.6 MPa "resulting in a hip joint stiffness up to 5 Nm/rad". Stiffness is
+  # proportional to pressure (ref. [2]), so k = (5 N m/rad) * p / 0.6 MPa per filled hip muscle group.
+  stiffness_at_max_nm_per_rad: 5.0
+  max_pressure_mpa: 0.6
+  # EST: the setpoint that one filled muscle group gives the hip. Not published; 0.3 rad is the setpoint
+  # the paper uses in its simulations (Section III-C), the inter-leg angle of a natural step.
+  setpoint_rad: 0.30
+  # PAPER IV-B: "a damping somewhat less than critical damping (estimated by observation)". EST: damping
+  # ratio 0.7 at 0.6 MPa with respect to the swing leg's inertia about the hip (0.097 kg m^2 with the
+  # masses above); the braid friction of a McKibben muscle grows with pressure [2], so the damping
+  # coefficient is taken proportional to pressure (ratio ~ 0.7 sqrt(p / 0.6 MPa)).
+  damping_ratio_at_max: 0.7
+  bearing_damping_nms: 0.01   # EST: ball-bearing hip axle, small compared with the muscles (~1 N m s/rad)
+
+knee:
+  # EST: the knee extensors (C outer, D inner) hold the knee against its stop with about 2 N m per leg pair
+  # at 0.6 MPa and pull harder when the knee is bent (the muscle is longer): 3.3 and 10 N m/(rad MPa).
+  # Two 10 mm McKibben muscles on a ~1.5 cm moment arm give this order (Chou-Hannaford force law).
+  extensor_torque_nm_per_mpa: 3.3
+  extensor_stiffness_nm_per_rad_mpa: 10.0
+  # PAPER IV-A: "counteracted by weak passive springs". EST: 0.1 N m at extension + 0.2 N m/rad,
+  # weak compared with the shank's own gravity torque (~0.6 N m at 1 rad).
+  passive_preload_nm: 0.1
+  passive_stiffness_nm_per_rad: 0.2
+  damping_nms: 0.01        # EST: knee bearing friction
+  release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
+  max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
+
+pneumatics:
+  regulator_min_mpa: 0.1   # PAPER IV-B: "manually adjustable between 0.1 and 0.6 MPa"
+  regulator_max_mpa: 0.6   # PAPER IV-B
+  muscle_limit_mpa: 0.55   # PAPER IV-C: "The muscles prohibit pressures higher than 0.55 MPa"
+  # EST (free parameters, no published values): first-order fill/vent time constants of a small solenoid
+  # valve + tubing + muscle; the paper only says the air flow dynamics are "significant".
+  tau_fill_s: 0.05
+  tau_vent_s: 0.05
+  # EST: a 10 mm x 100 mm muscle has ~7 cm^3 inside the bladder (hip), the knee muscles ~5 cm^3;
+  # each valve group feeds 2 muscles (Fig. 8: two A, two B, two C, two D = eight muscles).
+  hip_muscle_volume_cm3: 7.0
+  knee_muscle_volume_cm3: 5.0
+  muscles_per_group: 2
+  gas_temperature_k: 293.0
+  paper_co2_g_per_s: 0.4   # PAPER IV-A: "it uses 0.4 g of compressed CO2 per second" (for comparison)
+
+simulation:
+  # Integration and event settings (not physical parameters).
+  rtol: 1.0e-9
+  atol: 1.0e-11
+  max_step_s: 0.01
+  heel_strike_min_interleg_rad: 0.05  # swing thigh must be this far in front for a floor contact to be a heel strike
+  scuff_tolerance_m: 0.002  # swing-foot penetration tolerated behind the stance foot before it counts as a stumble
+  fall_angle_rad: 1.2      # stance leg this far from the floor normal = fallen
+  max_step_time_s: 3.0     # no heel strike within this time = stalled (fell backward or stood still)
+
+launch:
+  # EST: a hand launch like Fig. 9's: released on the inner leg pair with the legs apart and a push.
+  theta_rad: 0.18
+  theta_dot_rad_s: -1.3
+  swing_rate_rad_s: 0.0

@@ -1,0 +1,309 @@
+"""Compiled core of the Mike model: right-hand side, events and an adaptive Dormand-Prince integrator.
+
+Everything here is numba ``@njit(cache=True)``; the object-level API is :mod:`mike_ros.models.mike`.
+
+State vector y (12 entries, SI units):
+    0-2  q = (q1 stance leg, q2 swing thigh, q3 swing shank)  [rad]  absolute angles (see the generator)
+    3-5  u = dq/dt                                            [rad/s]
+    6-9  gauge pressures of valve groups A, B, C, D           [Pa]
+    10   CO2 mass taken from the bottle                       [kg]
+    11   work done on the mechanism by muscles and dampers     [J]
+Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
+The stance knee is always locked (its extensor is on during stance).
+
+Control/parameter vector C (floats):
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from mike_ros.models.mike_eom_generated import stance_forces, stance_mass, stance_points
+from mike_ros.models.pneumatics import hip_torque, knee_extension_torque, pressure_rate
+
+# indices into C
+C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
+C_KHIP, C_CHIP, C_CHIP0, C_PHISP = 6, 7, 8, 9
+C_KT0, C_KTK, C_KP0, C_KP, C_KC = 10, 11, 12, 13, 14
+C_TAUF, C_TAUV = 15, 16
+C_CO2A, C_CO2B, C_CO2C, C_CO2D = 17, 18, 19, 20
+C_X0, C_HST = 21, 22
+C_PHIMIN, C_SCUFF, C_FALL, C_FORCELOCK, C_PSIMAX = 23, 24, 25, 26, 27
+NC = 28
+
+__doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
+    6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
+    10-14 knee T0, Tk (per Pa), passive preload, passive stiffness, damping; 15-16 tau_fill, tau_vent [s];
+    17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
+    23 min inter-leg angle for a heel strike; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
+    26 knees forced locked (1.0); 27 max knee flexion [rad].
+
+Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
+2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
+5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee.
+"""
+
+EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT = 0, 1, 2, 3, 4, 5, 6
+
+
+@njit(cache=True)
+def floor_height(x, fx, fh):
+    k = np.searchsorted(fx, x, side="right")
+    return fh[k]
+
+
+@njit(cache=True)
+def joint_forces(y, C):
+    """Generalized joint torques Q (3) and the mechanical power of the muscles/dampers [W]."""
+    q1, q2, q3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
+    pA, pB, pC, pD = y[6], y[7], y[8], y[9]
+    outer_stance = C[C_OUTER_STANCE] > 0.5
+    if outer_stance:
+        phi = q1 - q2
+        dphi = u1 - u2
+    else:
+        phi = q2 - q1
+        dphi = u2 - u1
+    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP])
+    Q = np.zeros(3)
+    if outer_stance:
+        Q[0] += th
+        Q[1] -= th
+    else:
+        Q[1] += th
+        Q[0] -= th
+    p_ext = pD if outer_stance else pC  # extensors of the swing leg: D (inner) or C (outer)
+    psi = q2 - q3
+    dpsi = u2 - u3
+    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC])
+    Q[2] += tk
+    Q[1] -= tk
+    power = th * dphi - tk * dpsi
+    return Q, power
+
+
+@njit(cache=True)
+def solve3(M, f):
+    a, b, c = M[0, 0], M[0, 1], M[0, 2]
+    d, e, ff = M[1, 0], M[1, 1], M[1, 2]
+    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    A = e * i - ff * h
+    B = -(d * i - ff * g)
+    Cc = d * h - e * g
+    det = a * A + b * B + c * Cc
+    x = np.empty(3)
+    x[0] = (A * f[0] + (c * h - b * i) * f[1] + (b * ff - c * e) * f[2]) / det
+    x[1] = (B * f[0] + (a * i - c * g) * f[1] + (c * d - a * ff) * f[2]) / det
+    x[2] = (Cc * f[0] + (b * g - a * h) * f[1] + (a * e - b * d) * f[2]) / det
+    return x
+
+
+@njit(cache=True)
+def accelerations(y, locked, P, C):
+    """(q'' (3), free-knee q'' (3), power). With the knee locked q3'' = q2''; the free solution is for the
+    knee-unlock test."""
+    q = y[0:3]
+    u = y[3:6]
+    M = stance_mass(q, P)
+    h = stance_forces(q, u, P)
+    Q, power = joint_forces(y, C)
+    f = h + Q
+    free = solve3(M, f)
+    if locked:
+        m00 = M[0, 0]
+        m01 = M[0, 1] + M[0, 2]
+        m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
+        f0 = f[0]
+        f1 = f[1] + f[2]
+        det = m00 * m11 - m01 * m01
+        a = np.empty(3)
+        a[0] = (m11 * f0 - m01 * f1) / det
+        a[1] = (m00 * f1 - m01 * f0) / det
+        a[2] = a[1]
+        return a, free, power
+    return free, free, power
+
+
+@njit(cache=True)
+def rhs(y, locked, P, C):
+    dy = np.zeros(12)
+    a, free, power = accelerations(y, locked, P, C)
+    dy[0] = y[3]
+    dy[1] = y[4]
+    dy[2] = y[5] if not locked else y[4]
+    dy[3] = a[0]
+    dy[4] = a[1]
+    dy[5] = a[2]
+    preg = C[C_PREG]
+    tf = C[C_TAUF]
+    tv = C[C_TAUV]
+    co2 = 0.0
+    for i in range(4):
+        r = pressure_rate(y[6 + i], C[C_VA + i], preg, tf, tv)
+        dy[6 + i] = r
+        if r > 0.0:
+            co2 += C[C_CO2A + i] * r
+    dy[10] = co2
+    dy[11] = power
+    return dy
+
+
+@njit(cache=True)
+def events(y, locked, P, C, fx, fh):
+    """Event function values (5): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
+    acceleration), fall (margin)."""
+    pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
+    R = P[9]
+    gap = pts[5] - R - floor_height(pts[4], fx, fh)
+    ev = np.empty(5)
+    ev[0] = gap
+    ev[1] = gap + C[C_SCUFF]
+    ev[2] = y[1] - y[2]
+    if locked and C[C_FORCELOCK] < 0.5:
+        a, free, power = accelerations(y, locked, P, C)
+        ev[3] = free[1] - free[2]
+    else:
+        ev[3] = -1.0
+    ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
+    return ev
+
+
+@njit(cache=True)
+def dopri_step(y, h, locked, P, C):
+    """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
+    k1 = rhs(y, locked, P, C)
+    k2 = rhs(y + h * (0.2 * k1), locked, P, C)
+    k3 = rhs(y + h * (3.0 / 40.0 * k1 + 9.0 / 40.0 * k2), locked, P, C)
+    k4 = rhs(y + h * (44.0 / 45.0 * k1 - 56.0 / 15.0 * k2 + 32.0 / 9.0 * k3), locked, P, C)
+    k5 = rhs(y + h * (19372.0 / 6561.0 * k1 - 25360.0 / 2187.0 * k2 + 64448.0 / 6561.0 * k3
+                      - 212.0 / 729.0 * k4), locked, P, C)
+    k6 = rhs(y + h * (9017.0 / 3168.0 * k1 - 355.0 / 33.0 * k2 + 46732.0 / 5247.0 * k3
+                      + 49.0 / 176.0 * k4 - 5103.0 / 18656.0 * k5), locked, P, C)
+    y5 = y + h * (35.0 / 384.0 * k1 + 500.0 / 1113.0 * k3 + 125.0 / 192.0 * k4
+                  - 2187.0 / 6784.0 * k5 + 11.0 / 84.0 * k6)
+    k7 = rhs(y5, locked, P, C)
+    err = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * k1 + (500.0 / 1113.0 - 7571.0 / 16695.0) * k3
+               + (125.0 / 192.0 - 393.0 / 640.0) * k4 + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * k5
+               + (11.0 / 84.0 - 187.0 / 2100.0) * k6 - 1.0 / 40.0 * k7)
+    return y5, err
+
+
+@njit(cache=True)
+def _active(k, e0, e1):
+    """Does event k cross in its direction between values e0 and e1?"""
+    if k == 3:  # unlock: upward crossing
+        return e0 < 0.0 and e1 >= 0.0
+    return e0 > 0.0 and e1 <= 0.0
+
+
+@njit(cache=True)
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh):
+    """Illinois root finding of event k on [0, h] from state y; returns the step s to the event."""
+    a, b = 0.0, h
+    fa, fb = e0k, e1k
+    side = 0
+    s = b
+    for _ in range(100):
+        s = (a * fb - b * fa) / (fb - fa)
+        if not (s > a and s < b):
+            s = 0.5 * (a + b)
+        ys, _e = dopri_step(y, s, locked, P, C)
+        fs = events(ys, locked, P, C, fx, fh)[k]
+        if k == 3:
+            fs = -fs  # make it a downward crossing
+        if (fs <= 0.0):
+            b, fb = s, fs
+            if side == -1:
+                fa *= 0.5
+            side = -1
+        else:
+            a, fa = s, fs
+            if side == 1:
+                fb *= 0.5
+            side = 1
+        if b - a < 1e-13 * (1.0 + h) or fs == 0.0:
+            break
+    return b
+
+
+@njit(cache=True)
+def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
+    """Integrate from (t0, y0) until t_end or the first event.
+
+    Returns (t, y, code, h_last, nsteps). At an event, (t, y) is the state exactly at the event, before
+    any impact map."""
+    t = t0
+    y = y0.copy()
+    h = h0 if h0 > 0.0 else 1e-3
+    e0 = events(y, locked, P, C, fx, fh)
+    scuff_on = C[C_SCUFF] >= 0.0
+    nsteps = 0
+    while t < t_end:
+        if h > h_max:
+            h = h_max
+        last = False
+        if t + h >= t_end:
+            h = t_end - t
+            last = True
+        y1, err = dopri_step(y, h, locked, P, C)
+        en = 0.0
+        for i in range(12):
+            sc = atol + rtol * max(abs(y[i]), abs(y1[i]))
+            if i >= 6 and i <= 9:
+                sc = 1e-3 + rtol * max(abs(y[i]), abs(y1[i]))  # pressures in Pa: 1 mPa absolute
+            if i == 10:
+                sc = 1e-12 + rtol * max(abs(y[i]), abs(y1[i]))
+            en += (err[i] / sc) ** 2
+        en = math.sqrt(en / 12.0)
+        if en > 1.0 or not np.isfinite(en):
+            fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
+            h *= max(0.2, fac)
+            continue
+        nsteps += 1
+        e1 = events(y1, locked, P, C, fx, fh)
+        # find the earliest valid event in this step
+        best_s = 2.0 * h
+        best_k = -1
+        for k in range(5):
+            if k == 1 and not scuff_on:
+                continue
+            if k == 2 and locked:
+                continue
+            if k == 3 and not locked:
+                continue
+            if _active(k, e0[k], e1[k]):
+                e0k = e0[k]
+                e1k = e1[k]
+                if k == 3:
+                    e0k = -e0k
+                    e1k = -e1k
+                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh)
+                if s < best_s:
+                    # validity of floor contacts: heel strike needs the swing thigh in front
+                    ys, _e = dopri_step(y, s, locked, P, C)
+                    ahead = (ys[1] - ys[0]) >= C[C_PHIMIN]
+                    if k == 0 and not ahead:
+                        continue
+                    best_s = s
+                    best_k = k
+        if best_k >= 0:
+            ys, _e = dopri_step(y, best_s, locked, P, C)
+            code = EV_NONE
+            if best_k == 0:
+                code = EV_HEEL if locked else EV_BENT
+            elif best_k == 1:
+                code = EV_SCUFF
+            elif best_k == 2:
+                code = EV_KNEE
+            elif best_k == 3:
+                code = EV_UNLOCK
+            else:
+                code = EV_FALL
+            return t + best_s, ys, code, h, nsteps
+        t = t_end if last else t + h
+        y = y1
+        e0 = e1
+        fac = 0.9 * en ** (-0.2) if en > 1e-10 else 5.0
+        h *= min(5.0, max(0.2, fac))
+    return t, y, EV_NONE, h, nsteps

@@ -1,0 +1,71 @@
+"""McKibben muscle groups of Mike: pressure dynamics, joint torques and CO2 use (paper Section IV-B).
+
+SI units: pressure in Pa (gauge, i.e. above atmosphere), torque in N m, angles in rad, mass in kg.
+
+Valve groups (Fig. 8): A and B are the antagonistic hip pairs, C the outer-leg knee extensors, D the
+inner-leg knee extensors. A valve "on" fills its muscles from the regulator, "off" vents them to the
+atmosphere. Pressure dynamics are first order (no published time constants exist; they are free,
+documented parameters in ``config/mike.yaml``):
+
+    dp/dt = (p_reg - p) / tau_fill   (valve on),      dp/dt = -p / tau_vent   (valve off).
+
+Hip (the paper's eq. (10) realised with muscles): a McKibben muscle acts as a spring whose stiffness is
+proportional to its internal pressure (Chou & Hannaford 1996, ref. [2]); with one muscle of the
+antagonistic pair filled, the hip gets a stiffness and a setpoint. With hip angle phi = angle of the outer
+leg pair minus the inner pair (positive = outer leg in front), the torque on the outer pair is
+
+    tau_hip = -k_p (p_B (phi - phi_sp) + p_A (phi + phi_sp)) - (c_p (p_A + p_B) + c_0) dphi/dt,
+
+k_p = (5 N m/rad) / (0.6 MPa) as the paper states, c_p the muscle damping per pressure (braid friction
+grows with pressure) and c_0 a small bearing friction. B on gives +phi_sp (outer leg in front), A on -phi_sp.
+
+Knees: the extensors (C, D) pull the knee straight against weak passive flexion springs. With knee flexion
+psi >= 0 (0 = fully extended, against the stop), the extending torque on the shank is
+
+    tau_ext = p (T0 + Tk psi) - (kp0 + kp psi) - c_k dpsi/dt.
+
+CO2: the gas that fills a muscle of volume V from atmospheric to gauge pressure p at temperature T has
+mass V p / (R_CO2 T) (isothermal, volume change with contraction neglected), so the consumption rate is
+sum_i n_i V_i max(dp_i/dt, 0) / (R_CO2 T). Venting uses no gas from the bottle.
+"""
+
+import math
+
+from numba import njit
+
+R_CO2 = 188.92  # J/(kg K), specific gas constant of CO2 (8.314462 / 0.04401)
+
+
+@njit(cache=True)
+def pressure_rate(p, on, p_reg, tau_fill, tau_vent):
+    """dp/dt [Pa/s] of one muscle group with gauge pressure p [Pa] and valve state on (1.0 / 0.0)."""
+    if on > 0.5:
+        return (p_reg - p) / tau_fill
+    return -p / tau_vent
+
+
+@njit(cache=True)
+def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp):
+    """Torque [N m] on the outer leg pair about the hip (reaction on the inner pair), eq. (10) analogue."""
+    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - (c_per_pa * (pA + pB) + c0) * dphi
+
+
+@njit(cache=True)
+def knee_extension_torque(psi, dpsi, p, T0, Tk, kp0, kp, ck):
+    """Extending torque [N m] on the shank at knee flexion psi [rad] (>= 0) with extensor pressure p [Pa]."""
+    return p * (T0 + Tk * psi) - (kp0 + kp * psi) - ck * dpsi
+
+
+def hip_stiffness(p_pa, k_per_pa):
+    """Hip joint stiffness [N m/rad] with one hip muscle group at gauge pressure p_pa [Pa]."""
+    return k_per_pa * p_pa
+
+
+def co2_per_fill(volume_m3, n_muscles, p_pa, temperature_k):
+    """Mass [kg] of CO2 to fill n muscles of volume V [m^3] from 0 to gauge pressure p [Pa]."""
+    return n_muscles * volume_m3 * p_pa / (R_CO2 * temperature_k)
+
+
+def critical_damping(k, inertia):
+    """Critical damping [N m s/rad] of stiffness k [N m/rad] on inertia [kg m^2]."""
+    return 2.0 * math.sqrt(k * inertia)

@@ -1,0 +1,201 @@
+#!/usr/bin/env python3
+"""Derive Mike's planar equations of motion with sympy and write ``mike_ros/models/mike_eom_generated.py``.
+
+Run from the repository root:  ``.venv/bin/python tools/derive_mike_eom.py``  (takes ~10 s).
+
+Model (SI units: m, kg, s, rad). Frame: x along the floor in the walking direction (downhill when the
+slope gamma > 0), y along the floor normal, up. Gravity is g (sin gamma, -cos gamma).
+
+Angle convention for every segment: the absolute angle of the proximal->distal direction measured from
+the downward floor normal, counter-clockwise positive, so a positive angle means "distal end in front".
+A segment at angle q points along (sin q, -cos q).
+
+Each leg (in 2-D one "leg" is a pair of Mike's legs moving as one) is a thigh (hip->knee, length l_t,
+mass m_t, CoM c_t from the hip, central inertia I_t) and a shank (knee->sole, length l_s, mass m_s, CoM
+c_s from the knee, central inertia I_s). A circular-arc foot of radius R is fixed to the shank with its
+centre on the shank axis at l_s - R from the knee, so the straight leg is l = l_t + l_s long from the hip
+to the lowest point of the arc. The hip is a point mass M_h.
+
+Two coordinate sets are derived:
+
+1. Stance coordinates q = (q1, q2, q3): q1 the stance leg (knee locked, thigh and shank at angle q1),
+   q2 the swing thigh, q3 the swing shank. The stance foot rolls without slip on a flat floor of
+   height h_st: its arc centre is C1 = (x0 - R q1, h_st + R), x0 = contact point at q1 = 0. Outputs:
+   M(q) (3x3) and h(q, u) (3) with  M(q) q'' = h(q, u) + Q  (Q = generalized joint torques), the
+   energy, the points the event functions need.
+2. Floating coordinates p = (xh, yh, a1, a2, b1, b2): the hip position and the thigh/shank angles of
+   legs a and b, no contact. Outputs: M_f(p) (6x6), the Jacobians of both foot arc centres, and the
+   per-body kinematics (mass, inertia, CoM position and velocity, angular rate) for momentum checks.
+   The impacts (heel strike, knee strike) are solved in these coordinates.
+
+Parameter vector P (same order in the generated code):
+    P = [M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma]
+"""
+
+import os
+import sys
+import time
+
+import sympy as sp
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+OUT = os.path.join(os.path.dirname(HERE), "mike_ros", "models", "mike_eom_generated.py")
+
+Mh, mt, ms, lt, ls, ct, cs, It, Is, R, g, gam = sp.symbols("M_h m_t m_s l_t l_s c_t c_s I_t I_s R g gamma", real=True)
+PARAMS = [Mh, mt, ms, lt, ls, ct, cs, It, Is, R, g, gam]
+PARAM_NAMES = ["M_h", "m_t", "m_s", "l_t", "l_s", "c_t", "c_s", "I_t", "I_s", "R", "g", "gamma"]
+
+
+def e(q):
+    """Unit vector of a segment at absolute angle q (distal direction)."""
+    return sp.Matrix([sp.sin(q), -sp.cos(q)])
+
+
+def potential(m, r):
+    # V = -m g . r with g = g (sin gamma, -cos gamma)
+    return m * g * (r[1] * sp.cos(gam) - r[0] * sp.sin(gam))
+
+
+def stance_model():
+    q1, q2, q3 = sp.symbols("q1 q2 q3", real=True)
+    u1, u2, u3 = sp.symbols("u1 u2 u3", real=True)
+    x0, hst = sp.symbols("x0 h_st", real=True)
+    q = sp.Matrix([q1, q2, q3])
+    u = sp.Matrix([u1, u2, u3])
+    C1 = sp.Matrix([x0 - R * q1, hst + R])
+    H = C1 - (ls - R) * e(q1) - lt * e(q1)  # stance leg: sole arc centre -> knee -> hip
+    # stance thigh/shank CoMs (leg straight at angle q1)
+    G_st_t = H + ct * e(q1)
+    G_st_s = H + (lt + cs) * e(q1)
+    K2 = H + lt * e(q2)
+    G_sw_t = H + ct * e(q2)
+    G_sw_s = K2 + cs * e(q3)
+    C2 = K2 + (ls - R) * e(q3)
+    bodies = [  # (mass, inertia, CoM position, angular rate)
+        (Mh, 0, H, 0),
+        (mt, It, G_st_t, u1),
+        (ms, Is, G_st_s, u1),
+        (mt, It, G_sw_t, u2),
+        (ms, Is, G_sw_s, u3),
+    ]
+    T = 0
+    V = 0
+    for m, I, r, w in bodies:
+        v = r.jacobian(q) * u
+        T += sp.Rational(1, 2) * m * (v.T * v)[0] + sp.Rational(1, 2) * I * w**2
+        V += potential(m, r)
+    T = sp.simplify(T)
+    M = sp.hessian(T, u)
+    M = M.applyfunc(sp.simplify)
+    dTdu = sp.Matrix([sp.diff(T, ui) for ui in u])
+    # d/dt(dT/du) = M u' + (d(dT/du)/dq) u  ;  EOM: M u' = dT/dq - dV/dq - (d(dT/du)/dq) u
+    h = sp.Matrix([sp.diff(T, qi) - sp.diff(V, qi) for qi in q]) - dTdu.jacobian(q) * u
+    h = h.applyfunc(sp.simplify)
+    points = sp.Matrix([H[0], H[1], K2[0], K2[1], C2[0], C2[1], C1[0], C1[1]])
+    return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H)
+
+
+def floating_model():
+    xh, yh, a1, a2, b1, b2 = sp.symbols("xh yh a1 a2 b1 b2", real=True)
+    vx, vy, va1, va2, vb1, vb2 = sp.symbols("vx vy va1 va2 vb1 vb2", real=True)
+    p = sp.Matrix([xh, yh, a1, a2, b1, b2])
+    pd = sp.Matrix([vx, vy, va1, va2, vb1, vb2])
+    H = sp.Matrix([xh, yh])
+    Ka = H + lt * e(a1)
+    Kb = H + lt * e(b1)
+    Ca = Ka + (ls - R) * e(a2)
+    Cb = Kb + (ls - R) * e(b2)
+    bodies = [
+        (Mh, 0, H, 0),
+        (mt, It, H + ct * e(a1), va1),
+        (ms, Is, Ka + cs * e(a2), va2),
+        (mt, It, H + ct * e(b1), vb1),
+        (ms, Is, Kb + cs * e(b2), vb2),
+    ]
+    T = 0
+    kin = []
+    for m, I, r, w in bodies:
+        v = r.jacobian(p) * pd
+        T += sp.Rational(1, 2) * m * (v.T * v)[0] + sp.Rational(1, 2) * I * w**2
+        kin += [m, I, r[0], r[1], v[0], v[1], w]
+    M = sp.hessian(sp.expand(T), pd).applyfunc(sp.simplify)
+    Ja = Ca.jacobian(p)
+    Jb = Cb.jacobian(p)
+    return dict(p=p, pd=pd, M=M, Ja=Ja, Jb=Jb, Ca=Ca, Cb=Cb, kin=sp.Matrix(kin))
+
+
+def emit_function(name, args_doc, unpack, exprs, shape, doc):
+    """Code for a numba function computing the entries of a matrix/vector from cse'd expressions."""
+    flat = list(exprs)
+    repl, red = sp.cse(flat, symbols=sp.numbered_symbols("x"), optimizations="basic")
+    lines = [f"@njit(cache=True)", f"def {name}({args_doc}):", f'    """{doc}"""']
+    lines += ["    " + s for s in unpack]
+    for sym, ex in repl:
+        lines.append(f"    {sym} = {sp.pycode(ex, fully_qualified_modules=True)}")
+    if len(shape) == 1:
+        lines.append(f"    out = np.empty({shape[0]})")
+        for i, ex in enumerate(red):
+            lines.append(f"    out[{i}] = {sp.pycode(ex, fully_qualified_modules=True)}")
+    else:
+        lines.append(f"    out = np.empty(({shape[0]}, {shape[1]}))")
+        for i in range(shape[0]):
+            for j in range(shape[1]):
+                lines.append(f"    out[{i}, {j}] = {sp.pycode(red[i * shape[1] + j], fully_qualified_modules=True)}")
+    lines.append("    return out")
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    t0 = time.time()
+    st = stance_model()
+    fl = floating_model()
+    unpack_P = ["M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = "
+                "P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]"]
+    unpack_q = ["q1, q2, q3 = q[0], q[1], q[2]"]
+    unpack_u = ["u1, u2, u3 = u[0], u[1], u[2]"]
+    unpack_p = ["xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]"]
+    unpack_pd = ["vx, vy, va1, va2, vb1, vb2 = pd[0], pd[1], pd[2], pd[3], pd[4], pd[5]"]
+    parts = []
+    parts.append(emit_function("stance_mass", "q, P", unpack_P + unpack_q, list(st["M"]), (3, 3),
+                               "Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank)."))
+    parts.append(emit_function("stance_forces", "q, u, P", unpack_P + unpack_q + unpack_u, list(st["h"]), (3,),
+                               "Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates)."))
+    parts.append(emit_function("stance_energy", "q, u, x0, h_st, P", unpack_P + unpack_q + unpack_u,
+                               [st["T"], st["V"]], (2,),
+                               "(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame."))
+    parts.append(emit_function("stance_points", "q, x0, h_st, P", unpack_P + unpack_q, list(st["points"]), (8,),
+                               "(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."))
+    parts.append(emit_function("float_mass", "p, P", unpack_P + unpack_p, list(fl["M"]), (6, 6),
+                               "Floating-base mass matrix, p = (xh, yh, a1, a2, b1, b2)."))
+    parts.append(emit_function("float_foot_jac", "p, P", unpack_P + unpack_p,
+                               list(fl["Ja"]) + list(fl["Jb"]), (4, 6),
+                               "Rows 0-1: Jacobian of leg a's foot arc centre; rows 2-3: leg b's."))
+    parts.append(emit_function("float_feet", "p, P", unpack_P + unpack_p,
+                               list(fl["Ca"]) + list(fl["Cb"]), (4,),
+                               "Foot arc centres (xa, ya, xb, yb) [m] in floating coordinates."))
+    parts.append(emit_function("float_kinematics", "p, pd, P", unpack_P + unpack_p + unpack_pd,
+                               list(fl["kin"]), (35,),
+                               "Per body (hip, thigh a, shank a, thigh b, shank b): m, I, x, y, vx, vy, omega."))
+    header = f'''"""GENERATED by tools/derive_mike_eom.py -- do not edit by hand; rerun the generator.
+
+Planar equations of motion of Mike (knees, circular-arc feet, distributed segment masses); see the
+generator's docstring for the coordinates and the parameter vector
+P = {PARAM_NAMES}.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+PARAM_NAMES = {PARAM_NAMES!r}
+
+'''
+    src = header + "\n\n".join(parts)
+    with open(OUT, "w", encoding="utf-8") as f:
+        f.write(src)
+    print(f"wrote {OUT} in {time.time() - t0:.1f} s", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

@@ -234,3 +234,20 @@ def test_valid_unindexed_and_unchunked_files_read_without_warnings(tmp_path):
         msgs, (count, warns, damaged, _) = read_all(str(path))
         assert msgs == ["m1", "m2", "m3"] and count == 3, name
         assert not warns and not damaged, name
+
+
+def test_damaged_length_field_mid_file_resyncs(tmp_path):
+    path = str(tmp_path / "len.mcap")
+    write_strings(path, 60, chunk_max_messages=10, compression="lz4")
+    with BagReader(path) as r:
+        units = sorted((u.offset, u.length) for u in r.files[0].units)
+    data = bytearray(open(path, "rb").read())
+    off, _ = units[1]
+    data[off + 1:off + 9] = (2**40).to_bytes(8, "little")  # chunk 2 claims 1 TiB
+    data = data[:-30]  # and the footer is gone
+    p = str(tmp_path / "len2.mcap")
+    with open(p, "wb") as f:
+        f.write(data)
+    msgs, (count, warns, damaged, _) = read_all(p)
+    assert msgs == [f"m{i}" for i in range(60) if not 10 <= i < 20]
+    assert damaged and any("unreadable bytes" in w for w in warns)

@@ -328,19 +328,20 @@ class _McapFile:
                 break
             op, length = _PREFIX.unpack_from(m, pos)
             if op == 0 or op > MAX_OPCODE or pos + 9 + length > size:
-                if 0 < op <= MAX_OPCODE and pos + 9 + length > size:
+                nxt = self._resync(pos + 1)
+                if nxt is None and 0 < op <= MAX_OPCODE:
                     what = {OP_CHUNK: "chunk", OP_MESSAGE: "message"}.get(op, "index record")
                     lost = {OP_CHUNK: "the messages in it are lost",
                             OP_MESSAGE: "that message is lost"}.get(op, "no messages lost")
                     self._warn(f"{self.path}: file is truncated: the last {what} at offset {pos} "
                                f"is incomplete ({size - pos} of {9 + length} bytes); {lost}")
                     break
-                nxt = self._resync(pos + 1)
                 if nxt is None:
                     self._warn(f"{self.path}: unreadable data from offset {pos} to the end "
                                f"({size - pos} bytes) skipped")
                     break
-                self._warn(f"{self.path}: unreadable bytes {pos}..{nxt} skipped")
+                self._warn(f"{self.path}: unreadable bytes {pos}..{nxt} skipped (damaged record "
+                           f"framing); reading resumes at the next intact chunk")
                 pos = nxt
                 continue
             body = memoryview(m)[pos + 9:pos + 9 + length]

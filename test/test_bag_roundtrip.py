@@ -2,6 +2,7 @@
 independent ``rosbags`` reader; compression, splitting, filters, rosbag2-style files from elsewhere."""
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -280,6 +281,17 @@ def test_header_profile_and_library(tmp_path):
         assert all(ci.message_index_offsets for ci in summary.chunk_indexes)
         schemas = {s.name: s for s in summary.schemas.values()}
         assert schemas["sensor_msgs/msg/JointState"].encoding == "ros2msg"
+        share = os.path.join(sys.prefix, "share")
+
+        def text(pkg, name):
+            with open(os.path.join(share, pkg, "msg", name + ".msg"), "rb") as f:
+                return f.read()
+
+        sep = b"\n" + b"=" * 80 + b"\nMSG: "
+        assert schemas["sensor_msgs/msg/JointState"].data == (
+            text("sensor_msgs", "JointState") + sep + b"std_msgs/Header\n"
+            + text("std_msgs", "Header") + sep + b"builtin_interfaces/Time\n"
+            + text("builtin_interfaces", "Time"))
         for ch in summary.channels.values():
             assert ch.message_encoding == "cdr"
             assert set(ch.metadata) == {"offered_qos_profiles", "topic_type_hash"}

@@ -298,3 +298,21 @@ def test_header_profile_and_library(tmp_path):
         n = sum(1 for _ in reader.iter_messages())
         assert n == summary.statistics.message_count
     assert Path(path).stat().st_size > 0
+
+
+def test_copy_bag_strips_topics_and_keeps_bytes_times_schema_qos(tmp_path):
+    from mike_ros.bag import copy_bag
+
+    src, dst = str(tmp_path / "sim.mcap"), str(tmp_path / "hw.mcap")
+    write_demo(src)
+    counts = copy_bag(src, dst, topics=["/joint_states", "/markers"])
+    assert counts == {"/joint_states": N, "/markers": N // 50}
+    with BagReader(src) as a, BagReader(dst) as b:
+        assert set(b.topics) == {"/joint_states", "/markers"}
+        for name in b.topics:
+            ta, tb = a.topics[name], b.topics[name]
+            assert (tb.type, tb.definition, tb.qos_yaml, tb.type_hash) == (
+                ta.type, ta.definition, ta.qos_yaml, ta.type_hash)
+        assert list(b.messages()) == list(a.messages(topics=["/joint_states", "/markers"]))
+    with pytest.raises(UserError):
+        copy_bag(src, str(tmp_path / "x.mcap"), topics=["/joint_state"])

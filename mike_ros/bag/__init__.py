@@ -5,6 +5,7 @@ chunked, compressed, split by size or duration, crash-safe up to the last chunk)
 (log-time ordered, topic/time filters, tolerant of truncated or damaged files).
 """
 
+from mike_ros.bag.copy import copy_bag  # noqa: F401
 from mike_ros.bag.qos import (  # noqa: F401
     DURATION_INFINITE_NS,
     QosProfile,
@@ -21,7 +22,7 @@ from mike_ros.bag.schema import (  # noqa: F401
 from mike_ros.bag.writer import LIBRARY, BagWriter, split_path  # noqa: F401
 
 __all__ = [
-    "BagMessage", "BagReader", "BagWarning", "BagWriter", "DefinitionLibrary",
+    "BagMessage", "BagReader", "copy_bag", "BagWarning", "BagWriter", "DefinitionLibrary",
     "DURATION_INFINITE_NS", "LIBRARY", "QosProfile", "TopicInfo", "as_profiles",
     "dump_offered_qos_profiles", "message_definition", "normalize_type_name",
     "parse_offered_qos_profiles", "resolve_paths", "split_path",

@@ -382,7 +382,7 @@ class MikeModel:
         self.x0 = ic.x + p.R * ic.theta  # rolling reference: contact at x = ic.x now
         self._C[core.C_OUTER_STANCE] = 1.0 if self.stance == "outer" else 0.0
         self._C[core.C_X0], self._C[core.C_HST] = self.x0, self.h_st
-        self.locked = True
+        self.locked = bool(ic.knee <= 0.0) or self.params.knees_locked
         self.fallen = False
         self.fall_reason = None
         self.steps = 0

@@ -100,7 +100,7 @@ def solve3(M, f):
 
 
 @njit(cache=True)
-def accelerations(y, locked, P, C):
+def accelerations(y, locked, P, C, need_free=False):
     """(q'' (3), free-knee q'' (3), power). With the knee locked q3'' = q2''; the free solution is for the
     knee-unlock test."""
     q = y[0:3]
@@ -109,7 +109,10 @@ def accelerations(y, locked, P, C):
     h = stance_forces(q, u, P)
     Q, power = joint_forces(y, C)
     f = h + Q
-    free = solve3(M, f)
+    if locked and not need_free:
+        free = np.zeros(3)
+    else:
+        free = solve3(M, f)
     if locked:
         m00 = M[0, 0]
         m01 = M[0, 1] + M[0, 2]
@@ -161,7 +164,7 @@ def events(y, locked, P, C, fx, fh):
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
     if locked and C[C_FORCELOCK] < 0.5:
-        a, free, power = accelerations(y, locked, P, C)
+        a, free, power = accelerations(y, locked, P, C, True)
         ev[3] = free[1] - free[2]
     else:
         ev[3] = -1.0

@@ -89,7 +89,10 @@ simulation:
   max_step_time_s: 3.0     # no heel strike within this time = stalled (fell backward or stood still)
 
 launch:
-  # EST: a hand launch like Fig. 9's: released on the inner leg pair with the legs apart and a push.
-  theta_rad: 0.18
-  theta_dot_rad_s: -1.3
-  swing_rate_rad_s: 0.0
+  # EST: a hand launch like Fig. 9's: Mike is held on the inner leg pair with the legs 0.4 rad apart and
+  # pushed forward, both legs rotating together (trailing-leg rate = stance-leg rate), then released.
+  # From this state the closed-loop walker converges to its level-floor gait within about ten steps at
+  # 0.55 MPa; launches with much more or much less energy fall (the basin is a band, cf. Fig. 7).
+  theta_rad: 0.20
+  theta_dot_rad_s: -0.80
+  swing_rate_rad_s: -0.80

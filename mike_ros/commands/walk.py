@@ -1,5 +1,10 @@
-"""Not implemented yet (issue #4)."""
+"""``mike-ros walk``: simulate N steps of Mike with a given regulator pressure (no ROS).
 
-from mike_ros.commands._pending import pending
+Implementation in :mod:`mike_ros.commands.mike_commands` (shared with ``fixed-point --model mike``).
+"""
 
-main = pending(4, "the Mike walking simulation")
+from mike_ros.commands.mike_commands import walk_main
+
+
+def main(argv, prog="mike-ros walk"):
+    return walk_main(argv, prog)

@@ -387,6 +387,7 @@ class MikeModel:
         self.fall_reason = None
         self.steps = 0
         self.t_last_heel = self.t
+        self.x_landing = float(ic.x)
         self._h = 1e-3
         self._knee_events = 0
         self.nsteps_integrator = 0
@@ -584,7 +585,8 @@ class MikeModel:
         pdm, pdp, pf, imp = self.heel_strike_map(y)
         pts = stance_points(y[0:3], self.x0, self.h_st, self._P)
         x_new_foot, y_new_centre = pts[4], pts[5]
-        step_length = x_new_foot - pts[6]
+        step_length = x_new_foot - self.x_landing  # between successive contact points at landing
+        self.x_landing = x_new_foot
         old_stance = self.stance
         self.stance = "outer" if old_stance == "inner" else "inner"
         ynew = y.copy()

@@ -1,0 +1,56 @@
+"""Mike's closed-loop gait on level floor (issue 4): fixed point, eigenvalues, hand-launch convergence,
+pressure threshold and step-down trend."""
+
+import numpy as np
+import pytest
+
+from mike_ros.analysis.mike_gait import Fell, fixed_point, max_step_down, walk
+from mike_ros.models.mike import InitialCondition, load_params
+
+
+@pytest.fixture(scope="module")
+def params():
+    return load_params()
+
+
+@pytest.fixture(scope="module")
+def fp55(params):
+    return fixed_point(params, 0.55)
+
+
+def test_level_gait_at_055_is_stable(fp55, params):
+    assert fp55["converged"] and fp55["residual"] < 1e-8
+    assert fp55["max_abs_eig"] < 1.0
+    assert fp55["stable"]
+    assert 0.05 < fp55["theta"] < 0.3 and fp55["theta_dot"] < 0
+    # the section is complete: the 400 ms knee timer has expired before the next heel strike
+    assert fp55["step_time"] > params.knee_release_s
+    # gravity does no net work on level floor: the muscles replace the heel-strike loss
+    assert fp55["energy_loss_heel"] > 0
+    assert params.gamma == 0.0
+
+
+def test_hand_launch_converges_within_about_ten_steps(fp55, params):
+    L = params.launch
+    res = walk(params, 0.55, n_steps=14, ic=InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"],
+                                                              swing_rate=L["swing_rate_rad_s"]))
+    assert not res["fell"], res["fall_reason"]
+    err = [abs(s["theta"] - fp55["theta"]) + abs(s["theta_dot"] - fp55["theta_dot"]) for s in res["steps"]]
+    e0 = abs(L["theta_rad"] - fp55["theta"]) + abs(L["theta_dot_rad_s"] - fp55["theta_dot"])
+    assert err[9] < 0.1 * e0  # after ten steps within 10 % of the launch error (Fig. 9)
+    assert err[-1] < err[9]
+
+
+def test_no_level_gait_at_the_lowest_pressure(params, fp55):
+    with pytest.raises(Fell):
+        fixed_point(params, 0.1, x0=fp55["x"])
+
+
+def test_step_down_grows_with_pressure(params):
+    x = None
+    hs = []
+    for p in (0.55, 0.4, 0.25):
+        fp = fixed_point(params, p, x0=x)
+        x = fp["x"]
+        hs.append(max_step_down(params, p, x_fp=x, h_hi=0.05, tol=1e-4))
+    assert hs[0] > hs[1] > hs[2] >= 0.0

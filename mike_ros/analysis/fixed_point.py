@@ -151,15 +151,16 @@ def find_fixed_point(params=SimplestParams(), gait="long", guess=None):
 
 def _no_fp_message(params):
     if params.k == 0:
-        return (f"no period-1 fixed point at gamma={params.gamma}: the simplest walker's gaits end near "
-                f"gamma={LAST_GAMMA_PASSIVE:.4f}; give a smaller positive gamma")
+        return (f"no period-1 fixed point found at gamma={params.gamma} (the continued gaits end near "
+                f"gamma={LAST_GAMMA_PASSIVE}; stable walking only below ~0.0151); give a smaller positive gamma")
     return (f"no period-1 fixed point at gamma={params.gamma}, k={params.k}, phi_sp={params.phi_sp}; "
             f"try a smaller slope or the paper's phi_sp=0.3")
 
 
-# period-1 fixed points exist only below this slope (the long and short gaits meet); measured by
-# continuation (fold_gamma()), see test_simplest_fixed_point.py
-LAST_GAMMA_PASSIVE = 0.0191
+# The last slope with a period-1 fixed point that natural-parameter continuation of the long gait reaches
+# (0.0005 -> 0.2575 in 700 geometric steps): beyond ~0.2576 Newton no longer converges (the gait's largest
+# eigenvalue is ~54 there). Stable period-1 walking ends much earlier, at the period doubling (~0.0151).
+LAST_GAMMA_PASSIVE = 0.2575
 
 
 def find_all_fixed_points(params):
@@ -305,24 +306,6 @@ def orbit_diagram(gammas, n_transient=150, n_keep=64, x0=None, progress=None):
         if progress:
             progress(i, len(gammas), g)
     return out
-
-
-def fold_gamma(lo=0.0185, hi=0.0200, tol=2e-6):
-    """Largest slope with a period-1 fixed point (bisection on existence, continuing the long gait)."""
-    br = continuation(0.012, lo, 20, "long")
-    x_prev = np.array([br.theta[-1], br.theta_dot[-1]])
-    g_prev = br.gamma[-1]
-    if g_prev < lo - 1e-12:
-        return g_prev
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        sol = newton(x_prev, SimplestParams(gamma=mid))
-        if sol is None:
-            hi = mid
-        else:
-            lo = mid
-            x_prev = sol[0]
-    return lo
 
 
 def check_gamma(gamma):

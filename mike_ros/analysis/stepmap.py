@@ -70,16 +70,18 @@ def step_trajectory(theta, theta_dot, params=SimplestParams(), n_points=200):
     return t, (sol(t) if sol is not None else np.zeros((4, n_points)))
 
 
-def reference_step(theta, theta_dot, params=SimplestParams(), rtol=1e-11, atol=1e-12, t_max=T_MAX):
+def reference_step(theta, theta_dot, params=SimplestParams(), rtol=1e-11, atol=1e-12, t_max=T_MAX, max_step=0.02):
     """The step map with scipy ``solve_ivp`` (DOP853) and event functions; slow, for checking only.
 
     Running is detected as any zero crossing of f_v (eq. (7)) before heel strike (an event function),
-    i.e. continuously in time, whereas the compiled integrator checks at accepted steps."""
-    res, _ = _reference(theta, theta_dot, params, rtol, atol, t_max, dense=False)
+    i.e. continuously in time, whereas the compiled integrator checks at accepted steps. ``max_step``
+    keeps solve_ivp from stepping over a brief dip of g = phi - 2 theta below zero (sign changes are only
+    seen between steps)."""
+    res, _ = _reference(theta, theta_dot, params, rtol, atol, t_max, dense=False, max_step=max_step)
     return res
 
 
-def _reference(theta, theta_dot, params, rtol, atol, t_max, dense):
+def _reference(theta, theta_dot, params, rtol, atol, t_max, dense, max_step=0.02):
     from scipy.integrate import solve_ivp
 
     gamma, k, c, phsp = _pars(params)
@@ -127,7 +129,7 @@ def _reference(theta, theta_dot, params, rtol, atol, t_max, dense):
 
         ev_heel_t.direction = 1.0
         ev_heel_t.terminal = True
-        sol = solve_ivp(f, (t0, t_max), y0, method="DOP853", rtol=rtol, atol=atol,
+        sol = solve_ivp(f, (t0, t_max), y0, method="DOP853", rtol=rtol, atol=atol, max_step=max_step,
                         events=[ev_heel_t, ev_back, ev_fwd, ev_run], dense_output=dense)
         if dense:
             pieces.append(sol.sol)

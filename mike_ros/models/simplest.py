@@ -199,7 +199,58 @@ def _dp_step(y, h, gamma, k, c, phsp, K, ynew, ytmp):
 
 
 @njit(cache=True, fastmath=False)
-def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev):
+def _hermite_g(u, g0, d0, g1, d1):
+    u2 = u * u
+    u3 = u2 * u
+    return (2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * d0 + (-2 * u3 + 3 * u2) * g1 + (u3 - u2) * d1
+
+
+@njit(cache=True, fastmath=False)
+def _first_upward_bracket(g0, d0, g1, d1):
+    """First upward zero crossing of the Hermite cubic of g on [0, 1]: returns (lo, hi) with
+    p(lo) < 0 <= p(hi), or (-1, -1) if there is none. Catches a brief dip below zero inside one step."""
+    a = 2 * g0 + d0 - 2 * g1 + d1
+    b = -3 * g0 - 2 * d0 + 3 * g1 - d1
+    # critical points of p(u) = a u^3 + b u^2 + d0 u + g0: 3a u^2 + 2b u + d0 = 0
+    us = np.empty(4)
+    m = 0
+    us[m] = 0.0
+    m += 1
+    if abs(a) > 1e-300:
+        disc = b * b - 3 * a * d0
+        if disc >= 0:
+            r = math.sqrt(disc)
+            u1 = (-b - r) / (3 * a)
+            u2 = (-b + r) / (3 * a)
+            if u1 > u2:
+                u1, u2 = u2, u1
+            if 0.0 < u1 < 1.0:
+                us[m] = u1
+                m += 1
+            if 0.0 < u2 < 1.0:
+                us[m] = u2
+                m += 1
+    elif abs(b) > 1e-300:
+        u1 = -d0 / (2 * b)
+        if 0.0 < u1 < 1.0:
+            us[m] = u1
+            m += 1
+    us[m] = 1.0
+    m += 1
+    for q in range(m - 1):
+        pl = _hermite_g(us[q], g0, d0, g1, d1)
+        ph = _hermite_g(us[q + 1], g0, d0, g1, d1)
+        if q == 0:
+            pl = g0
+        if q == m - 2:
+            ph = g1
+        if pl < 0.0 and ph >= 0.0:
+            return us[q], us[q + 1]
+    return -1.0, -1.0
+
+
+@njit(cache=True, fastmath=False)
+def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, lo, hi):
     """Heel strike inside the accepted step [0, h] from y to ynew: returns s in (0, h], yev = state.
 
     Bracket with the cubic Hermite interpolant of g = phi - 2 theta, then Newton on g of true RK steps
@@ -208,15 +259,10 @@ def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev):
     g1 = ynew[2] - 2.0 * ynew[0]
     d0 = h * (y[3] - 2.0 * y[1])
     d1 = h * (ynew[3] - 2.0 * ynew[1])
-    # Hermite cubic on u in [0, 1]; bisection on the sign change (g0 < 0 <= g1)
-    lo = 0.0
-    hi = 1.0
+    # Hermite cubic on u in [lo, hi] (p(lo) < 0 <= p(hi)); bisection on the sign change
     for _ in range(60):
         u = 0.5 * (lo + hi)
-        u2 = u * u
-        u3 = u2 * u
-        gu = ((2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * d0 + (-2 * u3 + 3 * u2) * g1
-              + (u3 - u2) * d1)
+        gu = _hermite_g(u, g0, d0, g1, d1)
         if gu < 0.0:
             lo = u
         else:
@@ -290,9 +336,20 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
         g0 = y[2] - 2.0 * y[0]
         g1 = ynew[2] - 2.0 * ynew[0]
         fsal = True
-        if g0 < 0.0 and g1 >= 0.0 and (ynew[2] < 0.0 or y[2] < 0.0):
-            s = _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev)
-            if yev[2] < 0.0:  # swing foot in front: heel strike
+        if ynew[2] < 0.0 or y[2] < 0.0:
+            d0 = h * (y[3] - 2.0 * y[1])
+            d1 = h * (ynew[3] - 2.0 * ynew[1])
+            if g0 < 0.0 and g1 >= 0.0:
+                ulo, uhi = 0.0, 1.0
+            elif abs(g0) + abs(g1) < abs(d0) + abs(d1):  # g near zero: look for a dip inside the step
+                ulo, uhi = _first_upward_bracket(g0, d0, g1, d1)
+            else:
+                ulo, uhi = -1.0, -1.0
+        else:
+            ulo, uhi = -1.0, -1.0
+        if ulo >= 0.0:
+            s = _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, ulo, uhi)
+            if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9:  # swing foot in front: heel strike
                 for i in range(4):
                     y[i] = yev[i]
                 t += s

@@ -14,6 +14,7 @@ figure shows all regions; the basin is reported as a fraction of the *feasible* 
 """
 
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -22,12 +23,20 @@ from numba import njit
 
 from mike_ros.analysis import feasible as fz
 from mike_ros.errors import UserError
-from mike_ros.models.simplest import BACKWARD, FORWARD, RUNNING, WALK, contact_force
+from mike_ros.models.simplest import BACKWARD, FORWARD, RUNNING, WALK
 
 N_SINKS = 4  # forward, backward, running, outside
 SINK_OF = {FORWARD: 0, BACKWARD: 1, RUNNING: 2}
 SINK_NAMES = ("forward", "backward", "running", "outside")
-MAX_GRID = 6000  # 36e6 cells ~ 1.5 GB of work arrays
+MAX_GRID = 20000  # absolute cap (4e8 cells)
+BYTES_PER_CELL = 200  # centres, step outputs, images, labels, Hsu work arrays and temporaries (measured ~150)
+
+
+def _available_memory():
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 4e9
 
 
 @dataclass
@@ -73,9 +82,12 @@ def make_grid(n, window=None):
     """n x n cells over window (theta_min, theta_max, theta_dot_min, theta_dot_max); checks memory."""
     if not isinstance(n, (int, np.integer)) or n < 4:
         raise UserError(f"grid must be an integer >= 4 cells per axis (got {n})")
-    if n > MAX_GRID:
-        gb = n * n * 60 / 1e9
-        raise UserError(f"grid {n}x{n} needs about {gb:.0f} GB of memory; use --grid {MAX_GRID} or less")
+    need = n * n * BYTES_PER_CELL
+    avail = _available_memory()
+    if n > MAX_GRID or need > 0.8 * avail:
+        fit = int(min(MAX_GRID, math.sqrt(0.8 * avail / BYTES_PER_CELL)))
+        raise UserError(f"grid {n}x{n} needs about {need / 1e9:.1f} GB of memory ({avail / 1e9:.1f} GB available); "
+                        f"use --grid {fit} or less")
     w = fz.default_window() if window is None else tuple(float(v) for v in window)
     if len(w) != 4 or not (w[0] < w[1] and w[2] < w[3]) or not all(math.isfinite(v) for v in w):
         raise UserError(f"window must be theta_min theta_max theta_dot_min theta_dot_max, increasing (got {w})")
@@ -188,6 +200,7 @@ class BasinResult:
             "basin_cells_in_window": int(basin.sum()),
             "fraction_of_feasible": (n_basin / n_feas) if n_feas else 0.0,
             "attractors": self.attractors,
+            "cell_cycles": getattr(self, "n_cell_cycles", len(self.attractors)),
             "sink_counts": sinks,
             "seconds": self.seconds,
         }
@@ -196,7 +209,9 @@ class BasinResult:
 def _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=20):
     n_att = cyc_start.size - 1
     counts = np.bincount(group[group >= N_SINKS] - N_SINKS, minlength=n_att) if n_att else np.zeros(0, int)
-    order = np.argsort(-counts)
+    feas_counts = (np.bincount(group[(group >= N_SINKS) & feas] - N_SINKS, minlength=n_att) if n_att
+                   else np.zeros(0, int))
+    order = np.argsort(-counts, kind="stable")
     out = []
     for a in order[:max_list]:
         cells = cyc_cells[cyc_start[a]:cyc_start[a + 1]]
@@ -204,9 +219,66 @@ def _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_li
             "period": int(cells.size),
             "cells": [[float(th_c[c]), float(thd_c[c])] for c in cells[:16]],
             "basin_cells": int(counts[a]),
-            "basin_cells_feasible": int(((group == N_SINKS + a) & feas).sum()),
+            "basin_cells_feasible": int(feas_counts[a]),
         })
     return out
+
+
+def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6):
+    """Merge the cell cycles that belong to one true attractor.
+
+    Cell mapping is only as accurate as its cells (Section II-D): near a slowly contracting fixed point
+    several neighbouring cells map onto themselves. Iterate the true step map from one cell of each cycle
+    (the largest ``max_refine`` basins) and group cycles by the orbit they converge to; its period is found
+    by comparing the last iterates."""
+    if not raw:
+        return []
+    todo = raw[:max_refine]
+    th = np.array([a["cells"][0][0] for a in todo])
+    thd = np.array([a["cells"][0][1] for a in todo])
+    alive = np.ones(th.size, bool)
+    hist = []
+    for _ in range(n_iter):
+        code, th1, thd1, _ = step_fn(th, thd)
+        alive &= code == WALK
+        th = np.where(alive, th1, th)
+        thd = np.where(alive, thd1, thd)
+        hist.append((th.copy(), thd.copy()))
+    merged = []
+    for i, a in enumerate(todo):
+        if not alive[i]:
+            entry = {"period": None, "theta": None, "theta_dot": None, "converged": False}
+        else:
+            period = None
+            for p in range(1, 17):
+                a0, b0 = hist[-1][0][i], hist[-1][1][i]
+                a1, b1 = hist[-1 - p][0][i], hist[-1 - p][1][i]
+                if abs(a0 - a1) < tol and abs(b0 - b1) < tol:
+                    period = p
+                    break
+            orbit = sorted(((float(hist[-1 - q][0][i]), float(hist[-1 - q][1][i])) for q in range(period or 1)))
+            entry = {"period": period, "theta": orbit[0][0], "theta_dot": orbit[0][1], "converged": period is not None,
+                     "orbit": [list(o) for o in orbit]}
+        for m in merged:
+            if (m["converged"] and entry["converged"] and m["period"] == entry["period"]
+                    and abs(m["theta"] - entry["theta"]) < 1e-4 and abs(m["theta_dot"] - entry["theta_dot"]) < 1e-4):
+                m["basin_cells"] += a["basin_cells"]
+                m["basin_cells_feasible"] += a["basin_cells_feasible"]
+                m["cell_cycles"].append(a["period"])
+                break
+        else:
+            entry.update({"basin_cells": a["basin_cells"], "basin_cells_feasible": a["basin_cells_feasible"],
+                          "cell_cycles": [a["period"]], "cells": a["cells"]})
+            merged.append(entry)
+    for a in raw[max_refine:]:
+        merged.append({"period": None, "theta": None, "theta_dot": None, "converged": False,
+                       "basin_cells": a["basin_cells"], "basin_cells_feasible": a["basin_cells_feasible"],
+                       "cell_cycles": [a["period"]], "cells": a["cells"]})
+    for m in merged:
+        m["cell_cycle_count"] = len(m["cell_cycles"])
+        m["cell_periods"] = sorted(set(m.pop("cell_cycles")))
+    merged.sort(key=lambda m: -m["basin_cells"])
+    return merged
 
 
 def cell_map(grid, step_fn, gamma, model, params, progress=None):
@@ -221,9 +293,12 @@ def cell_map(grid, step_fn, gamma, model, params, progress=None):
         progress("following sequences")
     group, cyc_start, cyc_cells = hsu_label(img, N_SINKS)
     feas = fz.feasible(th_c, thd_c)
-    atts = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas)
+    raw = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=10 ** 9)
+    atts = refine_attractors(raw, step_fn)[:20]
     secs = time.perf_counter() - t0
-    return BasinResult(grid, group, feas, atts, secs, model, params, first_code=code)
+    res = BasinResult(grid, group, feas, atts, secs, model, params, first_code=code)
+    res.n_cell_cycles = len(raw)
+    return res
 
 
 def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):

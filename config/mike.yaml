@@ -46,6 +46,10 @@ hip:
   # masses above); the braid friction of a McKibben muscle grows with pressure [2], so the damping
   # coefficient is taken proportional to pressure (ratio ~ 0.7 sqrt(p / 0.6 MPa)).
   damping_ratio_at_max: 0.7
+  # PAPER V-D: damping/friction "strongly dependent on the muscle length, providing much more resistance
+  # when the muscle is close to its maximal extension": weight 1 - beta with the swing leg far behind,
+  # 1 + beta at the setpoint (see mike_ros/models/pneumatics.py). EST: beta = 0.8 ("much more": 9x).
+  damping_length_dependence: 0.8
   bearing_damping_nms: 0.01   # EST: ball-bearing hip axle, small compared with the muscles (~1 N m s/rad)
 
 knee:
@@ -83,7 +87,7 @@ simulation:
   rtol: 1.0e-9
   atol: 1.0e-11
   max_step_s: 0.01
-  heel_strike_min_interleg_rad: 0.05  # swing thigh must be this far in front for a floor contact to be a heel strike
+  heel_strike_min_interleg_rad: 0.05  # a floor contact is a heel strike only with the swing foot >= 0.05 leg lengths in front of the stance foot
   scuff_tolerance_m: 0.002  # swing-foot penetration tolerated behind the stance foot before it counts as a stumble
   fall_angle_rad: 1.2      # stance leg this far from the floor normal = fallen
   max_step_time_s: 3.0     # no heel strike within this time = stalled (fell backward or stood still)

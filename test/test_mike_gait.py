@@ -41,9 +41,25 @@ def test_hand_launch_converges_within_about_ten_steps(fp55, params):
     assert err[-1] < err[9]
 
 
-def test_no_level_gait_at_the_lowest_pressure(params, fp55):
-    with pytest.raises(Fell):
-        fixed_point(params, 0.1, x0=fp55["x"])
+def test_hand_launch_needs_pressure(params):
+    """The model's threshold: the level gait's basin shrinks with pressure and the hand launch leaves it
+    between 0.2 and 0.55 MPa (reported: ~0.31 MPa vs the paper's 0.35 MPa)."""
+    L = params.launch
+    ic = InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"], swing_rate=L["swing_rate_rad_s"])
+    assert not walk(params, 0.55, n_steps=20, ic=ic)["fell"]
+    low = walk(params, 0.2, n_steps=20, ic=ic)
+    assert low["fell"]
+    assert "fell" in low["fall_reason"] or "stumbled" in low["fall_reason"]
+
+
+def test_launch_basin_grows_with_pressure(params):
+    from mike_ros.analysis.mike_gait import launch_basin
+
+    th = np.linspace(0.08, 0.30, 8)
+    thd = np.linspace(-0.3, -1.5, 9)
+    f_low, _ = launch_basin(params, 0.15, th, thd, n_steps=12)
+    f_high, _ = launch_basin(params, 0.55, th, thd, n_steps=12)
+    assert f_high > f_low
 
 
 def test_step_down_grows_with_pressure(params):

@@ -290,3 +290,67 @@ def simplest_limit_fixed_point(base, mu=1e-4, gamma=0.004, x0=(0.1534, -0.1561))
     th, thd = x0
     guess = np.array([th, thd, thd * math.cos(2 * th), 0.0, 0.1 * MPA, 0.1 * MPA, 0.1 * MPA])
     return fixed_point(p, 0.1, x0=guess, converge_steps=0)
+
+
+def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None):
+    """Lowest regulator pressure [MPa] with a stable level-floor gait: continuation of the fixed point
+    from ``p_hi`` downwards, then bisection. Returns dict(threshold_mpa, reason, branch) where ``reason`` is
+    what ends the gait below the threshold (a fall mode, or 'unstable' when |lambda| reaches 1) and
+    ``branch`` lists (pressure, max |eigenvalue|, step time) along the continuation."""
+    p_lo = params.p_min / MPA if p_lo is None else p_lo
+    x = None
+    branch = []
+    p = p_hi
+    last_ok, last_x = None, None
+    reason = None
+    while p >= p_lo - 1e-12:
+        try:
+            fp = fixed_point(params, p, x0=x)
+            if not (fp["converged"] and fp["stable"]):
+                reason = "unstable" if fp["converged"] else "no convergence"
+                break
+            x = fp["x"]
+            branch.append((round(p, 6), fp["max_abs_eig"], fp["step_time"]))
+            last_ok, last_x = p, x
+        except Fell as exc:
+            reason = str(exc)
+            break
+        p -= step
+    if last_ok is None:
+        return dict(threshold_mpa=None, reason=reason, branch=branch)
+    if reason is None:
+        return dict(threshold_mpa=last_ok, reason="stable down to the regulator minimum", branch=branch)
+    lo, hi = max(p, p_lo), last_ok  # lo fails, hi works
+    x = last_x
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        try:
+            fp = fixed_point(params, mid, x0=x)
+            ok = fp["converged"] and fp["stable"]
+        except Fell as exc:
+            ok = False
+            reason = str(exc)
+        if ok:
+            hi, x = mid, fp["x"]
+        else:
+            lo = mid
+    return dict(threshold_mpa=hi, reason=reason, branch=branch)
+
+
+def launch_basin(params, pressure_mpa, thetas=None, theta_dots=None, n_steps=20):
+    """Fraction of hand launches (A-frame: swing rate = stance rate) on a grid that walk ``n_steps`` steps.
+
+    Default grid: theta 0.08..0.30 rad x theta_dot -0.3..-1.5 rad/s (12 x 13). Returns (fraction, grid of
+    booleans [theta_dot][theta])."""
+    thetas = np.linspace(0.08, 0.30, 12) if thetas is None else thetas
+    theta_dots = np.linspace(-0.3, -1.5, 13) if theta_dots is None else theta_dots
+    grid = []
+    for thd in theta_dots:
+        row = []
+        for th in thetas:
+            r = walk(params, pressure_mpa, n_steps=n_steps,
+                     ic=InitialCondition(theta=float(th), theta_dot=float(thd), swing_rate=float(thd)))
+            row.append(not r["fell"])
+        grid.append(row)
+    g = np.array(grid)
+    return float(g.mean()), g

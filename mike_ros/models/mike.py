@@ -71,6 +71,7 @@ class MikeParams:
     hip_k_per_pa: float = 5.0 / (0.6 * MPA)
     hip_c_per_pa: float = 0.0
     hip_c0: float = 0.0
+    hip_beta: float = 0.0
     phi_sp: float = 0.3
     knee_T0: float = 0.0
     knee_Tk: float = 0.0
@@ -144,6 +145,7 @@ class MikeParams:
         need(0 < self.p_min < self.p_max, "pressure range", "needs 0 < min < max")
         need(0 <= self.phi_sp < 1.5, "phi_sp", f"(hip setpoint {self.phi_sp} rad) must be in [0, 1.5)")
         need(self.knee_release_s > 0, "knee_release_s", "must be > 0 s")
+        need(0.0 <= self.hip_beta <= 1.0, "hip_beta", f"(length dependence of the hip damping) must be in [0, 1], got {self.hip_beta}")
         if not self.knees_locked:
             need(self.m_s > 0 and (self.I_s > 0 or self.c_s > 0), "m_s",
                  "and the shank inertia must be positive for a free knee (else set knees_locked)")
@@ -201,6 +203,7 @@ def params_from_config(cfg):
     p.hip_k_per_pa = k_max / p_max_hip
     p.hip_c_per_pa = zeta * 2.0 * math.sqrt(k_max * I_sw) / p_max_hip
     p.hip_c0 = _get(cfg, "hip.bearing_damping_nms")
+    p.hip_beta = _get(cfg, "hip.damping_length_dependence")
     p.phi_sp = _get(cfg, "hip.setpoint_rad")
     p.knee_T0 = _get(cfg, "knee.extensor_torque_nm_per_mpa") / MPA
     p.knee_Tk = _get(cfg, "knee.extensor_stiffness_nm_per_rad_mpa") / MPA
@@ -327,6 +330,7 @@ class MikeModel:
         C[core.C_CHIP] = p.hip_c_per_pa
         C[core.C_CHIP0] = p.hip_c0
         C[core.C_PHISP] = p.phi_sp
+        C[core.C_BETA] = p.hip_beta
         C[core.C_KT0], C[core.C_KTK], C[core.C_KP0], C[core.C_KP], C[core.C_KC] = (
             p.knee_T0, p.knee_Tk, p.knee_kp0, p.knee_kp, p.knee_c)
         C[core.C_TAUF], C[core.C_TAUV] = p.tau_fill, p.tau_vent
@@ -569,7 +573,8 @@ class MikeModel:
             elif code == core.EV_SCUFF:
                 self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)
             elif code == core.EV_BENT:
-                self._fall("fell: swing foot landed before its knee extended (bent-knee landing)", out)
+                self._fall("fell forward: swing foot hit the floor in front of the stance foot with its knee still bent "
+                           "(toe stub / bent-knee landing)", out)
             elif code == core.EV_HEEL:
                 ev = self._heel_strike()
                 out.extend(ev)

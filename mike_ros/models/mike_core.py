@@ -30,14 +30,15 @@ C_TAUF, C_TAUV = 15, 16
 C_CO2A, C_CO2B, C_CO2C, C_CO2D = 17, 18, 19, 20
 C_X0, C_HST = 21, 22
 C_PHIMIN, C_SCUFF, C_FALL, C_FORCELOCK, C_PSIMAX = 23, 24, 25, 26, 27
-NC = 28
+C_BETA = 28
+NC = 29
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
     10-14 knee T0, Tk (per Pa), passive preload, passive stiffness, damping; 15-16 tau_fill, tau_vent [s];
     17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
-    23 min inter-leg angle for a heel strike; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
-    26 knees forced locked (1.0); 27 max knee flexion [rad].
+    23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
+    26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping.
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
@@ -65,7 +66,7 @@ def joint_forces(y, C):
     else:
         phi = q2 - q1
         dphi = u2 - u1
-    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP])
+    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP], C[C_BETA])
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -285,7 +286,8 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front
                     ys, _e = dopri_step(y, s, locked, P, C)
-                    ahead = (ys[1] - ys[0]) >= C[C_PHIMIN]
+                    pts = stance_points(ys[0:3], C[C_X0], C[C_HST], P)
+                    ahead = (pts[4] - pts[6]) >= C[C_PHIMIN] * (P[3] + P[4])
                     if k == 0 and not ahead:
                         continue
                     best_s = s

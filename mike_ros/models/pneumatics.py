@@ -14,10 +14,15 @@ proportional to its internal pressure (Chou & Hannaford 1996, ref. [2]); with on
 antagonistic pair filled, the hip gets a stiffness and a setpoint. With hip angle phi = angle of the outer
 leg pair minus the inner pair (positive = outer leg in front), the torque on the outer pair is
 
-    tau_hip = -k_p (p_B (phi - phi_sp) + p_A (phi + phi_sp)) - (c_p (p_A + p_B) + c_0) dphi/dt,
+    tau_hip = -k_p (p_B (phi - phi_sp) + p_A (phi + phi_sp)) - (c_p (p_B w(phi) + p_A w(-phi)) + c_0) dphi/dt,
 
 k_p = (5 N m/rad) / (0.6 MPa) as the paper states, c_p the muscle damping per pressure (braid friction
-grows with pressure) and c_0 a small bearing friction. B on gives +phi_sp (outer leg in front), A on -phi_sp.
+grows with the pair's tension, i.e. with the active pressure) and c_0 a small bearing friction. B on gives
++phi_sp (outer leg in front), A on -phi_sp. w is the length dependence of Section V-D ("damping and
+friction losses are strongly dependent on the muscle length, providing much more resistance when the
+muscle is close to its maximal extension ... the swing leg is brought forward without much resistance and
+is then effectively slowed down by the elongating hip muscle"): w = 1 - beta with the swing leg far behind,
+rising linearly to 1 + beta at the setpoint, so beta = 0 is uniform damping and the mean stays the same.
 
 Knees: the extensors (C, D) pull the knee straight against weak passive flexion springs. With knee flexion
 psi >= 0 (0 = fully extended, against the stop), the extending torque on the shank is
@@ -45,9 +50,25 @@ def pressure_rate(p, on, p_reg, tau_fill, tau_vent):
 
 
 @njit(cache=True)
-def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp):
+def length_weight(s, phi_sp, beta):
+    """Length dependence of the hip damping (Section V-D): s = hip angle in the direction of the active
+    muscle's setpoint. Weight 1 - beta with the swing leg far behind (antagonist short), rising linearly to
+    1 + beta at s = +phi_sp and beyond (antagonist near its maximal extension); mean 1 over -phi_sp..phi_sp."""
+    if phi_sp <= 0.0:
+        return 1.0
+    x = (s + phi_sp) / (2.0 * phi_sp)
+    if x < 0.0:
+        x = 0.0
+    elif x > 1.0:
+        x = 1.0
+    return 1.0 - beta + 2.0 * beta * x
+
+
+@njit(cache=True)
+def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp, beta):
     """Torque [N m] on the outer leg pair about the hip (reaction on the inner pair), eq. (10) analogue."""
-    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - (c_per_pa * (pA + pB) + c0) * dphi
+    c = c_per_pa * (pB * length_weight(phi, phi_sp, beta) + pA * length_weight(-phi, phi_sp, beta)) + c0
+    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - c * dphi
 
 
 @njit(cache=True)

@@ -1,0 +1,100 @@
+"""Mike CLI and input validation (issue 4): JSON keys, one-line errors naming the parameter."""
+
+import copy
+import json
+
+import pytest
+
+from mike_ros.errors import UserError
+
+
+def run_cli(capsys, *argv):
+    from mike_ros.cli import main
+
+    rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_fixed_point_json(capsys):
+    from mike_ros.commands.mike_commands import fixed_point_main
+
+    rc = fixed_point_main(["--model", "mike", "--pressure", "0.55", "--json"], prog="mike-ros fixed-point")
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0
+    for key in ("theta", "theta_dot", "step_time", "eigenvalues", "stable", "section", "step_length", "speed",
+                "co2_g_per_s"):
+        assert key in out
+    assert out["section"][:3] == ["theta", "theta_dot", "swing_rate"]
+    assert len(out["section"]) == len(out["section_state"]) == len(out["eigenvalues"])
+    assert set(out["eigenvalues"][0]) == {"re", "im"}
+    assert out["stable"] is True
+
+
+def test_walk_json_and_plot(capsys, tmp_path):
+    png = tmp_path / "walk.png"
+    rc, out, err = run_cli(capsys, "walk", "--model", "mike", "--pressure", "0.55", "--steps", "4", "--json",
+                           "--plot", str(png))
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["steps_taken"] == 4 and not d["fell"]
+    assert png.stat().st_size > 1000
+    assert d["co2_g_per_s"] > 0
+
+
+@pytest.mark.parametrize("argv, word", [
+    (["walk", "--pressure", "0.7"], "--pressure"),
+    (["walk", "--pressure", "0.05"], "--pressure"),
+    (["walk", "--pressure", "nan"], "--pressure"),
+    (["walk", "--step-down", "0.7@1.0"], "step-down"),
+    (["walk", "--step-down=-0.01@1.0"], "step-down"),
+    (["walk", "--steps", "0"], "--steps"),
+    (["walk", "--theta", "-0.1"], "--theta"),
+    (["fixed-point", "--model", "mike", "--pressure", "0.61"], "--pressure"),
+])
+def test_bad_input_is_one_line(capsys, argv, word):
+    rc, out, err = run_cli(capsys, *argv)
+    assert rc == 2
+    lines = [l for l in err.splitlines() if l.strip()]
+    assert len(lines) == 1 and word in lines[0] and "Traceback" not in err
+
+
+def test_config_validation_names_the_key():
+    from mike_ros.config import load_yaml
+    from mike_ros.models.mike import params_from_config
+
+    cfg = load_yaml("mike.yaml")
+    params_from_config(cfg)  # the shipped file is valid
+    bad = copy.deepcopy(cfg)
+    bad["geometry"]["foot_radius_frac"] = 0.9  # foot radius longer than the shank: impossible geometry
+    with pytest.raises(UserError, match="R"):
+        params_from_config(bad)
+    bad = copy.deepcopy(cfg)
+    del bad["hip"]["setpoint_rad"]
+    with pytest.raises(UserError, match="hip.setpoint_rad"):
+        params_from_config(bad)
+    bad = copy.deepcopy(cfg)
+    bad["mass"]["total_kg"] = "heavy"
+    with pytest.raises(UserError, match="mass.total_kg"):
+        params_from_config(bad)
+    bad = copy.deepcopy(cfg)
+    bad["geometry"]["leg_length_m"] = 2.0
+    with pytest.raises(UserError, match="leg_length_m"):
+        params_from_config(bad)
+
+
+def test_paper_figures_in_config():
+    from mike_ros.config import load_yaml
+    from mike_ros.models.mike import load_params
+
+    cfg = load_yaml("mike.yaml")
+    assert cfg["mass"]["total_kg"] == 7.0
+    assert (cfg["geometry"]["height_m"], cfg["geometry"]["width_m"]) == (0.7, 0.4)
+    assert cfg["hip"]["stiffness_at_max_nm_per_rad"] == 5.0 and cfg["hip"]["max_pressure_mpa"] == 0.6
+    assert cfg["knee"]["release_s"] == 0.4
+    assert (cfg["pneumatics"]["regulator_min_mpa"], cfg["pneumatics"]["regulator_max_mpa"]) == (0.1, 0.6)
+    p = load_params()
+    assert abs(p.total_mass - 7.0) < 1e-12
+    assert abs(p.hip_k_per_pa * 0.6e6 - 5.0) < 1e-12
+    I, rhs, holds = p.eq12()  # eq. (12): the swing leg decelerates the stance leg
+    assert holds

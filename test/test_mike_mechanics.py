@@ -149,10 +149,17 @@ def test_knee_strike_momenta_and_energy(params):
 def test_simplest_walker_limit(params):
     """Knees locked, R = 0, leg mass -> 0 on gamma = 0.004: the fixed point tends to Garcia's.
 
-    With foot mass / hip mass = 1e-5 the model's fixed point agrees with (0.1534, -0.1561) to 1e-4 (the
-    reference values are quoted to 4 decimals; the O(mu) mass effect is ~1e-5 at this mu)."""
-    fp = simplest_limit_fixed_point(params, mu=1e-5, gamma=0.004)
+    Reference: (0.1534, -0.1561) as quoted; to more digits the simplest walker's own Newton solution
+    (mike_ros.analysis.fixed_point at gamma = 0.004) is (0.1533895649, -0.1560801467). The model's
+    deviation is linear in the foot/hip mass ratio mu (about 0.12 mu in theta, 0.06 mu in theta_dot), so at
+    mu = 1e-6 it agrees to ~1e-7; the tolerance reached is set by mu, not by the integration (rtol 1e-11)."""
+    ref = (0.1533895649, -0.1560801467)
+    fp = simplest_limit_fixed_point(params, mu=1e-6, gamma=0.004)
     assert fp["converged"]
-    assert abs(fp["theta"] - 0.1534) < 1e-4
-    assert abs(fp["theta_dot"] - (-0.1561)) < 1e-4
+    assert abs(fp["theta"] - 0.1534) < 1e-4 and abs(fp["theta_dot"] - (-0.1561)) < 1e-4
+    assert abs(fp["theta"] - ref[0]) < 1e-6
+    assert abs(fp["theta_dot"] - ref[1]) < 1e-6
     assert fp["stable"]
+    fp4 = simplest_limit_fixed_point(params, mu=1e-4, gamma=0.004)
+    e4, e6 = abs(fp4["theta"] - ref[0]), abs(fp["theta"] - ref[0])
+    assert 30 < e4 / e6 < 300  # O(mu) convergence towards the simplest walker

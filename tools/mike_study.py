@@ -13,7 +13,7 @@ from dataclasses import replace
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from mike_ros.analysis.mike_gait import (fixed_point, max_step_down, pressure_threshold, walk)  # noqa: E402
+from mike_ros.analysis.mike_gait import fixed_point, max_step_down, pressure_threshold, walk  # noqa: E402
 from mike_ros.models.mike import InitialCondition, load_params  # noqa: E402
 
 
@@ -54,6 +54,10 @@ def main():
     out["threshold"] = thr
     lows = [round(0.1 + 0.025 * i, 3) for i in range(19)]
     out["hand_launch_walks"] = {str(pr): launch_walks(base, pr) for pr in lows}
+    from mike_ros.analysis.mike_gait import launch_basin
+
+    out["launch_basin_fraction"] = {str(pr): launch_basin(base, pr)[0] for pr in
+                                    ([0.1, 0.2, 0.3, 0.35, 0.4, 0.5, 0.55, 0.6] if not a.quick else [0.2, 0.55])}
     pressures = [0.55, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2, 0.15]
     out["step_down_table"] = step_down_table(base, pressures)
     variants = {

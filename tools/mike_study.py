@@ -72,6 +72,10 @@ def main():
         "hip_damping_x0.5": dict(hip_c_per_pa=base.hip_c_per_pa * 0.5),
         "hip_damping_uniform": dict(hip_beta=0.0),
         "foot_radius_0.06": dict(R=0.06),
+        "knee_passive_spring_x0.5": dict(knee_kp0=base.knee_kp0 * 0.5, knee_kp=base.knee_kp * 0.5),
+        "knee_passive_spring_x2": dict(knee_kp0=base.knee_kp0 * 2, knee_kp=base.knee_kp * 2),
+        "leg_mass_x1.5": dict(m_t=base.m_t * 1.5, m_s=base.m_s * 1.5, I_t=base.I_t * 1.5, I_s=base.I_s * 1.5,
+                              M_h=base.M_h - (base.m_t + base.m_s)),
         "scuff_tolerance_1mm": dict(scuff_tol=0.001),
         "scuff_tolerance_4mm": dict(scuff_tol=0.004),
     }

@@ -149,7 +149,7 @@ def walk_main(argv, prog="mike-ros walk"):
                   f"rad/s  step {s['step_length']:.3f} m in {s['step_time']:.3f} s")
         status = f"FELL ({res['fall_reason']})" if res["fell"] else "walking"
         print(f"{len(steps)} steps, {t_total:.2f} s, {dist:.2f} m, CO2 {out['co2_g_per_s']:.3f} g/s: {status}")
-    return 1 if res["fell"] else 0
+    return 0  # a fall is a result (reported as "fell"), not an error
 
 
 def _plot_walk(res, path, pressure):

@@ -27,6 +27,12 @@ swing leg forward (B when the outer pair swings), the opposite hip group, the sw
 stance-knee extensors. On level floor the swing leg angle at heel strike is -theta (both soles on the
 floor), so it is not a section coordinate; with a step-down it is reported separately.
 
+Actuation (:mod:`mike_ros.models.pneumatics`): the only input is the state of the four valves (A, B hip
+pairs, C outer / D inner knee extensors, ``set_valves``); each group's pressure follows the valve with a
+first-order lag, the hip torque is an eq. (10)-like spring with stiffness proportional to pressure and
+setpoint +-phi_sp, damping proportional to pressure and growing towards the muscle's extension
+(Section V-D); the knee extensors hold the swing knee against weak passive flexion springs.
+
 Impacts: heel strike solved in floating coordinates (hip x, y, four segment angles) with the new foot
 rolling without slip and both knees locked during the impulse; knee strike as a plastic knee-stop impact in
 stance coordinates. Both conserve what they should: heel strike the whole system's angular momentum about

@@ -293,15 +293,24 @@ class InitialCondition:
     both knee groups full, the rest vented)."""
 
     stance: str = "inner"
-    theta: float = 0.18
-    theta_dot: float = -1.3
+    theta: float = 0.20  # defaults = the hand launch of config/mike.yaml (converges at 0.55 MPa)
+    theta_dot: float = -0.80
     swing: float = None
-    swing_rate: float = 0.0
+    swing_rate: float = -0.80
     knee: float = 0.0
     knee_rate: float = 0.0
     pressures: tuple = None
     t: float = 0.0
     x: float = 0.0
+
+    @classmethod
+    def hand_launch(cls, params, **overrides):
+        """The hand launch of ``params.launch`` (config/mike.yaml), with optional field overrides."""
+        L = params.launch or {}
+        kw = dict(theta=L.get("theta_rad", cls.theta), theta_dot=L.get("theta_dot_rad_s", cls.theta_dot),
+                  swing_rate=L.get("swing_rate_rad_s", cls.swing_rate))
+        kw.update(overrides)
+        return cls(**kw)
 
 
 def mirrored_pressure_indices(stance):
@@ -573,8 +582,11 @@ class MikeModel:
                 self._knee_events += 1
                 out.append(Event("knee_unlock", self.t, dict(leg=self.swing)))
             elif code == core.EV_FALL:
-                reason = ("fell: stance leg past %.2f rad" % p.fall_angle if abs(self.y[0]) >= p.fall_angle - 1e-9
-                          else "fell: swing knee over-flexed")
+                if abs(self.y[0]) >= p.fall_angle - 1e-9:
+                    reason = "fell %s: stance leg past %.2f rad" % ("forward" if self.y[0] < 0 else "backward",
+                                                                     p.fall_angle)
+                else:
+                    reason = "fell: swing knee over-flexed"
                 self._fall(reason, out)
             elif code == core.EV_SCUFF:
                 self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)

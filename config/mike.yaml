@@ -89,6 +89,9 @@ simulation:
   max_step_s: 0.01
   heel_strike_min_interleg_rad: 0.05  # a floor contact is a heel strike only with the swing foot >= 0.05 leg lengths in front of the stance foot
   scuff_tolerance_m: 0.002  # swing-foot penetration tolerated behind the stance foot before it counts as a stumble
+  # EST: a foot landing with its knee this close to full extension (and extending) snaps the knee straight:
+  # knee strike and heel strike in the same instant (~1 degree: backlash of a hinge against its stop).
+  knee_landing_tolerance_rad: 0.02
   fall_angle_rad: 1.2      # stance leg this far from the floor normal = fallen
   max_step_time_s: 3.0     # no heel strike within this time = stalled (fell backward or stood still)
 

@@ -100,6 +100,7 @@ class MikeParams:
     fall_angle: float = 1.2
     max_step_time: float = 3.0
     knees_locked: bool = False
+    knee_land_tol: float = 0.02
     launch: dict = field(default_factory=dict)
 
     @property
@@ -239,6 +240,9 @@ def params_from_config(cfg):
     p.scuff_tol = _get(cfg, "simulation.scuff_tolerance_m")
     p.fall_angle = _get(cfg, "simulation.fall_angle_rad")
     p.max_step_time = _get(cfg, "simulation.max_step_time_s")
+    p.knee_land_tol = _get(cfg, "simulation.knee_landing_tolerance_rad")
+    if not (0.0 <= p.knee_land_tol < 0.2):
+        raise UserError("config/mike.yaml: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
     p.launch = {k: _get(cfg, f"launch.{k}") for k in ("theta_rad", "theta_dot_rad_s", "swing_rate_rad_s")}
     for key, v in (("simulation.rtol", p.rtol), ("simulation.atol", p.atol), ("simulation.max_step_s", p.h_max),
                    ("simulation.fall_angle_rad", p.fall_angle), ("simulation.max_step_time_s", p.max_step_time)):
@@ -355,6 +359,7 @@ class MikeModel:
         C[core.C_FALL] = p.fall_angle
         C[core.C_FORCELOCK] = 1.0 if p.knees_locked else 0.0
         C[core.C_PSIMAX] = p.psi_max
+        C[core.C_KLAND] = p.knee_land_tol
 
     def set_pressure(self, pressure_mpa):
         """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""
@@ -575,6 +580,15 @@ class MikeModel:
                 self._knee_events += 1
                 out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
                                                               u_plus=self.y[3:6].copy())))
+                ev = self._ev()
+                pts = self.points()
+                ahead = pts["swing_foot"][0] - pts["stance_foot"][0] >= p.phi_min * p.leg_length
+                if ev[0] <= 0.0 and ahead:
+                    # the knee straightened while the foot was brushing the floor in front: it lands now
+                    out.extend(self._heel_strike())
+                    if stop_at_switch:
+                        break
+                    continue
                 if self._settle_knee() == "knee_unlock":
                     out.append(Event("knee_unlock", self.t, dict(leg=self.swing)))
             elif code == core.EV_UNLOCK:
@@ -590,6 +604,18 @@ class MikeModel:
                 self._fall(reason, out)
             elif code == core.EV_SCUFF:
                 self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)
+            elif code == core.EV_BENT and (self.y[1] - self.y[2]) <= p.knee_land_tol and (self.y[4] - self.y[5]) <= 0.0:
+                # landing with the knee within knee_land_tol of full extension and extending: the knee stop
+                # and the floor impacts follow each other in the same instant (knee strike, then heel strike)
+                u_minus = self.y[3:6].copy()
+                self.y[3:6] = self.knee_strike_map(self.y)
+                self.y[2], self.y[5] = self.y[1], self.y[4]
+                self.locked = True
+                out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
+                                                              u_plus=self.y[3:6].copy(), at_landing=True)))
+                out.extend(self._heel_strike())
+                if stop_at_switch:
+                    break
             elif code == core.EV_BENT:
                 self._fall("fell forward: swing foot hit the floor in front of the stance foot with its knee still bent "
                            "(toe stub / bent-knee landing)", out)

@@ -31,14 +31,16 @@ C_CO2A, C_CO2B, C_CO2C, C_CO2D = 17, 18, 19, 20
 C_X0, C_HST = 21, 22
 C_PHIMIN, C_SCUFF, C_FALL, C_FORCELOCK, C_PSIMAX = 23, 24, 25, 26, 27
 C_BETA = 28
-NC = 29
+C_KLAND = 29
+NC = 30
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
     10-14 knee T0, Tk (per Pa), passive preload, passive stiffness, damping; 15-16 tau_fill, tau_vent [s];
     17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
     23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
-    26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping.
+    26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping;
+    29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike).
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
@@ -269,6 +271,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
+        best_ahead = False
         for k in range(5):
             if k == 1 and not scuff_on:
                 continue
@@ -289,16 +292,20 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     pts = stance_points(ys[0:3], C[C_X0], C[C_HST], P)
                     ahead = (pts[4] - pts[6]) >= C[C_PHIMIN] * (P[3] + P[4])
                     if k == 0 and not ahead:
+                        # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
+                        # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a
+                        # bent-knee landing that the Python layer resolves)
                         continue
                     best_s = s
                     best_k = k
+                    best_ahead = ahead
         if best_k >= 0:
             ys, _e = dopri_step(y, best_s, locked, P, C)
             code = EV_NONE
             if best_k == 0:
                 code = EV_HEEL if locked else EV_BENT
             elif best_k == 1:
-                code = EV_SCUFF
+                code = EV_BENT if best_ahead else EV_SCUFF
             elif best_k == 2:
                 code = EV_KNEE
             elif best_k == 3:

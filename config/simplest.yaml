@@ -14,8 +14,8 @@ basin:
   # Lines (1)-(3) (eqs. (6), (8), theta > 0): 0 < theta < acos(2/3) = 0.841, -1 < theta_dot < 0 (Sec. III-A)
   window: [0.0, 0.85, -1.0, 0.0]
 integrator:
-  basin_rtol: 1.0e-9  # estimate: labels of >= 99.9 % of cells agree with a rtol 1e-11 reference (test_simplest_accuracy.py)
-  basin_atol: 1.0e-11
+  basin_rtol: 1.0e-8  # estimate: labels of >= 99.9 % of cells agree with a rtol 1e-11 reference (test_simplest_accuracy.py); 1e-7 changed no label on 160 000 cells
+  basin_atol: 1.0e-10
   fixed_point_rtol: 1.0e-13  # estimate: reproduces Garcia et al. 1998 fixed point at gamma = 0.009 to < 1e-9
   fixed_point_atol: 1.0e-14
   t_max: 40.0         # estimate: a passive step lasts ~3.8 (PHYSICS_NOTES); a step longer than 40 is stalled at the apex -> backward

@@ -224,7 +224,23 @@ def _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_li
     return out
 
 
-def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6):
+def _iterate_with(step_fn, th, thd, n_iter, n_keep):
+    """Fallback iteration with a batch step function (used for the rimless wheel's exact numpy map)."""
+    alive = np.ones(th.size, bool)
+    hth = np.full((n_keep, th.size), np.nan)
+    hthd = np.full((n_keep, th.size), np.nan)
+    for it in range(n_iter):
+        code, th1, thd1, _ = step_fn(th, thd)
+        alive &= code == WALK
+        th = np.where(alive, th1, th)
+        thd = np.where(alive, thd1, thd)
+        q = it - (n_iter - n_keep)
+        if q >= 0:
+            hth[q], hthd[q] = th, thd
+    return alive, hth, hthd
+
+
+def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6, iterate_fn=None):
     """Merge the cell cycles that belong to one true attractor.
 
     Cell mapping is only as accurate as its cells (Section II-D): near a slowly contracting fixed point
@@ -236,14 +252,12 @@ def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6):
     todo = raw[:max_refine]
     th = np.array([a["cells"][0][0] for a in todo])
     thd = np.array([a["cells"][0][1] for a in todo])
-    alive = np.ones(th.size, bool)
-    hist = []
-    for _ in range(n_iter):
-        code, th1, thd1, _ = step_fn(th, thd)
-        alive &= code == WALK
-        th = np.where(alive, th1, th)
-        thd = np.where(alive, thd1, thd)
-        hist.append((th.copy(), thd.copy()))
+    n_keep = 17
+    if iterate_fn is None:
+        alive, hth, hthd = _iterate_with(step_fn, th, thd, n_iter, n_keep)
+    else:
+        alive, hth, hthd = iterate_fn(th, thd, n_iter, n_keep)
+    hist = list(zip(hth, hthd))
     merged = []
     for i, a in enumerate(todo):
         if not alive[i]:
@@ -281,7 +295,7 @@ def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6):
     return merged
 
 
-def cell_map(grid, step_fn, gamma, model, params, progress=None):
+def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None):
     """Run the cell mapping with ``step_fn(theta, theta_dot) -> (code, theta+, theta_dot+, t)``."""
     t0 = time.perf_counter()
     th_c, thd_c = grid.centres()
@@ -294,7 +308,7 @@ def cell_map(grid, step_fn, gamma, model, params, progress=None):
     group, cyc_start, cyc_cells = hsu_label(img, N_SINKS)
     feas = fz.feasible(th_c, thd_c)
     raw = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=10 ** 9)
-    atts = refine_attractors(raw, step_fn)[:20]
+    atts = refine_attractors(raw, step_fn, iterate_fn=iterate_fn)[:20]
     secs = time.perf_counter() - t0
     res = BasinResult(grid, group, feas, atts, secs, model, params, first_code=code)
     res.n_cell_cycles = len(raw)
@@ -312,8 +326,11 @@ def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
     def fn(th, thd):
         return stepmap.step_map_batch(th, thd, params, rt, at)
 
+    def it(th, thd, n_iter, n_keep):
+        return stepmap.iterate_batch(th, thd, n_iter, n_keep, params, rt, at)
+
     meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
-    return cell_map(grid, fn, params.gamma, "simplest", meta, progress)
+    return cell_map(grid, fn, params.gamma, "simplest", meta, progress, iterate_fn=it)
 
 
 def rimless_basin(n, gamma, alpha, window=None, progress=None):

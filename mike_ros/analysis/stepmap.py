@@ -20,7 +20,7 @@ from mike_ros.models import simplest as sm
 from mike_ros.models.simplest import BACKWARD, FORWARD, OUTCOME_NAMES, RUNNING, WALK, SimplestParams
 
 # tolerances: the cell mapping needs labels, the fixed points need digits
-BASIN_RTOL, BASIN_ATOL = 1e-9, 1e-11
+BASIN_RTOL, BASIN_ATOL = 1e-8, 1e-10
 FIXED_RTOL, FIXED_ATOL = 1e-13, 1e-14
 T_MAX = 40.0  # a step longer than this is "stalled at the apex" -> backward (passive step ~3.8)
 
@@ -60,6 +60,21 @@ def step_map_batch(theta, theta_dot, params=SimplestParams(), rtol=BASIN_RTOL, a
     g, k, c, ph = _pars(params)
     sm.step_map_batch_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, code, th1, thd1, t1)
     return code, th1, thd1, t1
+
+
+def iterate_batch(theta, theta_dot, n_iter, n_keep, params=SimplestParams(), rtol=BASIN_RTOL, atol=BASIN_ATOL,
+                  t_max=T_MAX):
+    """Apply S n_iter times to each start -> (alive bool, last n_keep thetas, last n_keep theta_dots),
+    the histories shaped (n_keep, n_starts), row -1 the last iterate."""
+    theta = np.ascontiguousarray(theta, dtype=np.float64).ravel()
+    theta_dot = np.ascontiguousarray(theta_dot, dtype=np.float64).ravel()
+    n_keep = min(n_keep, n_iter)
+    alive = np.zeros(theta.size, dtype=np.bool_)
+    hth = np.full((n_keep, theta.size), np.nan)
+    hthd = np.full((n_keep, theta.size), np.nan)
+    g, k, c, ph = _pars(params)
+    sm.iterate_batch_kernel(theta, theta_dot, n_iter, g, k, c, ph, rtol, atol, t_max, alive, hth, hthd)
+    return alive, hth, hthd
 
 
 def step_trajectory(theta, theta_dot, params=SimplestParams(), n_points=200):

@@ -45,7 +45,9 @@ Outcome of a step started at (theta, theta_dot):
   accepted integration step before the heel strike that ends the step;
 - ``BACKWARD`` if theta_dot >= 0 before heel strike (the hip does not pass over the stance foot; with
   theta_dd = sin(theta - gamma) this only happens with theta > gamma and is irreversible), or if the step
-  takes longer than ``t_max`` (stalled at the apex);
+  takes longer than ``t_max`` (stalled at the apex). Since the stance equation does not involve phi, its
+  energy theta_d^2/2 + cos(theta - gamma) is conserved and a start below the apex energy 1 is classified
+  at once, without integrating (the exact, slope-corrected version of Line (1), eq. (6));
 - ``FORWARD`` if the hip reaches the floor (theta <= -pi/2) without a heel strike (the swing leg did not
   get in front in time). A forward fall always makes f_v negative on the way down (at cos(theta) ~ 2/3),
   so that loss of contact does not turn a forward fall into "running"; this is what keeps Fig. 4's large
@@ -385,6 +387,11 @@ def _step_one(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew
         return BACKWARD, theta, theta_dot, 0.0
     if contact_force(theta, theta_dot, gamma) < 0.0:
         return RUNNING, theta, theta_dot, 0.0
+    # The stance equation theta_dd = sin(theta - gamma) (eq. (1)) does not depend on phi, so its energy
+    # theta_d^2 / 2 + cos(theta - gamma) is conserved: below the apex energy 1 the hip cannot pass theta = gamma
+    # (the exact form of eq. (5)/(6) on a slope) and no heel strike (which needs theta < 0) can happen.
+    if theta > gamma and 0.5 * theta_dot * theta_dot + math.cos(theta - gamma) < 1.0:
+        return BACKWARD, theta, theta_dot, 0.0
     c2 = math.cos(2.0 * theta)
     y[0] = theta
     y[1] = theta_dot
@@ -434,6 +441,34 @@ def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max
             out_theta[i] = th1
             out_theta_dot[i] = thd1
             out_time[i] = t
+
+
+@njit(cache=True, parallel=True, fastmath=False)
+def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol, t_max, alive, hist_th, hist_thd):
+    """Iterate S n_iter times from each start (prange over starts); keep the last hist_th.shape[0] iterates."""
+    n = theta.size
+    n_keep = hist_th.shape[0]
+    for i in prange(n):
+        K = np.empty((8, 4))
+        y = np.empty(4)
+        ynew = np.empty(4)
+        ytmp = np.empty(4)
+        yev = np.empty(4)
+        th = theta[i]
+        thd = theta_dot[i]
+        ok = True
+        for it in range(n_iter):
+            code, th1, thd1, t = _step_one(th, thd, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew, ytmp, yev)
+            if code != WALK:
+                ok = False
+                break
+            th = th1
+            thd = thd1
+            q = it - (n_iter - n_keep)
+            if q >= 0:
+                hist_th[q, i] = th
+                hist_thd[q, i] = thd
+        alive[i] = ok
 
 
 @njit(cache=True, fastmath=False)

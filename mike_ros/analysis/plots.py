@@ -93,8 +93,9 @@ def plot_feasible(res, path, fixed_point=None, title=None):
     ax.fill_between([], [], [], color="#7fa7c9", label="B: passive walker falls backward (feasible part)")
     ax.fill_between([], [], [], color="#1a1a1a", label="A: passive basin")
     basin_axes(ax, res, fixed_point, regions=False, lines=True, title=title)
-    ax.text(0.47, -0.62, "B", fontsize=12, weight="bold")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.annotate("B", xy=(0.6, -0.615), xytext=(0.70, -0.45), fontsize=13, weight="bold",
+                arrowprops=dict(arrowstyle="->", lw=1))
+    ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -17,6 +17,7 @@ Conventions (shared with the Mike model and the ``mike_ros/ValveCommand`` messag
 from dataclasses import dataclass, replace
 
 LEGS = ("inner", "outer")
+TIME_EPS = 1e-9  # [s] a timer is due when the clock is within 1 ns of it (float sums of stop times)
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class FeetForwardController:
 
     def on_time(self, t):
         """Fire the knee timer if it is due at time ``t``; returns the new ValveState or None."""
-        if self._deadline is None or t < self._deadline[0]:
+        if self._deadline is None or t < self._deadline[0] - TIME_EPS:
             return None
         _, valve = self._deadline
         self._deadline = None

@@ -15,12 +15,13 @@ knows whether the samples come from the simulator or from Mike's switches.
   for more than ``watchdog_timeout_s`` or becomes implausible: time going backwards, both switches
   closed or both open for longer than ``max_double_support_s`` / ``max_flight_s``, or accepted contacts
   of alternating legs closer than ``min_step_period_s``. Normal control resumes at the next plausible
-  foot contact. Every transition carries a human-readable reason for the log.
+  foot contact. Both switches open (the robot lifted for a launch) re-arms the law, so the next contact
+  of either leg fires even if that leg fired last. Every transition carries a human-readable reason for the log.
 """
 
 from dataclasses import dataclass, field
 
-from mike_ros.control.feet_forward import LEGS, FeetForwardController, ValveState
+from mike_ros.control.feet_forward import LEGS, TIME_EPS, FeetForwardController, ValveState
 
 
 @dataclass
@@ -134,7 +135,7 @@ class ValveControllerCore:
         r = self._timers(t, log)
         reason = r or reason
         for i, leg in enumerate(LEGS):
-            locked = self.lockout_until[i] is not None and t < self.lockout_until[i]
+            locked = self.lockout_until[i] is not None and t < self.lockout_until[i] - TIME_EPS
             if self.raw[i] != self.accepted[i] and not locked:
                 r = self._accept(i, self.raw[i], t, log)
                 reason = r or reason
@@ -162,7 +163,7 @@ class ValveControllerCore:
         reason = None
         for i in range(2):  # debounce lockouts that ended: accept the latest raw state
             lu = self.lockout_until[i]
-            if lu is not None and t >= lu:
+            if lu is not None and t >= lu - TIME_EPS:
                 self.lockout_until[i] = None
                 if self.raw is not None and self.raw[i] != self.accepted[i]:
                     reason = self._accept(i, self.raw[i], lu, log) or reason
@@ -176,6 +177,8 @@ class ValveControllerCore:
         self.accepted = tuple(acc)
         self.lockout_until[i] = t + self.params.debounce_s if self.params.debounce_s > 0 else None
         self._track_support(t)
+        if self.accepted == (False, False):
+            self.law.last_leg = None  # lifted off the floor (a launch): the next contact of either leg fires
         if not state:
             return None
         leg = LEGS[i]

@@ -1,0 +1,391 @@
+"""Simulation core behind the ``sim`` node, pure (no rclpy): plants and the lockstep schedule.
+
+A *plant* puts one model behind the hardware contract: valve commands in (:class:`ValveState`), foot
+switches and joint states out, plus the simulation-only truth (heel strikes, muscles, falls). Two plants:
+
+- :class:`MikePlant`: :class:`mike_ros.models.mike.MikeModel` (SI units).
+- :class:`SimplestPlant`: :class:`mike_ros.models.simplest.SimplestWalker` (dimensionless, eqs. (1)-(11)),
+  run in seconds with the time unit sqrt(l/g) of a chosen leg length. Leg A of the paper's model is the
+  inner leg pair, B the outer; the valve commands select the hip-spring setpoint side (Section III-C):
+  B on puts the outer leg in front (+phi_sp), A on the inner leg, neither (or both) leaves the hip passive.
+
+:class:`SimulationCore` owns a plant and the lockstep schedule (DESIGN.md, "Deterministic
+co-simulation"): integrate until the next foot-switch change, the controller's declared deadline or the
+next sample instant, whichever comes first; there publish a sample and wait for the controller's
+answer. :func:`run_closed_loop` runs the same schedule in-process with
+:class:`mike_ros.control.valve_controller.ValveControllerCore` — the very code the controller node wraps.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from mike_ros.control.feet_forward import ValveState
+from mike_ros.errors import UserError
+
+G = 9.81
+
+
+@dataclass
+class HeelStrikeInfo:
+    step: int
+    stance_leg: str
+    time: float
+    section_names: list
+    section: list
+    step_length: float
+    step_period: float
+    energy_before: float
+    energy_after: float
+
+
+@dataclass
+class AdvanceResult:
+    """What happened while advancing: heel strikes, a fall, whether the foot switches changed."""
+
+    t: float
+    switch_changed: bool = False
+    heel_strikes: list = field(default_factory=list)
+    fall: tuple = None  # (mode, detail)
+
+
+# ------------------------------------------------------------------------------------------------
+# Mike
+# ------------------------------------------------------------------------------------------------
+class MikePlant:
+    model_name = "mike"
+    joint_names = ["hip", "knee_inner", "knee_outer"]
+
+    def __init__(self, config="mike.yaml", pressure_mpa=0.55):
+        from mike_ros.models.mike import MikeModel, load_params
+
+        self.params = load_params(config)
+        self.model = MikeModel(self.params, pressure_mpa=pressure_mpa)
+        self._step_downs = []
+        self._last_heel_t = None
+        self.reset()
+
+    @property
+    def t(self):
+        return float(self.model.t)
+
+    def reset(self, preset="", section=None, t=None):
+        from dataclasses import replace
+
+        from mike_ros.models.mike import SECTION_NAMES, InitialCondition
+
+        t0 = self.t if t is None and hasattr(self.model, "t") else (t or 0.0)
+        ic = InitialCondition(t=t0)
+        if section:
+            if len(section) not in (2, 3, len(SECTION_NAMES)):
+                raise UserError(f"reset section needs 2, 3 or {len(SECTION_NAMES)} values {SECTION_NAMES}, "
+                                f"got {len(section)}")
+            ic = replace(ic, theta=float(section[0]), theta_dot=float(section[1]))
+            if len(section) >= 3:
+                ic = replace(ic, swing_rate=float(section[2]))
+            if len(section) == len(SECTION_NAMES):
+                from mike_ros.models.mike import mirrored_pressure_indices
+
+                idx = mirrored_pressure_indices(ic.stance)
+                pr = [0.0] * 4
+                for k, i in enumerate(idx):
+                    pr[i] = float(section[3 + k])
+                ic = replace(ic, pressures=tuple(pr))
+        elif preset not in ("", "launch", "hand_launch"):
+            raise UserError(f"unknown reset preset {preset!r}; use '' (hand launch) or give a section")
+        from mike_ros.models.terrain import Floor
+
+        self._step_downs = []
+        self.model.set_floor(Floor(leg_length=self.params.leg_length))
+        self.model.reset(ic)
+        self._last_heel_t = self.t
+
+    def set_valves(self, valves):
+        self.model.set_valves(valves)
+
+    def set_pressure(self, pressure_pa):
+        self.model.set_pressure(pressure_pa / 1e6)
+
+    @property
+    def pressure_pa(self):
+        return float(self.model.pressure)
+
+    def inject_step_down(self, position, height):
+        from mike_ros.models.terrain import Floor
+
+        hip_x = self.model.points()["hip"][0]
+        if position <= hip_x:
+            raise UserError(f"step-down position {position:.3f} m is behind the walker (hip at {hip_x:.3f} m); "
+                            "give a position ahead of it")
+        steps = self._step_downs + [(float(position), float(height))]
+        floor = Floor(step_downs=steps, leg_length=self.params.leg_length)  # validates the height
+        self.model.set_floor(floor)
+        self._step_downs = steps
+
+    @property
+    def fallen(self):
+        return bool(self.model.fallen)
+
+    def foot_switches(self):
+        fs = self.model.foot_switches()
+        return bool(fs["inner"]), bool(fs["outer"])
+
+    def advance(self, t_target):
+        before = self.foot_switches()
+        res = AdvanceResult(t=self.t)
+        for ev in self.model.advance(t_target, stop_at_switch=True):
+            if ev.kind == "heel_strike":
+                d = ev.data
+                period = ev.t - self._last_heel_t
+                self._last_heel_t = ev.t
+                e_loss = float(d.get("energy_loss", 0.0))
+                e_after = float(self.model.energy()["total"])
+                res.heel_strikes.append(HeelStrikeInfo(
+                    step=int(d["step"]), stance_leg=d["stance"], time=float(ev.t),
+                    section_names=list(d["section_names"]), section=[float(v) for v in d["section"]],
+                    step_length=float(d["step_length"]), step_period=float(period),
+                    energy_before=e_after + e_loss, energy_after=e_after))
+            elif ev.kind == "fall":
+                res.fall = (_fall_mode(ev.data.get("reason", "")), ev.data.get("reason", ""))
+        res.t = self.t
+        res.switch_changed = self.foot_switches() != before
+        return res
+
+    def joint_state(self):
+        js = self.model.joint_state()
+        pos = [js["hip"], js["knee_inner"], js["knee_outer"]]
+        vel = [js["hip_rate"], js["knee_inner_rate"], js["knee_outer_rate"]]
+        return [float(v) for v in pos], [float(v) for v in vel]
+
+    def muscles(self):
+        pr = self.model.pressures()
+        p = self.params
+        active = max(pr["a"], pr["b"])
+        setpoint = 0.0
+        if pr["b"] > pr["a"]:
+            setpoint = p.phi_sp
+        elif pr["a"] > pr["b"]:
+            setpoint = -p.phi_sp
+        return dict(regulator_pressure=self.pressure_pa, pressure_a=pr["a"], pressure_b=pr["b"],
+                    pressure_c=pr["c"], pressure_d=pr["d"], hip_stiffness=float(p.hip_k_per_pa * active),
+                    hip_setpoint=float(setpoint), co2_used=float(self.model.co2_used_kg))
+
+    def walker(self):
+        e = self.model.energy()
+        hip = self.model.points()["hip"]
+        return dict(steps=int(self.model.steps), hip_x=float(hip[0]), hip_y=float(hip[1]),
+                    kinetic_energy=float(e["kinetic"]), potential_energy=float(e["potential"]),
+                    stance_leg=self.model.stance,
+                    phase="fallen" if self.model.fallen else
+                    ("single support, swing knee free" if not self.model.locked else "single support, knees locked"))
+
+    def segments(self):
+        """Line segments ((x0, z0), (x1, z1)) of the walker in the sagittal plane [m]."""
+        pts = self.model.points()
+        hip, knee, sw, st = pts["hip"], pts["swing_knee"], pts["swing_foot"], pts["stance_foot"]
+        return [(hip, knee), (knee, sw), (hip, st)]
+
+
+def _fall_mode(reason):
+    r = reason.lower()
+    for key, mode in (("backward", "backward"), ("stalled", "backward"), ("scuff", "stumble"),
+                      ("bent", "knee buckle"), ("knee", "knee buckle"), ("running", "running"),
+                      ("fell", "forward")):
+        if key in r:
+            return mode
+    return "fall"
+
+
+# ------------------------------------------------------------------------------------------------
+# Simplest walking model
+# ------------------------------------------------------------------------------------------------
+class SimplestPlant:
+    model_name = "simplest"
+    joint_names = ["hip"]
+
+    def __init__(self, gamma=0.004, k=25.0, phi_sp=0.3, leg_length_m=1.0):
+        from mike_ros.models.simplest import SimplestWalker
+
+        if not leg_length_m > 0:
+            raise UserError(f"simplest_leg_length_m must be > 0 m, got {leg_length_m}")
+        self.walker_model = SimplestWalker(gamma=gamma, k=k, phi_sp=phi_sp, auto_setpoint=False)
+        self.leg_length = float(leg_length_m)
+        self.tau = math.sqrt(self.leg_length / G)  # [s] per dimensionless time unit
+        self._t = 0.0  # [s], authoritative: stops land exactly on the requested times
+        self._last_heel_t = 0.0
+        self.reset()
+
+    @property
+    def t(self):
+        return self._t
+
+    def reset(self, preset="", section=None, t=None):
+        t_now = self._t if t is None else t
+        if section:
+            if len(section) != 2:
+                raise UserError(f"simplest walker reset section needs 2 values (theta, theta_dot), got {len(section)}")
+            theta, theta_dot = float(section[0]), float(section[1])
+        elif preset in ("", "launch", "hand_launch", "fixed_point"):
+            theta, theta_dot = 0.1534, -0.1561  # paper Fig. 4 fixed point (gamma = 0.004)
+        else:
+            raise UserError(f"unknown reset preset {preset!r}; use '' or 'fixed_point' or give a section")
+        self.walker_model.reset(theta=theta, theta_dot=theta_dot, stance_leg=0)
+        self._t = t_now
+        self._last_heel_t = t_now
+
+    def set_valves(self, valves):
+        side = (1 if valves.b else 0) - (1 if valves.a else 0)
+        self.walker_model.set_setpoint_side(side)
+
+    def set_pressure(self, pressure_pa):
+        raise UserError("the simplest walker has no pneumatics; set its hip stiffness with the parameter 'k'")
+
+    pressure_pa = 0.0
+
+    def inject_step_down(self, position, height):
+        raise UserError("step-downs need a floor profile, which the simplest walker (a slope) lacks; use model:=mike")
+
+    @property
+    def fallen(self):
+        return self.walker_model.fallen is not None
+
+    def foot_switches(self):
+        st = self.walker_model.stance_leg
+        return st == 0, st == 1
+
+    def advance(self, t_target):
+        res = AdvanceResult(t=self.t)
+        w = self.walker_model
+        while not self.fallen and self._t < t_target:
+            wt = w.t
+            ev = w.advance((t_target - self._t) / self.tau)
+            self._t = t_target if ev.kind == "none" else self._t + (w.t - wt) * self.tau
+            if ev.kind == "heel_strike":
+                t = self.t
+                res.heel_strikes.append(HeelStrikeInfo(
+                    step=int(w.steps), stance_leg="inner" if w.stance_leg == 0 else "outer", time=t,
+                    section_names=["theta", "theta_dot"], section=[float(ev.theta), float(ev.theta_dot)],
+                    step_length=float(2.0 * math.sin(abs(ev.theta)) * self.leg_length),
+                    step_period=t - self._last_heel_t, energy_before=float("nan"), energy_after=float("nan")))
+                self._last_heel_t = t
+                res.switch_changed = True
+                break
+            if ev.kind != "none":
+                res.fall = ({"fall_forward": "forward", "fall_backward": "backward"}.get(ev.kind, ev.kind), ev.kind)
+                break
+        res.t = self.t
+        return res
+
+    def joint_state(self):
+        w = self.walker_model
+        phi_dot = w.y[3]
+        rate = (-phi_dot if w.stance_leg == 0 else phi_dot) / self.tau
+        return [float(w.hip_angle())], [float(rate)]
+
+    def muscles(self):
+        w = self.walker_model
+        return dict(regulator_pressure=0.0, pressure_a=0.0, pressure_b=0.0, pressure_c=0.0, pressure_d=0.0,
+                    hip_stiffness=float(w.params.k), hip_setpoint=float(w.setpoint_side * w.params.phi_sp),
+                    co2_used=0.0)
+
+    def walker(self):
+        w = self.walker_model
+        theta = w.y[0]
+        return dict(steps=int(w.steps), hip_x=float(-math.sin(theta) * self.leg_length),
+                    hip_y=float(math.cos(theta) * self.leg_length), kinetic_energy=float("nan"),
+                    potential_energy=float("nan"), stance_leg="inner" if w.stance_leg == 0 else "outer",
+                    phase="fallen" if self.fallen else "single support")
+
+    def segments(self):
+        w = self.walker_model
+        theta, phi = w.y[0], w.y[2]
+        hip = (-math.sin(theta) * self.leg_length, math.cos(theta) * self.leg_length)
+        swing_angle = theta - phi  # eq. (1) convention: phi is the swing leg relative to the stance leg
+        foot = (hip[0] + math.sin(swing_angle) * self.leg_length, hip[1] - math.cos(swing_angle) * self.leg_length)
+        return [((0.0, 0.0), hip), (hip, foot)]
+
+
+def make_plant(model, **kw):
+    if model == "mike":
+        return MikePlant(config=kw.get("config", "mike.yaml"), pressure_mpa=kw.get("pressure_mpa", 0.55))
+    if model == "simplest":
+        return SimplestPlant(gamma=kw.get("gamma", 0.004), k=kw.get("k", 25.0), phi_sp=kw.get("phi_sp", 0.3),
+                             leg_length_m=kw.get("leg_length_m", 1.0))
+    raise UserError(f"unknown model {model!r}; use 'mike' or 'simplest'")
+
+
+# ------------------------------------------------------------------------------------------------
+# Lockstep schedule
+# ------------------------------------------------------------------------------------------------
+class SimulationCore:
+    """One plant, the current valve command and the lockstep schedule."""
+
+    def __init__(self, plant, sample_period_s=0.05):
+        if not sample_period_s > 0:
+            raise UserError(f"sample_period_s must be > 0 s, got {sample_period_s}")
+        self.plant = plant
+        self.sample_period_s = float(sample_period_s)
+        self.deadline = None  # the controller's declared next_deadline [s], or None
+        self.seq = 0
+        self.valves = ValveState()
+        self.heel_strikes = []
+        self.fall = None
+
+    def next_stop(self):
+        t = self.plant.t
+        stop = t + self.sample_period_s
+        if self.deadline is not None and t < self.deadline < stop:
+            stop = self.deadline
+        return stop
+
+    def apply(self, valves, deadline=None):
+        self.valves = valves
+        self.plant.set_valves(valves)
+        self.deadline = deadline if deadline and deadline > 0 else None
+
+    def advance(self, t_stop=None):
+        """Integrate to the next stop (or ``t_stop``), stopping early at a foot-switch change."""
+        res = self.plant.advance(self.next_stop() if t_stop is None else t_stop)
+        self.heel_strikes.extend(res.heel_strikes)
+        if res.fall is not None and self.fall is None:
+            self.fall = (res.fall[0], res.fall[1], res.t, self.plant.walker()["steps"])
+        return res
+
+    def next_sample(self, airborne=False):
+        """(seq, t, inner, outer) of the sample to publish now; ``airborne``: both switches open, the
+        instant before a launch puts the stance foot down (so the controller sees the touchdown)."""
+        self.seq += 1
+        inner, outer = (False, False) if airborne else self.plant.foot_switches()
+        return self.seq, self.plant.t, inner, outer
+
+
+def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_period_s=0.05, on_heel_strike=None):
+    """Plant + controller core in lockstep, in-process (batch experiments; no ROS).
+
+    The controller sees exactly what the ROS controller node sees: samples (t, inner, outer) at the
+    foot-switch changes, the controller's deadlines and every ``sample_period_s``. Returns the core."""
+    core = SimulationCore(plant, sample_period_s)
+
+    def exchange(airborne=False):
+        seq, t, inner, outer = core.next_sample(airborne)
+        out = controller.on_sample(t, inner, outer, seq)
+        core.apply(out.valves, controller.next_deadline())
+
+    exchange(airborne=True)  # a launch: held in the air, then the stance foot is put down
+    exchange()
+    while True:
+        if core.fall is not None:
+            break
+        if steps is not None and len(core.heel_strikes) >= steps:
+            break
+        if duration_s is not None and plant.t >= duration_s - 1e-12:
+            break
+        t_stop = core.next_stop()
+        if duration_s is not None:
+            t_stop = min(t_stop, duration_s)
+        n = len(core.heel_strikes)
+        core.advance(t_stop)
+        if on_heel_strike is not None:
+            for hs in core.heel_strikes[n:]:
+                on_heel_strike(hs)
+        exchange()
+    return core

@@ -423,18 +423,19 @@ def step_map_scalar(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max):
 @njit(cache=True, parallel=True, fastmath=False)
 def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max,
                           out_code, out_theta, out_theta_dot, out_time):
-    """Batched step map over many initial conditions, parallel over chunks of cells (prange)."""
+    """Batched step map over many initial conditions, parallel (prange) over interleaved groups of cells.
+
+    prange splits its range statically between the threads; cells are assigned with a stride so that each
+    group samples the whole window (cheap failures and expensive steps lie in different parts of it)."""
     n = theta.size
-    chunk = 256
-    nch = (n + chunk - 1) // chunk
+    nch = min(n, 4096)
     for ch in prange(nch):
         K = np.empty((8, 4))
         y = np.empty(4)
         ynew = np.empty(4)
         ytmp = np.empty(4)
         yev = np.empty(4)
-        i1 = min(n, (ch + 1) * chunk)
-        for i in range(ch * chunk, i1):
+        for i in range(ch, n, nch):
             code, th1, thd1, t = _step_one(theta[i], theta_dot[i], gamma, k, c, phsp, rtol, atol, t_max,
                                            K, y, ynew, ytmp, yev)
             out_code[i] = code

@@ -103,3 +103,12 @@ def test_grid_validation():
         cellmap.make_grid(2)
     with pytest.raises(UserError):
         cellmap.make_grid(10, window=(0.5, 0.1, -1, 0))
+
+
+def test_cell_mapping_finds_the_period_two_gait_beyond_the_doubling():
+    """Section II-D: period-k gaits are attractors too; at gamma = 0.016 the long gait has doubled."""
+    s = basin(400, gamma=0.016).summary()
+    att = s["attractors"][0]
+    assert att["converged"] and att["period"] == 2
+    (a1, b1), (a2, b2) = att["orbit"]
+    assert abs(a1 - a2) > 1e-3  # two distinct steps alternate

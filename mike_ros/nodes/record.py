@@ -1,5 +1,306 @@
-"""Not implemented yet (issue #6)."""
+"""`ros2 run mike_ros record` / `mike-ros record`: record topics into a rosbag2-compatible MCAP bag.
 
-from mike_ros.commands._pending import pending
+Usage::
 
-main = pending(6, "the MCAP recorder")
+    mike-ros record [-o OUT.mcap] (--topics T [T ...] | --all [--include-hidden])
+                    [--compression zstd|lz4|none] [--max-bag-size BYTES] [--max-bag-duration S]
+                    [--quiet] [--ros-args ...]
+
+What is recorded (the layout is :mod:`mike_ros.bag.writer`'s, see ``ROS_NOTES.md``):
+
+- Raw subscriptions: the CDR bytes exactly as they arrived, never deserialized.
+- ``log_time`` = receive time (the middleware's ``received_timestamp``; with ``use_sim_time`` the node
+  clock, i.e. ``/clock``), ``publish_time`` = the publisher's ``source_timestamp``.
+- One schema per type with the full ``ros2msg`` text (:func:`mike_ros.bag.message_definition`), one channel
+  per topic with the publishers' offered QoS profiles as ``offered_qos_profiles``.
+- The subscription adopts the publishers' QoS as rosbag2 does: reliable only if every publisher is
+  reliable, transient_local only if every publisher is transient_local; keep-last, depth 1000.
+
+Topics: ``--topics`` names them (relative names resolve against the node namespace); ``--all`` takes
+every topic with a publisher, except hidden ones (a name part starting with ``_``) unless
+``--include-hidden``. The graph is polled every 0.5 s, so topics that appear later are picked up.
+A topic whose type has no Python module or no installed ``.msg`` is skipped with one warning line;
+the rest is recorded. With ``--topics``, when every named topic has been skipped there is nothing to
+record: one error line, exit 2.
+
+Output: default ``runs/bags/<YYYYmmdd-HHMMSS>.mcap`` (local time, relative to the working directory).
+An existing file is never overwritten (one error line). ``--max-bag-size`` / ``--max-bag-duration``
+split into ``<base>_0.mcap``, ``<base>_1.mcap``, ...; each file is complete in itself. Default
+compression zstd (chunks; ``ros2 bag play`` and Foxglove read it).
+
+Stopping: SIGINT or SIGTERM finalises the file (last chunk, indexes, summary) and prints one summary
+line with received/written counts per topic to stderr. A chunk is closed every second at the latest
+(a 1 s timer calls ``BagWriter.maybe_flush``), so after SIGKILL everything but the last second (the
+open chunk) is readable. A write error (disk full, ...) stops the recorder with one line saying how much
+stays readable; exit 2. A progress line goes to stderr every 5 s unless ``--quiet``.
+"""
+
+import importlib
+import os
+import signal
+import sys
+import time
+
+from mike_ros.errors import UserError
+from mike_ros.nodes._common import parse_cli, run_node, warn_unknown_parameters
+
+DISCOVERY_PERIOD_S = 0.5
+FLUSH_PERIOD_S = 1.0
+PROGRESS_PERIOD_S = 5.0
+QUEUE_DEPTH = 1000
+
+
+def resolve_type(type_name):
+    """``'pkg/msg/Type'`` -> the generated Python class; UserError (one line) if there is none."""
+    parts = type_name.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise UserError(f"malformed message type {type_name!r}: expected 'package/msg/Type'")
+    pkg, ns, name = parts
+    try:
+        module = importlib.import_module(f"{pkg}.{ns}")
+    except Exception:
+        raise UserError(f"unknown message type {type_name}: no Python module {pkg}.{ns}; install "
+                        f"the package {pkg} or source its setup file") from None
+    cls = getattr(module, name, None)
+    if cls is None or not hasattr(cls, "_TYPE_SUPPORT"):
+        raise UserError(f"unknown message type {type_name}: {pkg}.{ns} has no message {name}; "
+                        f"install a matching version of {pkg}")
+    return cls
+
+
+def is_hidden(topic):
+    return any(part.startswith("_") for part in topic.split("/") if part)
+
+
+def default_output():
+    return os.path.join("runs", "bags", time.strftime("%Y%m%d-%H%M%S") + ".mcap")
+
+
+def _fmt_bytes(n):
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024 or unit == "GiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+
+
+def _add_arguments(p):
+    p.add_argument("-o", "--output", metavar="OUT.mcap", default=None,
+                   help="bag file to write (default runs/bags/<YYYYmmdd-HHMMSS>.mcap); never overwritten")
+    p.add_argument("--topics", nargs="+", metavar="T", default=None, help="topics to record")
+    p.add_argument("-a", "--all", action="store_true", help="record every topic that has a publisher")
+    p.add_argument("--include-hidden", action="store_true",
+                   help="with --all, also record hidden topics (a name part starting with '_')")
+    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
+                   help="chunk compression (default zstd)")
+    p.add_argument("--max-bag-size", type=int, metavar="BYTES", default=None,
+                   help="split into <base>_N.mcap files of about this size")
+    p.add_argument("--max-bag-duration", type=float, metavar="S", default=None,
+                   help="split into <base>_N.mcap files spanning about this much log time")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress or subscription lines")
+
+
+def check_args(args):
+    if args.all and args.topics:
+        raise UserError("give either --topics T ... or --all, not both")
+    if not args.all and not args.topics:
+        raise UserError("nothing to record: name topics with --topics T ... or record everything with --all")
+    if args.max_bag_size is not None and args.max_bag_size < 1024:
+        raise UserError(f"--max-bag-size {args.max_bag_size} is too small: use at least 1024 bytes")
+    if args.max_bag_duration is not None and not args.max_bag_duration > 0:
+        raise UserError(f"--max-bag-duration {args.max_bag_duration} must be positive (seconds)")
+    out = args.output or default_output()
+    if not out.endswith(".mcap"):
+        out += ".mcap"
+    split = args.max_bag_size is not None or args.max_bag_duration is not None
+    from mike_ros.bag import split_path
+
+    first = split_path(out, 0) if split else out
+    if os.path.exists(first):
+        raise UserError(f"bag {first} already exists; choose another -o OUT.mcap (recordings are never "
+                        f"overwritten)")
+    parent = os.path.dirname(os.path.abspath(out))
+    if os.path.exists(parent) and not os.path.isdir(parent):
+        raise UserError(f"cannot write bag {out}: {parent} is not a directory")
+    return out
+
+
+def make_node(args, output, prog):
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from mike_ros.bag import BagWriter, QosProfile as BagQos, message_definition
+
+    def say(text):
+        print(f"{prog}: {text}", file=sys.stderr, flush=True)
+
+    class RecorderNode(Node):
+        def __init__(self):
+            super().__init__("mike_recorder")
+            warn_unknown_parameters(self, {})
+            self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+            self.wanted = None
+            if args.topics:
+                self.wanted = list(dict.fromkeys(self.resolve_topic_name(t) for t in args.topics))
+            self.writer = BagWriter(output, compression=args.compression,
+                                    split_size_bytes=args.max_bag_size,
+                                    split_duration_s=args.max_bag_duration)
+            self.subs = {}
+            self.received = {}
+            self.skipped = {}
+            self.close_error = None
+            self.closed = False
+            self.stop_requested = False
+            self.t_start = time.monotonic()
+            self.last_progress = (self.t_start, 0)
+            self.create_timer(DISCOVERY_PERIOD_S, self.discover)
+            self.create_timer(FLUSH_PERIOD_S, self.writer.maybe_flush)
+            if not args.quiet:
+                self.create_timer(PROGRESS_PERIOD_S, self.progress)
+            what = ("all topics" + (" (hidden included)" if args.include_hidden else "")
+                    if self.wanted is None else " ".join(self.wanted))
+            if not args.quiet:
+                say(f"recording {what} to {output} (Ctrl-C to stop)")
+
+        # -- discovery --------------------------------------------------------------------------
+        def skip(self, topic, reason):
+            if topic not in self.skipped:
+                self.skipped[topic] = reason
+                say(f"warning: skipping topic {topic}: {reason}")
+
+        def discover(self):
+            for topic, types in self.get_topic_names_and_types():
+                if topic in self.subs or topic in self.skipped:
+                    continue
+                if self.wanted is not None:
+                    if topic not in self.wanted:
+                        continue
+                elif is_hidden(topic) and not args.include_hidden:
+                    continue
+                infos = self.get_publishers_info_by_topic(topic)
+                if not infos:
+                    continue  # only subscribers so far: wait for a publisher (its type and QoS)
+                type_name = infos[0].topic_type
+                if len(set(types)) > 1:
+                    say(f"warning: topic {topic} has several types ({', '.join(types)}); recording "
+                        f"{type_name}")
+                try:
+                    cls = resolve_type(type_name)
+                    definition = message_definition(type_name)
+                except UserError as e:
+                    self.skip(topic, str(e))
+                    continue
+                offered = [BagQos.from_profile(i.qos_profile) for i in infos if i.topic_type == type_name]
+                self.subscribe(topic, type_name, cls, definition, offered)
+            if self.wanted is not None and all(t in self.skipped for t in self.wanted):
+                raise UserError(f"nothing to record: every requested topic was skipped "
+                                f"({', '.join(self.wanted)}); see the warnings above")
+
+        def subscribe(self, topic, type_name, cls, definition, offered):
+            reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
+            latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
+            qos = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
+                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            self.writer.add_topic(topic, type_name, qos=offered, definition=definition)
+            self.received[topic] = 0
+            write = self.writer.write
+            received = self.received
+            clock = self.get_clock()
+            sim = self.use_sim_time
+
+            def on_message(data, info):
+                received[topic] += 1
+                log = info.get("received_timestamp") or time.time_ns()
+                if sim:
+                    now = clock.now().nanoseconds
+                    if now > 0:
+                        log = now
+                write(topic, data, log, info.get("source_timestamp") or log)
+
+            self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+            if not args.quiet:
+                say(f"subscribed {topic} [{type_name}] ({'reliable' if reliable else 'best_effort'}, "
+                    f"{'transient_local' if latched else 'volatile'}, {len(offered)} publisher(s))")
+
+        # -- reporting --------------------------------------------------------------------------
+        def progress(self):
+            now = time.monotonic()
+            n = self.writer.message_count
+            t0, n0 = self.last_progress
+            self.last_progress = (now, n)
+            rate = (n - n0) / max(now - t0, 1e-9)
+            say(f"recording: {n} messages on {len(self.subs)} topic(s) ({rate:.0f}/s), "
+                f"{_fmt_bytes(self.writer.bytes_written)} -> {self.writer.paths[-1]}")
+
+        def summary(self):
+            written = self.writer.counts
+            parts = [f"{t} {self.received.get(t, 0)}/{written.get(t, 0)}" for t in sorted(self.received)]
+            paths = self.writer.paths
+            where = paths[0] if len(paths) == 1 else f"{paths[0]} .. {paths[-1]} ({len(paths)} files)"
+            size = sum(os.path.getsize(p) for p in paths if os.path.exists(p))
+            text = (f"wrote {self.writer.message_count} messages to {where} ({_fmt_bytes(size)}, "
+                    f"{time.monotonic() - self.t_start:.1f} s); received/written: "
+                    f"{', '.join(parts) if parts else 'no topics'}")
+            if self.skipped:
+                text += f"; skipped: {', '.join(sorted(self.skipped))}"
+            return text
+
+        def spin(self):
+            from rclpy.executors import SingleThreadedExecutor
+
+            executor = SingleThreadedExecutor(context=self.context)
+            executor.add_node(self)
+            self.discover()
+            while not self.stop_requested and self.context.ok():
+                executor.spin_once(timeout_sec=0.25)
+
+        def close(self):
+            if self.closed:
+                return
+            self.closed = True
+            for sub in self.subs.values():
+                self.destroy_subscription(sub)
+            try:
+                self.writer.close()
+            except UserError as e:
+                self.close_error = str(e)
+            say(self.summary())
+
+    return RecorderNode()
+
+
+def main(argv, prog="mike-ros record"):
+    args, ros_argv = parse_cli(argv, prog, "Record topics into a rosbag2-compatible MCAP bag (raw CDR, full "
+                                           "schemas, QoS metadata, receive and send times).", _add_arguments)
+    output = check_args(args)
+    holder = []
+
+    def build():
+        node = make_node(args, output, prog)
+        holder.append(node)
+
+        # SIGINT and SIGTERM end the spin loop (within 0.25 s) instead of raising KeyboardInterrupt at an
+        # arbitrary point, e.g. in the middle of a write; then run_node calls close().
+        def stop(*_):
+            node.stop_requested = True
+
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, stop)
+        return node
+
+    try:
+        run_node(build, ros_argv, prog)
+        if holder and holder[0].close_error:
+            raise UserError(holder[0].close_error)
+    except UserError:
+        if holder and holder[0].writer.message_count == 0:  # nothing recorded: leave no empty bag behind
+            for path in holder[0].writer.paths:
+                try:
+                    os.remove(path)
+                except OSError:
+                    pass
+        raise
+    return 0

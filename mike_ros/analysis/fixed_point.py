@@ -171,8 +171,8 @@ def find_all_fixed_points(params):
     if params.k > 0:
         guesses.append(np.array([params.phi_sp / 2, -params.phi_sp / 2]))
     th = base[0]
-    for f in (0.7, 0.85, 1.0, 1.15, 1.3, 1.6):
-        for s in (0.8, 0.95, 1.05, 1.2, 1.5):
+    for f in (0.95, 0.7, 0.85, 1.0, 1.15, 1.3, 1.6):  # the short gait: theta ~ 0.94 theta_long at small slopes
+        for s in (1.08, 0.8, 0.95, 1.05, 1.2, 1.5):
             guesses.append(np.array([th * f, -th * f * s]))
     found = []
     for g in guesses:

@@ -351,7 +351,8 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
             ulo, uhi = -1.0, -1.0
         if ulo >= 0.0:
             s = _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, ulo, uhi)
-            if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9:  # swing foot in front: heel strike
+            # swing foot in front (phi < 0), coming down (g increasing): heel strike
+            if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9 and yev[3] - 2.0 * yev[1] >= 0.0:
                 for i in range(4):
                     y[i] = yev[i]
                 t += s

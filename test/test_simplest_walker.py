@@ -85,3 +85,11 @@ def test_hip_angle_body_frame():
             break
     # right after a heel strike on leg B, the new swing leg A is behind: B in front of A
     assert w.stance_leg == 1 and w.hip_angle() > 0
+
+
+def test_leg_angles_and_state_snapshot():
+    w = SimplestWalker(gamma=0.004).reset(0.15, -0.16)
+    a, b = w.leg_angles()
+    assert a == pytest.approx(0.15) and b == pytest.approx(-0.15)  # A stance in front, B behind (phi = 2 theta)
+    st = w.state()
+    assert st["stance_leg"] == 0 and st["contact_force"] > 0 and st["fallen"] is None

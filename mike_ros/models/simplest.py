@@ -553,6 +553,20 @@ class SimplestWalker:
         phi = self.y[2]
         return -phi if self.stance_leg == 0 else phi
 
+    def leg_angles(self):
+        """Absolute angles of leg A and leg B from the slope normal, (angle_A, angle_B), in the convention of
+        eq. (1) (theta > 0: that leg's foot is in front of the hip). Stance leg: theta; swing leg: theta - phi."""
+        stance, swing = self.y[0], self.y[0] - self.y[2]
+        return (stance, swing) if self.stance_leg == 0 else (swing, stance)
+
+    def state(self):
+        """Plain-dict snapshot (for publishing)."""
+        a, b = self.leg_angles()
+        return {"t": self.t, "theta": float(self.y[0]), "theta_dot": float(self.y[1]), "phi": float(self.y[2]),
+                "phi_dot": float(self.y[3]), "stance_leg": self.stance_leg, "setpoint_side": self.setpoint_side,
+                "leg_angle_a": float(a), "leg_angle_b": float(b), "contact_force": float(self.contact_force),
+                "steps": self.steps, "fallen": self.fallen}
+
     def advance(self, dt):
         """Integrate for at most ``dt``; stop early at a heel strike or a failure and return the event."""
         if self.fallen is not None:

@@ -71,7 +71,8 @@ pulls leg A in front of leg B, ``s = 0`` switches the spring and damper off (pas
 ``auto_setpoint=True`` the walker itself puts the new swing leg's setpoint in front at every heel strike
 (the paper's model). ``advance`` returns a :class:`WalkerEvent` (``kind`` one of ``"none"``,
 ``"heel_strike"``, ``"fall_forward"``, ``"fall_backward"``, ``"running"``); after a fall the walker stays
-fallen until :meth:`SimplestWalker.reset`. For the walker, ``"running"`` is reported the moment f_v < 0,
+fallen until :meth:`SimplestWalker.reset`. ``leg_angles()`` gives the absolute angles of legs A and B and
+``state()`` a plain-dict snapshot (time, state, stance leg, setpoint side, contact force, steps, fallen). For the walker, ``"running"`` is reported the moment f_v < 0,
 because the model is no longer valid once the stance foot lifts off.
 """
 

@@ -48,6 +48,7 @@ DISCOVERY_PERIOD_S = 0.5
 FLUSH_PERIOD_S = 1.0
 PROGRESS_PERIOD_S = 5.0
 QUEUE_DEPTH = 1000
+DRAIN_S = 1.0
 
 
 def resolve_type(type_name):
@@ -152,6 +153,7 @@ def make_node(args, output, prog):
             self.close_error = None
             self.closed = False
             self.stop_requested = False
+            self.fatal = False
             self.t_start = time.monotonic()
             self.last_progress = (self.t_start, 0)
             self.create_timer(DISCOVERY_PERIOD_S, self.discover)
@@ -194,6 +196,7 @@ def make_node(args, output, prog):
                 offered = [BagQos.from_profile(i.qos_profile) for i in infos if i.topic_type == type_name]
                 self.subscribe(topic, type_name, cls, definition, offered)
             if self.wanted is not None and all(t in self.skipped for t in self.wanted):
+                self.fatal = True
                 raise UserError(f"nothing to record: every requested topic was skipped "
                                 f"({', '.join(self.wanted)}); see the warnings above")
 
@@ -256,6 +259,13 @@ def make_node(args, output, prog):
             self.discover()
             while not self.stop_requested and self.context.ok():
                 executor.spin_once(timeout_sec=0.25)
+            # take what the middleware already holds for us (bounded: a busy topic never ends)
+            deadline = time.monotonic() + DRAIN_S
+            while self.context.ok() and time.monotonic() < deadline:
+                before = sum(self.received.values())
+                executor.spin_once(timeout_sec=0.05)
+                if sum(self.received.values()) == before:
+                    break
 
         def close(self):
             if self.closed:
@@ -267,7 +277,8 @@ def make_node(args, output, prog):
                 self.writer.close()
             except UserError as e:
                 self.close_error = str(e)
-            say(self.summary())
+            if not (self.fatal and self.writer.message_count == 0):
+                say(self.summary())
 
     return RecorderNode()
 

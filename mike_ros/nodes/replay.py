@@ -93,14 +93,15 @@ class Plan:
         if args.topics:
             wanted = list(dict.fromkeys(_topic(t) for t in args.topics))
             missing = [t for t in wanted if t not in bag_topics]
-            if missing:
-                say(f"warning: topic(s) {', '.join(missing)} not in bag {args.bag}; it has: "
-                    f"{', '.join(names) or 'no topics'}")
             names = [t for t in wanted if t in bag_topics]
             if not names:
-                raise UserError(f"nothing to play: none of {', '.join(wanted)} is in bag {args.bag} "
+                raise UserError(f"nothing to play: {', '.join(wanted)} not in bag {args.bag} "
                                 f"(it has: {', '.join(sorted(bag_topics)) or 'no topics'})")
+            if missing:
+                say(f"warning: topic(s) {', '.join(missing)} not in bag {args.bag}; it has: "
+                    f"{', '.join(sorted(bag_topics))}")
         self.types = {}
+        skipped = []
         for name in names:
             info = bag_topics[name]
             try:
@@ -108,9 +109,11 @@ class Plan:
                     raise UserError(f"message encoding {info.message_encoding!r} is not cdr")
                 self.types[name] = resolve_type(info.type)
             except UserError as e:
-                say(f"warning: skipping topic {name}: {e}")
+                skipped.append(f"topic {name}: {e}")
         if not self.types:
-            raise UserError(f"nothing to play in bag {args.bag}: no playable topic (see the warnings above)")
+            raise UserError(f"nothing to play in bag {args.bag}: " + "; ".join(skipped))
+        for text in skipped:
+            say(f"warning: skipping {text}")
         self.topics = [t for t in names if t in self.types]
         self.remap = {}
         for rule in args.remap:

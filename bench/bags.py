@@ -1,20 +1,32 @@
 #!/usr/bin/env python3
-"""Bag core throughput (JSON on stdout): BagWriter and BagReader messages per second.
+"""Bag throughput (JSON on stdout): BagWriter and BagReader messages per second, and the recorder's
+messages per second without loss.
 
 Payload: a serialized sensor_msgs/JointState with 6 joints (what the simulator publishes), plus one
 std_msgs/String every 10 messages. Payloads are serialized once with rclpy when available (else a
 fixed CDR-sized byte string), so the numbers measure the bag code, not serialization.
-Usage: bench/bags.py [--messages N] [--dir DIR]
+
+Recorder (``recorder_msgs_per_s_without_loss``): two processes over DDS on a private ROS_DOMAIN_ID
+with localhost discovery -- ``mike-ros record --all`` and a publisher that blasts the JointState, raw,
+for ``--seconds`` at each rate of ``--rates`` in turn, each rate on its own topic (reliable, keep-last
+1000, the recorder adopts reliable). Lost = sent - written to the bag. The figure is the largest
+achieved publish rate with nothing lost (the publisher may fall short of the target: ``achieved_hz``).
+Usage: bench/bags.py [--messages N] [--dir DIR] [--rates HZ ...] [--seconds S] [--no-recorder]
 """
 
 import argparse
+import fcntl
 import json
 import os
+import random
+import signal
+import subprocess
 import sys
 import tempfile
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
 
 from mike_ros.bag import BagReader, BagWriter  # noqa: E402
 
@@ -55,11 +67,105 @@ def bench_read(path, **kw):
     return n, time.perf_counter() - t
 
 
+def _claim_domain():
+    """A ROS_DOMAIN_ID no test session or other bench holds (same flock files as test/conftest.py)."""
+    ids = list(range(1, 101))
+    random.Random(os.getpid()).shuffle(ids)
+    for d in ids:
+        f = open(f"/tmp/mike_ros_domain_{d}.lock", "w")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            f.close()
+            continue
+        return d, f
+    raise SystemExit("no free ROS_DOMAIN_ID in 1..100")
+
+
+def publisher_child(rates, seconds):
+    """Child process: one raw JointState publisher per rate; blast each in turn; JSON of what was sent."""
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    js, _, _ = payloads()
+    rclpy.init()
+    node = rclpy.create_node("bench_blaster")
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = [node.create_publisher(JointState, f"/bench/rate_{int(r)}", qos) for r in rates]
+    deadline = time.monotonic() + 30
+    while not all(p.get_subscription_count() for p in pubs) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    trials = []
+    for rate, pub in zip(rates, pubs):
+        n_total = int(rate * seconds)
+        t0 = time.monotonic()
+        sent = 0
+        while sent < n_total:
+            due = min(n_total, int((time.monotonic() - t0) * rate) + 1)
+            while sent < due:
+                pub.publish(js)
+                sent += 1
+            if sent < n_total:
+                time.sleep(0.0005)
+        dt = time.monotonic() - t0
+        pub.wait_for_all_acked(Duration(seconds=10))
+        trials.append({"topic": f"/bench/rate_{int(rate)}", "target_hz": rate, "sent": sent,
+                       "achieved_hz": round(sent / dt)})
+        time.sleep(0.3)
+    print(json.dumps(trials), flush=True)
+    rclpy.try_shutdown()
+
+
+def bench_recorder(directory, rates, seconds):
+    domain, lock = _claim_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    bag = os.path.join(directory, "recorder.mcap")
+    rec = subprocess.Popen([sys.executable, "-m", "mike_ros.cli", "record", "-q", "--all", "-o", bag],
+                           env=env, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    pub = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--publisher-child",
+                            "--rates", *map(str, rates), "--seconds", str(seconds)],
+                           env=env, stdout=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, _ = pub.communicate(timeout=120 + len(rates) * seconds * 3)
+        trials = json.loads(out.strip().splitlines()[-1])
+        time.sleep(0.5)
+        os.killpg(rec.pid, signal.SIGINT)
+        _, err = rec.communicate(timeout=60)
+    finally:
+        for p in (pub, rec):
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+        lock.close()
+    with BagReader(bag) as r:
+        counts = {t: info.count for t, info in r.topics.items()}
+    best = 0
+    for t in trials:
+        t["recorded"] = counts.get(t["topic"], 0)
+        t["lost"] = t["sent"] - t["recorded"]
+        if t["lost"] == 0:
+            best = max(best, t["achieved_hz"])
+    return {"recorder_msgs_per_s_without_loss": best, "recorder_trials": trials,
+            "recorder_seconds_per_rate": seconds, "recorder_exit_code": rec.returncode,
+            "recorder_summary": err.strip().splitlines()[-1] if err.strip() else ""}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--dir", default=None)
+    ap.add_argument("--rates", type=float, nargs="+", default=[1000, 2000, 4000, 8000, 16000, 24000, 32000])
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--no-recorder", action="store_true", help="skip the two-process recorder measurement")
+    ap.add_argument("--publisher-child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.publisher_child:
+        return publisher_child(a.rates, a.seconds)
     js, s, source = payloads()
     out = {"payload": source, "joint_state_bytes": len(js), "results": {}}
     with tempfile.TemporaryDirectory(dir=a.dir) as d:
@@ -77,6 +183,8 @@ def main():
                 "file_mib": round(size / 2**20, 2),
             }
             assert rn == n
+        if not a.no_recorder:
+            out.update(bench_recorder(d, a.rates, a.seconds))
     print(json.dumps(out, indent=2))
 
 

@@ -49,6 +49,7 @@ FLUSH_PERIOD_S = 1.0
 PROGRESS_PERIOD_S = 5.0
 QUEUE_DEPTH = 1000
 DRAIN_S = 1.0
+TAKE_BATCH = 200
 
 
 def resolve_type(type_name):
@@ -214,7 +215,9 @@ def make_node(args, output, prog):
             clock = self.get_clock()
             sim = self.use_sim_time
 
-            def on_message(data, info):
+            holder = []
+
+            def store(data, info):
                 received[topic] += 1
                 log = info.get("received_timestamp") or time.time_ns()
                 if sim:
@@ -223,7 +226,25 @@ def make_node(args, output, prog):
                         log = now
                 write(topic, data, log, info.get("source_timestamp") or log)
 
+            def on_message(data, info):
+                store(data, info)
+                # Take what else is waiting on this subscription right here: the executor's per-message
+                # cost (wait set, task) is several times that of taking and writing a message.
+                if not holder:
+                    return
+                handle = holder[0].handle
+                try:
+                    for _ in range(TAKE_BATCH):
+                        with handle:
+                            got = handle.take_message(cls, True)
+                        if got is None:
+                            break
+                        store(*got)
+                except (AttributeError, TypeError):  # rclpy internals differ: one message per callback
+                    holder.clear()
+
             self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+            holder.append(self.subs[topic])
             if not args.quiet:
                 say(f"subscribed {topic} [{type_name}] ({'reliable' if reliable else 'best_effort'}, "
                     f"{'transient_local' if latched else 'volatile'}, {len(offered)} publisher(s))")

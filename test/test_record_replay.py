@@ -203,7 +203,7 @@ def test_sigkilled_recorder_leaves_a_clean_prefix(tmp_path, procs):
 def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs):
     bag = str(tmp_path / "all.mcap")
     only = str(tmp_path / "odd.mcap")
-    rec = procs.start(CLI + ["record", "-o", bag, "--all"], env=ENV)
+    rec = procs.start(CLI + ["record", "-o", bag, "--all", "--max-bag-size", "4096"], env=ENV)
     odd = procs.start(CLI + ["record", "-q", "-o", only, "--topics", "/odd"], env=ENV)
     pub = procs.start([PYTHON, HELPER, "pub", "--count", "30", "--extra", "--linger", "0.5"], env=ENV)
     out, perr = pub.communicate(timeout=60)
@@ -212,7 +212,9 @@ def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs
     assert rec.returncode == 0, err
     warned = [ln for ln in err.splitlines() if "/odd" in ln and "warning" in ln]
     assert len(warned) == 1 and "unknown message type" in warned[0] and "std_srvs/srv/SetBool_Event" in warned[0]
-    with BagReader(bag) as r:
+    assert "files)" in err.strip().splitlines()[-1]
+    with BagReader(bag) as r:  # the split files all_0.mcap, all_1.mcap, ... read as one bag
+        assert len(r.paths) >= 2 and not r.warnings
         assert set(CORE) | {"/chatter_be"} <= set(r.topics)
         assert "/odd" not in r.topics and not any("/_" in t for t in r.topics)
         assert r.topics["/foot_switches"].count == 30 and r.topics["/valve_command"].count == 6
@@ -319,3 +321,22 @@ def test_replay_bag_from_another_writer_loop_and_start_offset(tmp_path, procs):
     got = sorted(last_json(sout)["got"], key=lambda g: g[2])
     assert len(got) >= 30
     assert [g[1] for g in got[:30]] == payloads[10:] * 3  # from 0.1 s on, byte-identical, looped
+
+
+def test_record_with_sim_time_follows_replayed_clock(recorded, tmp_path, procs):
+    """replay --clock drives a recorder with use_sim_time: its log times are the original bag's."""
+    bag = str(tmp_path / "sim.mcap")
+    rec = procs.start(CLI + ["record", "-q", "-o", bag, "--topics", "/foot_switches", "--ros-args", "-p",
+                             "use_sim_time:=true"], env=ENV)
+    rep = run(CLI + ["replay", recorded.bag, "--topics", "/foot_switches", "--clock", "200",
+                     "--wait-for-subscribers", "15", "-q"], env=ENV, timeout=60)
+    assert rep.returncode == 0, rep.stderr
+    time.sleep(0.3)
+    _, err = procs.stop(rec, signal.SIGINT)
+    assert rec.returncode == 0, (rec.returncode, err)
+    with BagReader(recorded.bag) as a, BagReader(bag) as b:
+        orig = list(a.messages("/foot_switches"))
+        sim = list(b.messages("/foot_switches"))
+    assert [m.data for m in sim] == [m.data for m in orig]
+    diffs = [(y.log_time_ns - x.log_time_ns) // 10**6 for x, y in zip(orig, sim)]
+    assert max(map(abs, diffs)) < 50, str(diffs)

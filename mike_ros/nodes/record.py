@@ -9,8 +9,10 @@ Usage::
 What is recorded (the layout is :mod:`mike_ros.bag.writer`'s, see ``ROS_NOTES.md``):
 
 - Raw subscriptions: the CDR bytes exactly as they arrived, never deserialized.
-- ``log_time`` = receive time (the middleware's ``received_timestamp``; with ``use_sim_time`` the node
-  clock, i.e. ``/clock``), ``publish_time`` = the publisher's ``source_timestamp``.
+- ``log_time`` = receive time (the middleware's ``received_timestamp``; with ``use_sim_time`` the value
+  of the last ``/clock`` received before the message, by receive timestamps, so a recorder that falls
+  behind shifts nothing; 0 before the first ``/clock``), ``publish_time`` = the publisher's
+  ``source_timestamp`` (wall time).
 - One schema per type with the full ``ros2msg`` text (:func:`mike_ros.bag.message_definition`), one channel
   per topic with the publishers' offered QoS profiles as ``offered_qos_profiles``.
 - The subscription adopts the publishers' QoS as rosbag2 does: reliable only if every publisher is
@@ -35,6 +37,7 @@ open chunk) is readable. A write error (disk full, ...) stops the recorder with 
 stays readable; exit 2. A progress line goes to stderr every 5 s unless ``--quiet``.
 """
 
+import bisect
 import importlib
 import os
 import signal
@@ -129,6 +132,7 @@ def check_args(args):
 
 
 def make_node(args, output, prog):
+    from rclpy.clock import Clock, ClockType
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -142,6 +146,8 @@ def make_node(args, output, prog):
             super().__init__("mike_recorder")
             warn_unknown_parameters(self, {})
             self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+            if self.use_sim_time:
+                self.watch_clock()
             self.wanted = None
             if args.topics:
                 self.wanted = list(dict.fromkeys(self.resolve_topic_name(t) for t in args.topics))
@@ -157,14 +163,62 @@ def make_node(args, output, prog):
             self.fatal = False
             self.t_start = time.monotonic()
             self.last_progress = (self.t_start, 0)
-            self.create_timer(DISCOVERY_PERIOD_S, self.discover)
-            self.create_timer(FLUSH_PERIOD_S, self.writer.maybe_flush)
+            # housekeeping runs on the steady clock: with use_sim_time a stalled /clock must not stop
+            # discovery or chunk flushing
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(DISCOVERY_PERIOD_S, self.discover, clock=steady)
+            self.create_timer(FLUSH_PERIOD_S, self.writer.maybe_flush, clock=steady)
             if not args.quiet:
-                self.create_timer(PROGRESS_PERIOD_S, self.progress)
+                self.create_timer(PROGRESS_PERIOD_S, self.progress, clock=steady)
             what = ("all topics" + (" (hidden included)" if args.include_hidden else "")
                     if self.wanted is None else " ".join(self.wanted))
             if not args.quiet:
                 say(f"recording {what} to {output} (Ctrl-C to stop)")
+
+        # -- sim time ---------------------------------------------------------------------------
+        def watch_clock(self):
+            """With use_sim_time a message's log time is the /clock value that was current when the
+            message was *received* (receive timestamps of both), not when its callback ran: a recorder
+            that falls behind, or a lockstep simulator far faster than real time, must not shift them."""
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+            from rosgraph_msgs.msg import Clock
+
+            self.clock_wall = []  # receive times of /clock messages (wall ns)
+            self.clock_sim = []  # their values (ns)
+            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+            def on_clock(msg, info):
+                self.add_clock(info.get("received_timestamp") or time.time_ns(),
+                               msg.clock.sec * 10**9 + msg.clock.nanosec)
+
+            self.clock_sub = self.create_subscription(Clock, "/clock", on_clock, qos)
+
+        def add_clock(self, recv, value):
+            if self.clock_wall and recv < self.clock_wall[-1]:
+                i = bisect.bisect_right(self.clock_wall, recv)
+                self.clock_wall.insert(i, recv)
+                self.clock_sim.insert(i, value)
+            else:
+                self.clock_wall.append(recv)
+                self.clock_sim.append(value)
+            if len(self.clock_wall) > 20000:
+                del self.clock_wall[:10000], self.clock_sim[:10000]
+
+        def sim_time(self, recv):
+            handle = self.clock_sub.handle
+            try:  # /clock messages already received but not yet taken come first
+                while True:
+                    with handle:
+                        got = handle.take_message(self.clock_sub.msg_type, False)
+                    if got is None:
+                        break
+                    msg, info = got
+                    self.add_clock(info.get("received_timestamp") or time.time_ns(),
+                                   msg.clock.sec * 10**9 + msg.clock.nanosec)
+            except (AttributeError, TypeError):
+                pass
+            i = bisect.bisect_right(self.clock_wall, recv) - 1
+            return self.clock_sim[i] if i >= 0 else 0
 
         # -- discovery --------------------------------------------------------------------------
         def skip(self, topic, reason):
@@ -212,18 +266,14 @@ def make_node(args, output, prog):
             self.received[topic] = 0
             write = self.writer.write
             received = self.received
-            clock = self.get_clock()
-            sim = self.use_sim_time
+            sim_time = self.sim_time if self.use_sim_time else None
 
             holder = []
 
             def store(data, info):
                 received[topic] += 1
-                log = info.get("received_timestamp") or time.time_ns()
-                if sim:
-                    now = clock.now().nanoseconds
-                    if now > 0:
-                        log = now
+                recv = info.get("received_timestamp") or time.time_ns()
+                log = recv if sim_time is None else sim_time(recv)
                 write(topic, data, log, info.get("source_timestamp") or log)
 
             def on_message(data, info):

@@ -19,7 +19,9 @@ name of a split bag (``run.mcap`` for ``run_0.mcap``, ``run_1.mcap``, ...).
   ``--remap OLD:=NEW``: publish topic OLD under NEW. ``--start-offset S``: skip the first S seconds of
   log time. ``--loop``: start over at the end. ``--clock [HZ]``: publish ``/clock``
   (rosgraph_msgs/Clock, best effort) with the playback time derived from log time, HZ times a second
-  (default 40). ``--read-ahead N``: messages decoded ahead of the player in a reader thread (default
+  (default 40), never ahead of the next message and, when playback catches up after a stall, sent
+  with the message that is more than one tick past the last value; the first value goes out 50 ms
+  before the first message. ``--read-ahead N``: messages decoded ahead of the player in a reader thread (default
   1000). ``--wait-for-subscribers S``: before playing, wait up to S seconds until every played topic
   has a subscriber (default 0: do not wait; DDS discovery takes a moment, so a subscriber started just
   before may miss the first messages without it).
@@ -42,6 +44,7 @@ from mike_ros.nodes.record import resolve_type
 MIN_DEPTH = 100
 ACK_TIMEOUT_S = 3.0
 PROGRESS_PERIOD_S = 5.0
+CLOCK_LEAD_S = 0.05
 _END = object()
 
 
@@ -203,6 +206,7 @@ def make_node(args, plan, prog, say):
         def publish_clock(self, bag_ns):
             from builtin_interfaces.msg import Time
 
+            self.clock_ns = bag_ns
             self.clock_pub.publish(self.Clock(clock=Time(sec=bag_ns // 10**9, nanosec=bag_ns % 10**9)))
 
         def wait_for_subscribers(self):
@@ -238,9 +242,14 @@ def make_node(args, plan, prog, say):
             th = threading.Thread(target=self.reader_thread, args=(q,), daemon=True)
             th.start()
             bag0 = plan.start_ns
+            if self.clock_pub is not None:  # /clock first, so that sim-time subscribers have a time
+                self.publish_clock(bag0)
+                if not self.sleep(CLOCK_LEAD_S):
+                    return False
             wall0 = time.monotonic()
             rate = args.rate
             clock_period = None if self.clock_pub is None else 1.0 / args.clock
+            clock_step_ns = None if self.clock_pub is None else int(rate * 1e9 / args.clock)
             next_clock = wall0
             next_progress = wall0 + PROGRESS_PERIOD_S
             last_log = bag0
@@ -265,6 +274,8 @@ def make_node(args, plan, prog, say):
                         wake = target if clock_period is None else min(target, next_clock)
                         if not self.sleep(min(wake - now, 0.1)):
                             return False
+                    if clock_period is not None and log_ns - self.clock_ns >= clock_step_ns:
+                        self.publish_clock(log_ns)  # catching up after a stall: keep /clock with the data
                     self.pubs[topic].publish(data)
                     self.played[topic] += 1
                     last_log = log_ns

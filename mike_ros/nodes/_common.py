@@ -48,25 +48,50 @@ def reliable_qos(depth=50):
 
 
 def declare(node, name, default, description, read_only=False):
-    """Declare a parameter; a value of the wrong type becomes a one-line UserError naming it."""
+    """Declare a parameter; a value of the wrong type becomes a one-line UserError naming it.
+
+    Float parameters also take integers (``-p knee_release_s:=1`` means 1.0 s)."""
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
+    is_float = isinstance(default, float)
+    descriptor = ParameterDescriptor(description=description, read_only=read_only, dynamic_typing=is_float)
     try:
-        node.declare_parameter(name, default, ParameterDescriptor(description=description, read_only=read_only))
-    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        node.declare_parameter(name, default, descriptor)
+    except (InvalidParameterTypeException, InvalidParameterValueException):
         raise UserError(f"parameter '{name}' has the wrong type ({type(default).__name__} expected: "
                         f"{description}); fix the --params-file or -p {name}:=...") from None
-    return node.get_parameter(name).value
+    value = node.get_parameter(name).value
+    if is_float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise UserError(f"parameter '{name}' must be a number ({description}), got {value!r}; "
+                            f"fix the --params-file or -p {name}:=...")
+        value = float(value)
+    return value
 
 
-def run_node(make_node, ros_argv, prog):
-    """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM."""
+def default_params_args(*names):
+    """``--ros-args --params-file <config>/<name>`` for the package's default parameter files, to be put
+    before the user's own ROS arguments (later files and -p overrides win)."""
+    from mike_ros.config import find_config
+
+    args = ["--ros-args"]
+    for name in names:
+        args += ["--params-file", find_config(name)]
+    return args
+
+
+def run_node(make_node, ros_argv, prog, default_params=()):
+    """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM.
+
+    ``default_params``: config/ files loaded first, so that a node started with no arguments runs with
+    the package defaults and every value can still be overridden with --params-file or -p."""
     import signal
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    ros_argv = (default_params_args(*default_params) if default_params else []) + list(ros_argv)
     try:
         rclpy.init(args=["mike_ros"] + ros_argv)
     except Exception as exc:  # malformed --ros-args

@@ -3,7 +3,7 @@
 
 Subscribes ``foot_switches`` (mike_ros/FootSwitches), publishes ``valve_command`` (mike_ros/ValveCommand,
 reliable) once per received sample (the full valve state, echoing the sample's ``seq``) and whenever a
-timer changes the valves. Event times are the samples' header stamps (node clock when a stamp is zero);
+timer changes the valves. Event times are the samples' header stamps (the sender's clock);
 timers run on the node clock, so with ``use_sim_time`` the knee timer follows ``/clock``. The node never
 imports anything of the simulator: which side of the wire it is on is a matter of topic configuration
 (``config/topics_sim.yaml`` / ``config/topics_hardware.yaml``).
@@ -64,6 +64,8 @@ def make_node():
             self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
                                                 reliable_qos())
             self.deadline_timer = None
+            self.last_stamp = None
+            self.clock_at_last = None
             self.watchdog_timer = self.create_timer(params.watchdog_timeout_s / 5.0, self.on_watchdog)
             self.add_on_set_parameters_callback(self.on_set_parameters)
             self.ValveCommand = ValveCommand
@@ -73,8 +75,17 @@ def make_node():
                 f"knee release {params.knee_release_s:.3f} s, clock "
                 f"{'sim' if self.get_parameter('use_sim_time').value else 'wall'}")
 
-        def now_s(self):
+        def clock_s(self):
             return self.get_clock().now().nanoseconds * 1e-9
+
+        def now_s(self):
+            """Current time in the samples' time base: the last stamp plus node-clock time since it.
+
+            Event times are the samples' stamps (sim time, or the hardware driver's clock); the node
+            clock (wall or /clock) only measures how long ago the last sample was."""
+            if self.last_stamp is None:
+                return self.clock_s()
+            return self.last_stamp + (self.clock_s() - self.clock_at_last)
 
         def publish(self, out, t):
             v = out.valves
@@ -86,7 +97,10 @@ def make_node():
                 msg.next_deadline = s_to_stamp(deadline)
             self.pub.publish(msg)
             for level, text in out.log:
-                (self.get_logger().warn if level == "warn" else self.get_logger().info)(text)
+                if level == "warn":
+                    self.get_logger().warn(text)
+                else:
+                    self.get_logger().info(text)
             self.arm_deadline(deadline)
 
         def arm_deadline(self, deadline):
@@ -114,9 +128,8 @@ def make_node():
                 self.publish(out, t)
 
         def on_sample(self, msg):
-            t = stamp_to_s(msg.header.stamp)
-            if t == 0.0:
-                t = self.now_s()
+            t = stamp_to_s(msg.header.stamp)  # drivers stamp every sample; sim time may start at 0
+            self.last_stamp, self.clock_at_last = t, self.clock_s()
             out = self.core.on_sample(t, msg.inner, msg.outer, msg.seq)
             self.publish(out, t)
 
@@ -152,4 +165,4 @@ def make_node():
 def main(argv, prog="mike-ros controller"):
     _, ros_argv = parse_cli(argv, prog, "Valve-controller node: feet-forward hip switching (paper Section "
                                         "IV-B), the 400 ms knee timer, debounce and watchdog.")
-    return run_node(make_node, ros_argv, prog)
+    return run_node(make_node, ros_argv, prog, default_params=("controller.yaml",))

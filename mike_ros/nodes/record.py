@@ -207,7 +207,7 @@ def make_node(args, output, prog):
         def sim_time(self, recv):
             handle = self.clock_sub.handle
             try:  # /clock messages already received but not yet taken come first
-                while True:
+                for _ in range(TAKE_BATCH):
                     with handle:
                         got = handle.take_message(self.clock_sub.msg_type, False)
                     if got is None:

@@ -1,5 +1,425 @@
-"""Not implemented yet (issue #5)."""
+"""`ros2 run mike_ros sim`: the simulator node, a thin shell over :mod:`mike_ros.simulation`.
 
-from mike_ros.commands._pending import pending
+Publishes (default names; see README's interface table) ``foot_switches`` (mike_ros/FootSwitches, on
+every change and every sample), ``joint_states`` (sensor_msgs/JointState: hip, knee_inner, knee_outer),
+``/clock``, ``sim/heel_strike``, ``sim/muscles``, ``sim/walker``, ``sim/fall`` and ``sim/markers``
+(visualization_msgs/MarkerArray, frame ``world``: x forward, z up). Subscribes ``valve_command``.
+Services ``sim/reset``, ``sim/inject_step_down``, ``sim/set_pressure``.
 
-main = pending(5, "the simulator node")
+Time modes (parameter ``time_mode``):
+- ``realtime``: paced by the wall clock (times ``real_time_factor``); valve commands act when they
+  arrive; foot switches are published at ``foot_switch_rate_hz`` and at once on every change.
+- ``lockstep``: as fast as possible and deterministic. The sim integrates to the next foot-switch change,
+  the controller's declared ``next_deadline`` or the next sample instant (``sample_period_s``), publishes
+  ``/clock`` and a sample there, and waits for the ValveCommand that echoes the sample's ``seq``; only
+  that command is applied. Two runs with the same parameters give the same heel strikes, bit for bit.
+
+Header stamps are simulation time [s] in both modes. ``stats_file`` (JSON, written at exit) holds the
+heel strikes (floats as exact hex too), the fall, foot-switch-to-valve latencies and the real-time
+factor: what the tests and ``bench/graph.py`` read.
+"""
+
+import json
+import math
+import os
+import time
+
+from mike_ros.config import find_config
+from mike_ros.errors import UserError
+from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, s_to_stamp, warn_unknown_parameters
+
+PARAMS = {
+    "model": ("mike", "walker model: 'mike' (SI, kneed, arc feet) or 'simplest' (paper eqs. (1)-(11))"),
+    "config": ("mike.yaml", "model parameter file (config/ name or path) for model 'mike'"),
+    "pressure_mpa": (0.55, "regulator pressure [MPa] (paper: 0.1-0.6 MPa; Fig. 9 at 0.55)"),
+    "gamma": (0.004, "slope of the simplest walker [rad] (paper: 0.004)"),
+    "k": (25.0, "hip stiffness of the simplest walker (dimensionless, eq. (10); paper: 25, 50, 100)"),
+    "phi_sp": (0.3, "hip setpoint of the simplest walker [rad] (paper Section III-C: 0.3)"),
+    "simplest_leg_length_m": (1.0, "leg length that sets the simplest walker's time unit sqrt(l/g) [m]"),
+    "time_mode": ("realtime", "'realtime' (wall-clock paced) or 'lockstep' (deterministic, fast)"),
+    "real_time_factor": (1.0, "realtime mode: simulated seconds per wall second"),
+    "sample_period_s": (0.05, "lockstep mode: longest simulated time between two samples [s]"),
+    "foot_switch_rate_hz": (200.0, "realtime mode: foot-switch sample rate [Hz] (plus every change)"),
+    "joint_state_rate_hz": (100.0, "joint_states rate [Hz] of simulated time"),
+    "marker_rate_hz": (25.0, "sim/markers rate [Hz] of simulated time (0 = off)"),
+    "truth_rate_hz": (20.0, "sim/muscles and sim/walker rate [Hz] of simulated time"),
+    "realtime_tick_s": (0.001, "realtime mode: integration/pacing tick [s] of wall time"),
+    "stop_after_steps": (0, "exit after this many heel strikes (0 = run on)"),
+    "stop_after_s": (0.0, "exit at this simulated time [s] (0 = run on)"),
+    "exit_on_fall": (False, "exit when the walker falls"),
+    "stats_file": ("", "write a JSON summary here at exit (heel strikes, fall, latencies)"),
+    "ack_resend_s": (0.5, "lockstep mode: re-send the pending sample after this wall time [s]"),
+    "latency_budget_s": (0.050, "a contact whose valve answer takes longer than this is a missed event [s]"),
+    "foot_switch_topic": ("foot_switches", "topic of mike_ros/FootSwitches output"),
+    "valve_command_topic": ("valve_command", "topic of mike_ros/ValveCommand input"),
+    "joint_state_topic": ("joint_states", "topic of sensor_msgs/JointState output"),
+}
+
+
+def _f2h(x):
+    return float(x).hex() if isinstance(x, float) and math.isfinite(x) else repr(x)
+
+
+def make_node():
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from visualization_msgs.msg import Marker, MarkerArray
+    from geometry_msgs.msg import Point
+
+    from mike_ros.control.feet_forward import ValveState
+    from mike_ros.msg import Fall, FootSwitches, HeelStrike, MuscleState, ValveCommand, WalkerState
+    from mike_ros.simulation import SimulationCore, make_plant
+    from mike_ros.srv import InjectStepDown, Reset, SetPressure
+
+    class SimNode(Node):
+        def __init__(self):
+            super().__init__("mike_sim")
+            warn_unknown_parameters(self, PARAMS)
+            v = {name: declare(self, name, default, desc, read_only=True) for name, (default, desc) in PARAMS.items()}
+            self.v = v
+            if v["time_mode"] not in ("realtime", "lockstep"):
+                raise UserError(f"parameter time_mode must be 'realtime' or 'lockstep', got {v['time_mode']!r}")
+            for name in ("real_time_factor", "sample_period_s", "foot_switch_rate_hz", "joint_state_rate_hz",
+                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s"):
+                if not v[name] > 0:
+                    raise UserError(f"parameter {name} must be > 0, got {v[name]}")
+            if v["marker_rate_hz"] < 0 or v["stop_after_s"] < 0 or v["stop_after_steps"] < 0:
+                raise UserError("parameters marker_rate_hz, stop_after_s and stop_after_steps must be >= 0")
+            if v["model"] == "mike":
+                find_config(v["config"])
+            plant = make_plant(v["model"], config=v["config"], pressure_mpa=v["pressure_mpa"], gamma=v["gamma"],
+                               k=v["k"], phi_sp=v["phi_sp"], leg_length_m=v["simplest_leg_length_m"])
+            self.core = SimulationCore(plant, v["sample_period_s"])
+            self.plant = plant
+            self.lockstep = v["time_mode"] == "lockstep"
+            rel = reliable_qos(100)
+            self.pub_fs = self.create_publisher(FootSwitches, v["foot_switch_topic"], rel)
+            self.pub_js = self.create_publisher(JointState, v["joint_state_topic"], 10)
+            self.pub_clock = self.create_publisher(Clock, "/clock", QoSProfile(depth=10,
+                                                   reliability=ReliabilityPolicy.BEST_EFFORT))
+            self.pub_hs = self.create_publisher(HeelStrike, "sim/heel_strike", rel)
+            self.pub_mus = self.create_publisher(MuscleState, "sim/muscles", 10)
+            self.pub_walker = self.create_publisher(WalkerState, "sim/walker", 10)
+            self.pub_fall = self.create_publisher(Fall, "sim/fall", rel)
+            self.pub_markers = self.create_publisher(MarkerArray, "sim/markers", 10)
+            self.create_subscription(ValveCommand, v["valve_command_topic"], self.on_command, rel)
+            self.create_service(Reset, "sim/reset", self.on_reset)
+            self.create_service(InjectStepDown, "sim/inject_step_down", self.on_step_down)
+            self.create_service(SetPressure, "sim/set_pressure", self.on_set_pressure)
+            self.msg = dict(FootSwitches=FootSwitches, JointState=JointState, Clock=Clock, HeelStrike=HeelStrike,
+                            MuscleState=MuscleState, WalkerState=WalkerState, Fall=Fall, Marker=Marker,
+                            MarkerArray=MarkerArray, Point=Point)
+            self.ValveState = ValveState
+            self.rclpy = rclpy
+            self.acked_seq = 0
+            self.awaited_seq = None
+            self.pending_cmd = None
+            self.launch_pending = True
+            self.next_pub = dict(js=0.0, truth=0.0, markers=0.0, fs=0.0)
+            self.sent_edges = {}  # seq -> wall time of a contact-change sample awaiting its answer
+            self.latencies = []
+            self.missed = 0
+            self.commands = 0
+            self.fall_published = False
+            self.done = False
+            self.wall_start = None
+            self.sim_start = plant.t
+            self.get_logger().info(
+                f"simulating '{v['model']}' in {v['time_mode']} mode"
+                + (f" at {v['pressure_mpa']:.2f} MPa" if v["model"] == "mike" else f", k = {v['k']}")
+                + f"; waiting for valve commands on '{v['valve_command_topic']}'")
+
+        # ---------------------------------------------------------------- inputs
+        def on_command(self, msg):
+            self.commands += 1
+            valves = self.ValveState(msg.hip_a, msg.hip_b, msg.knee_c, msg.knee_d)
+            deadline = msg.next_deadline.sec + msg.next_deadline.nanosec * 1e-9
+            seq = msg.foot_switch_seq
+            now = time.monotonic()
+            for s in [s for s in self.sent_edges if s <= seq]:
+                lat = now - self.sent_edges.pop(s)
+                self.latencies.append(lat)
+                if lat > self.v["latency_budget_s"]:
+                    self.missed += 1
+            if self.lockstep:
+                if self.awaited_seq is not None and seq == self.awaited_seq:
+                    self.pending_cmd = (valves, deadline)
+                    self.acked_seq = seq
+            else:
+                self.core.apply(valves, deadline)
+                self.acked_seq = max(self.acked_seq, seq)
+
+        def on_reset(self, req, resp):
+            try:
+                self.plant.reset(req.preset, list(req.section))
+            except UserError as exc:
+                resp.success, resp.message = False, str(exc)
+                return resp
+            self.core.heel_strikes.clear()
+            self.core.fall = None
+            self.fall_published = False
+            self.launch_pending = True
+            resp.success, resp.message = True, f"reset at t = {self.plant.t:.6f} s"
+            self.get_logger().info(resp.message)
+            return resp
+
+        def on_step_down(self, req, resp):
+            try:
+                self.plant.inject_step_down(req.position, req.height)
+            except UserError as exc:
+                resp.success, resp.message = False, str(exc)
+                return resp
+            resp.success, resp.message = True, f"step-down of {req.height * 1000:.1f} mm at x = {req.position:.3f} m"
+            self.get_logger().info(resp.message)
+            return resp
+
+        def on_set_pressure(self, req, resp):
+            try:
+                self.plant.set_pressure(req.pressure)
+            except UserError as exc:
+                resp.success, resp.message = False, str(exc)
+                return resp
+            resp.success, resp.message = True, f"regulator at {req.pressure / 1e6:.3f} MPa"
+            self.get_logger().info(resp.message)
+            return resp
+
+        # ---------------------------------------------------------------- outputs
+        def publish_sample(self, airborne=False, edge=False):
+            seq, t, inner, outer = self.core.next_sample(airborne)
+            stamp = s_to_stamp(t)
+            self.pub_clock.publish(self.msg["Clock"](clock=stamp))
+            m = self.msg["FootSwitches"](inner=inner, outer=outer, seq=seq)
+            m.header.stamp = stamp
+            if edge:
+                self.sent_edges[seq] = time.monotonic()
+            self.pub_fs.publish(m)
+            return seq
+
+        def publish_state(self, res, force=False):
+            t = self.plant.t
+            stamp = s_to_stamp(t)
+            for hs in res.heel_strikes if res is not None else ():
+                m = self.msg["HeelStrike"](step=hs.step, stance_leg=hs.stance_leg, time=hs.time,
+                                           model=self.plant.model_name, section_names=hs.section_names,
+                                           section=hs.section, step_length=hs.step_length,
+                                           step_period=hs.step_period, energy_before=hs.energy_before,
+                                           energy_after=hs.energy_after)
+                m.header.stamp = s_to_stamp(hs.time)
+                self.pub_hs.publish(m)
+            if self.core.fall is not None and not self.fall_published:
+                mode, detail, tf, steps = self.core.fall
+                m = self.msg["Fall"](mode=mode, step=steps, time=tf, detail=detail)
+                m.header.stamp = s_to_stamp(tf)
+                self.pub_fall.publish(m)
+                self.fall_published = True
+                self.get_logger().warn(f"the walker fell ({mode}) after {steps} steps at t = {tf:.3f} s: {detail}")
+            v = self.v
+            if force or t >= self.next_pub["js"]:
+                self.next_pub["js"] = t + 1.0 / v["joint_state_rate_hz"]
+                pos, vel = self.plant.joint_state()
+                js = self.msg["JointState"](name=self.plant.joint_names, position=pos, velocity=vel,
+                                            effort=[0.0] * len(pos))
+                js.header.stamp = stamp
+                self.pub_js.publish(js)
+            if force or t >= self.next_pub["truth"]:
+                self.next_pub["truth"] = t + 1.0 / v["truth_rate_hz"]
+                mus = self.msg["MuscleState"](**self.plant.muscles())
+                mus.header.stamp = stamp
+                self.pub_mus.publish(mus)
+                w = self.plant.walker()
+                wm = self.msg["WalkerState"](model=self.plant.model_name, time=t, fallen=self.plant.fallen, **w)
+                wm.header.stamp = stamp
+                self.pub_walker.publish(wm)
+            if v["marker_rate_hz"] > 0 and (force or t >= self.next_pub["markers"]):
+                self.next_pub["markers"] = t + 1.0 / v["marker_rate_hz"]
+                self.pub_markers.publish(self.markers(stamp))
+
+        def markers(self, stamp):
+            Marker, Point = self.msg["Marker"], self.msg["Point"]
+            legs = Marker(ns="walker", id=0, type=Marker.LINE_LIST, action=Marker.ADD)
+            legs.header.frame_id = "world"
+            legs.header.stamp = stamp
+            legs.scale.x = 0.02
+            legs.color.r, legs.color.g, legs.color.b, legs.color.a = 0.1, 0.3, 0.9, 1.0
+            legs.pose.orientation.w = 1.0
+            for (x0, z0), (x1, z1) in self.plant.segments():
+                legs.points.append(Point(x=float(x0), y=0.0, z=float(z0)))
+                legs.points.append(Point(x=float(x1), y=0.0, z=float(z1)))
+            return self.msg["MarkerArray"](markers=[legs])
+
+        # ---------------------------------------------------------------- loops
+        def check_done(self):
+            v = self.v
+            if v["stop_after_steps"] and len(self.core.heel_strikes) >= v["stop_after_steps"]:
+                return True
+            if v["stop_after_s"] and self.plant.t >= v["stop_after_s"] - 1e-12:
+                return True
+            if v["exit_on_fall"] and self.core.fall is not None:
+                return True
+            return False
+
+        def wait_ack(self, seq):
+            """Lockstep: spin until the controller answers sample ``seq``; re-send it if it seems lost."""
+            self.awaited_seq = seq
+            t0 = last_send = time.monotonic()
+            warned = False
+            while self.rclpy.ok() and self.acked_seq < seq:
+                self.rclpy.spin_once(self, timeout_sec=0.05)
+                now = time.monotonic()
+                if self.acked_seq < seq and now - last_send > self.v["ack_resend_s"]:
+                    self.core.seq -= 1  # same seq, same instant: a restarted controller picks it up
+                    self.publish_sample()
+                    last_send = now
+                    if not warned and now - t0 > 2.0:
+                        self.get_logger().warn(f"lockstep: waiting for a ValveCommand answering sample {seq} on "
+                                               f"'{self.v['valve_command_topic']}' (is the controller running?)")
+                        warned = True
+            if self.pending_cmd is not None:
+                self.core.apply(*self.pending_cmd)
+                self.pending_cmd = None
+            self.awaited_seq = None
+
+        def launch(self):
+            """A hand launch: held in the air, then the stance foot is put down (both are samples)."""
+            self.launch_pending = False
+            if self.lockstep:
+                self.wait_ack(self.publish_sample(airborne=True))
+                self.wait_ack(self.publish_sample(edge=True))
+            else:
+                self.publish_sample(airborne=True)
+                self.publish_sample(edge=True)
+            self.publish_state(None, force=True)
+
+        def wait_for_controller(self):
+            """Hold the walker (as a person holds Mike before the launch) until a controller listens."""
+            t0 = time.monotonic()
+            warned = False
+            while self.rclpy.ok() and self.pub_fs.get_subscription_count() == 0:
+                self.rclpy.spin_once(self, timeout_sec=0.05)
+                if not warned and time.monotonic() - t0 > 3.0:
+                    self.get_logger().warn(f"holding the walker until a controller subscribes to "
+                                           f"'{self.v['foot_switch_topic']}'")
+                    warned = True
+            # discovery completes per endpoint: let the controller's publisher match us too
+            t1 = time.monotonic()
+            while self.rclpy.ok() and self.count_publishers(self.v["valve_command_topic"]) == 0 \
+                    and time.monotonic() - t1 < 5.0:
+                self.rclpy.spin_once(self, timeout_sec=0.05)
+
+        def spin(self):
+            self.wait_for_controller()
+            self.wall_start = time.monotonic()
+            self.sim_start = self.plant.t
+            if self.lockstep:
+                self.run_lockstep()
+            else:
+                self.run_realtime()
+
+        def run_lockstep(self):
+            rclpy = self.rclpy
+            while rclpy.ok() and not self.done:
+                if self.launch_pending:
+                    self.launch()
+                    self.wall_start = time.monotonic()
+                    self.sim_start = self.plant.t
+                if self.plant.fallen:
+                    self.publish_state(None, force=True)
+                    if self.check_done():
+                        break
+                    rclpy.spin_once(self, timeout_sec=0.1)  # frozen until a reset
+                    continue
+                t_stop = self.core.next_stop()
+                if self.v["stop_after_s"]:
+                    t_stop = min(t_stop, self.v["stop_after_s"])
+                res = self.core.advance(t_stop)
+                self.publish_state(res)
+                seq = self.publish_sample(edge=res.switch_changed)
+                self.wait_ack(seq)
+                if self.check_done():
+                    break
+
+        def run_realtime(self):
+            rclpy = self.rclpy
+            v = self.v
+            tick = v["realtime_tick_s"]
+            fs_period = 1.0 / v["foot_switch_rate_hz"]
+            wall0 = time.monotonic()
+            sim0 = self.plant.t
+            next_tick = wall0
+            while rclpy.ok() and not self.done:
+                rclpy.spin_once(self, timeout_sec=0)
+                if self.launch_pending:
+                    self.launch()
+                    wall0, sim0 = time.monotonic(), self.plant.t
+                target = sim0 + (time.monotonic() - wall0) * v["real_time_factor"]
+                if v["stop_after_s"]:
+                    target = min(target, v["stop_after_s"])
+                while not self.plant.fallen and self.plant.t < target:
+                    res = self.core.advance(target)
+                    self.publish_state(res)
+                    if res.switch_changed:
+                        self.publish_sample(edge=True)
+                        self.next_pub["fs"] = self.plant.t + fs_period
+                        rclpy.spin_once(self, timeout_sec=0)
+                if self.plant.t >= self.next_pub["fs"]:
+                    self.next_pub["fs"] = self.plant.t + fs_period
+                    self.publish_sample()
+                self.publish_state(None)
+                if self.check_done():
+                    break
+                next_tick += tick
+                delay = next_tick - time.monotonic()
+                if delay > 0:
+                    # wait for commands while pacing: a valve command acts as soon as it arrives
+                    rclpy.spin_once(self, timeout_sec=delay)
+                    rest = next_tick - time.monotonic()
+                    if rest > 0:
+                        time.sleep(rest)
+                else:
+                    next_tick = time.monotonic()
+
+        def stats(self):
+            wall = time.monotonic() - (self.wall_start or time.monotonic())
+            sim = self.plant.t - self.sim_start
+            lat = sorted(self.latencies)
+
+            def pct(q):
+                return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] * 1e3 if lat else None
+
+            missed = self.missed + len(self.sent_edges)
+            return {
+                "model": self.plant.model_name, "time_mode": self.v["time_mode"],
+                "steps": len(self.core.heel_strikes), "sim_time_s": sim, "wall_time_s": wall,
+                "real_time_factor": sim / wall if wall > 0 else None,
+                "fall": (None if self.core.fall is None else
+                         dict(mode=self.core.fall[0], detail=self.core.fall[1], time=self.core.fall[2],
+                              steps=self.core.fall[3])),
+                "heel_strikes": [dict(step=h.step, stance_leg=h.stance_leg, time=h.time, section=h.section,
+                                      step_length=h.step_length, step_period=h.step_period,
+                                      hex=[_f2h(h.time)] + [_f2h(x) for x in h.section])
+                                 for h in self.core.heel_strikes],
+                "latency_ms_p50": pct(0.50), "latency_ms_p99": pct(0.99), "latency_ms_max": pct(1.0),
+                "latency_samples": len(lat), "missed_events": missed, "commands_received": self.commands,
+            }
+
+        def close(self):
+            path = self.v["stats_file"]
+            if path:
+                tmp = path + ".tmp"
+                with open(tmp, "w", encoding="utf-8") as f:
+                    json.dump(self.stats(), f, indent=1)
+                os.replace(tmp, path)
+            s = self.stats()
+            self.get_logger().info(f"stopped at t = {self.plant.t:.3f} s after {s['steps']} steps"
+                                   + (f", real-time factor {s['real_time_factor']:.1f}" if s["real_time_factor"] else ""))
+
+    return SimNode()
+
+
+def main(argv, prog="mike-ros sim"):
+    _, ros_argv = parse_cli(argv, prog, "Simulator node: Mike's planar dynamics (or the simplest walker) behind "
+                                        "the foot-switch / valve-command contract.")
+    return run_node(make_node, ros_argv, prog, default_params=("sim.yaml",))

@@ -159,7 +159,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--dir", default=None)
-    ap.add_argument("--rates", type=float, nargs="+", default=[1000, 2000, 4000, 8000, 16000, 24000, 32000])
+    ap.add_argument("--rates", type=float, nargs="+", default=[1000, 2000, 4000, 8000, 12000, 16000, 24000, 32000])
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--no-recorder", action="store_true", help="skip the two-process recorder measurement")
     ap.add_argument("--publisher-child", action="store_true", help=argparse.SUPPRESS)

@@ -340,3 +340,36 @@ def test_record_with_sim_time_follows_replayed_clock(recorded, tmp_path, procs):
     assert [m.data for m in sim] == [m.data for m in orig]
     diffs = [(y.log_time_ns - x.log_time_ns) // 10**6 for x, y in zip(orig, sim)]
     assert max(map(abs, diffs)) < 50, str(diffs)
+
+
+def test_recorder_disk_full_one_line_and_bag_readable(tmp_path, procs):
+    """A file size limit (RLIMIT_FSIZE: EFBIG, as a full disk gives ENOSPC) stops the recorder with one
+    error line saying how much stays readable; exit 2; the bag reads back to its last complete chunk."""
+    import resource
+
+    bag = str(tmp_path / "full.mcap")
+    limit = 48 * 1024
+
+    def small_disk():
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    rec = procs.start(CLI + ["record", "-q", "--compression", "none", "-o", bag, "--topics", *CORE], env=ENV,
+                      preexec_fn=small_disk)
+    pub = procs.start([PYTHON, HELPER, "pub", "--count", "300", "--rate", "100"], env=ENV)
+    assert pub.stdout.readline().strip() == "publishing"
+    assert wait_for(lambda: rec.poll() is not None, timeout=20)
+    _, err = rec.communicate()
+    procs.stop(pub, signal.SIGKILL)
+    assert rec.returncode == 2, err
+    lines = error_lines(err)
+    assert "Traceback" not in err and lines[-1].startswith("mike-ros record: error: cannot write bag")
+    assert "file size limit" in lines[-1] and "stay readable" in lines[-1]
+    at_least = int(lines[-1].split("at least ")[1].split(" of ")[0])
+    assert os.path.getsize(bag) <= limit
+    with pytest.warns(Warning):
+        r = BagReader(bag)
+    with r:
+        msgs = list(r.messages())
+    assert len(msgs) >= at_least > 0
+    seqs = [deserialize_message(m.data, FootSwitches).seq for m in msgs if m.topic == "/foot_switches"]
+    assert seqs == list(range(1, len(seqs) + 1))

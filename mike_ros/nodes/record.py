@@ -320,6 +320,9 @@ def make_node(args, output, prog):
                     f"{', '.join(parts) if parts else 'no topics'}")
             if self.skipped:
                 text += f"; skipped: {', '.join(sorted(self.skipped))}"
+            unseen = [t for t in self.wanted or () if t not in self.subs and t not in self.skipped]
+            if unseen:
+                text += f"; no publisher seen on: {', '.join(unseen)}"
             return text
 
         def spin(self):

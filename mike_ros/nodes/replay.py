@@ -255,7 +255,10 @@ def make_node(args, plan, prog, say):
             last_log = bag0
             try:
                 while not self.stop.is_set():
-                    item = q.get()
+                    try:
+                        item = q.get(timeout=0.1)
+                    except queue.Empty:
+                        continue  # the reader is busy (a large chunk): check for a stop request
                     if item is _END:
                         return True
                     if isinstance(item, BaseException):

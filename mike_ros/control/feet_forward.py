@@ -17,7 +17,8 @@ Conventions (shared with the Mike model and the ``mike_ros/ValveCommand`` messag
 from dataclasses import dataclass, replace
 
 LEGS = ("inner", "outer")
-TIME_EPS = 1e-9  # [s] a timer is due when the clock is within 1 ns of it (float sums of stop times)
+TIME_EPS = 1e-6  # [s] a timer is due within 1 us of it: float sums of stop times, and wall-clock stamps
+# (about 1.8e9 s) carry only ~0.2 us of resolution in a float
 
 
 @dataclass(frozen=True)

@@ -389,7 +389,8 @@ def make_node():
             def pct(q):
                 return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] * 1e3 if lat else None
 
-            missed = self.missed + len(self.sent_edges)
+            # lockstep waits for every answer, so nothing can be missed there; latencies are still reported
+            missed = None if self.lockstep else self.missed + len(self.sent_edges)
             return {
                 "model": self.plant.model_name, "time_mode": self.v["time_mode"],
                 "steps": len(self.core.heel_strikes), "sim_time_s": sim, "wall_time_s": wall,

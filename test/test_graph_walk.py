@@ -1,0 +1,91 @@
+"""The node graph in separate processes: sim + controller over DDS walk Mike; lockstep determinism;
+controller crash and restart mid-walk; malformed parameters refused at start-up."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from conftest import MIKE_ROS, run, wait_for
+
+
+def _sim_args(tmp_path, name, *extra):
+    stats = str(tmp_path / f"{name}.json")
+    return [MIKE_ROS, "sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", "exit_on_fall:=true",
+            "-p", f"stats_file:={stats}", *extra], stats
+
+
+def _walk(procs, tmp_path, name, steps, *extra, timeout=120):
+    ctl = procs.start([MIKE_ROS, "controller"])
+    args, stats = _sim_args(tmp_path, name, "-p", f"stop_after_steps:={steps}", *extra)
+    sim = procs.start(args)
+    out, err = sim.communicate(timeout=timeout)
+    assert sim.returncode == 0, err[-2000:]
+    procs.stop(ctl)
+    with open(stats) as f:
+        return json.load(f)
+
+
+def test_lockstep_walks_100_steps_on_level_floor(procs, tmp_path):
+    s = _walk(procs, tmp_path, "walk", 100)
+    assert s["fall"] is None, s["fall"]
+    assert s["steps"] == 100
+    # a steady period-1 gait: the last steps repeat
+    last = [h["section"][0] for h in s["heel_strikes"][-10:]]
+    assert max(last) - min(last) < 1e-3
+    periods = [h["step_period"] for h in s["heel_strikes"][-10:]]
+    assert 0.3 < sum(periods) / 10 < 1.0
+    assert s["missed_events"] is None  # lockstep: every sample is answered before time goes on
+
+
+def test_lockstep_is_bit_for_bit_reproducible_under_load(procs, tmp_path):
+    a = _walk(procs, tmp_path, "a", 30)
+    # the second run shares the machine with a CPU hog on each core
+    hogs = [procs.start([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    b = _walk(procs, tmp_path, "b", 30)
+    for h in hogs:
+        procs.stop(h, signal.SIGKILL)
+    assert a["steps"] == b["steps"] == 30
+    assert [h["hex"] for h in a["heel_strikes"]] == [h["hex"] for h in b["heel_strikes"]]
+
+
+def test_controller_killed_and_restarted_mid_walk(procs, tmp_path):
+    ctl = procs.start([MIKE_ROS, "controller"])
+    args, stats = _sim_args(tmp_path, "restart", "-p", "stop_after_steps:=300")
+    sim = procs.start(args, stderr=subprocess.PIPE)
+    time.sleep(1.5)  # discovery + some tens of steps (lockstep runs ~30x real time: 300 steps take ~6 s)
+    os.killpg(ctl.pid, signal.SIGKILL)
+    ctl.wait()
+    time.sleep(2.0)  # lockstep: the simulator holds time while nobody answers
+    ctl2 = procs.start([MIKE_ROS, "controller"])
+    out, err = sim.communicate(timeout=120)
+    assert sim.returncode == 0, err[-2000:]
+    c_out, c_err = procs.stop(ctl2)
+    with open(stats) as f:
+        s = json.load(f)
+    assert "waiting for a ValveCommand" in err  # the sim noticed the missing controller
+    assert "waiting for the next foot contact" in c_err  # the new controller resynchronises
+    # the physics decides: either it recovered and finished, or it fell, with the steps it made
+    if s["fall"] is None:
+        assert s["steps"] == 300
+    else:
+        assert s["fall"]["mode"] and s["fall"]["steps"] < 300
+    assert s["steps"] > 0
+
+
+@pytest.mark.parametrize("param,needle", [
+    ("time_mode:=fast", "time_mode"),
+    ("pressure_mpa:=0.9", "pressure"),
+    ("model:=quadruped", "model"),
+    ("sample_period_s:=-1", "sample_period_s"),
+    ("config:=no_such_file.yaml", "no_such_file.yaml"),
+])
+def test_malformed_sim_parameters_refused(param, needle):
+    r = run([MIKE_ROS, "sim", "--ros-args", "-p", param], timeout=60)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr

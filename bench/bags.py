@@ -10,8 +10,11 @@ Recorder (``recorder_msgs_per_s_without_loss``): two processes over DDS on a pri
 with localhost discovery -- ``mike-ros record --all`` and a publisher that blasts the JointState, raw,
 for ``--seconds`` at each rate of ``--rates`` in turn, each rate on its own topic (reliable, keep-last
 1000, the recorder adopts reliable). Lost = sent - written to the bag. The figure is the largest
-achieved publish rate with nothing lost (the publisher may fall short of the target: ``achieved_hz``).
-Usage: bench/bags.py [--messages N] [--dir DIR] [--rates HZ ...] [--seconds S] [--no-recorder]
+achieved publish rate up to which no trial lost anything (``recorder_highest_lossless_trial_hz``: the
+largest lossless one, even above a lossy one; on a shared machine a stall of the recorder for more
+than its queue's worth of messages loses some, so the numbers vary from run to run).
+Usage: bench/bags.py [--messages N] [--dir DIR] [--rates HZ ...] [--seconds S] [--queue-depth N]
+       [--no-recorder]
 """
 
 import argparse
@@ -119,13 +122,14 @@ def publisher_child(rates, seconds):
     rclpy.try_shutdown()
 
 
-def bench_recorder(directory, rates, seconds):
+def bench_recorder(directory, rates, seconds, queue_depth=None):
     domain, lock = _claim_domain()
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("ROS_LOCALHOST_ONLY", None)
     bag = os.path.join(directory, "recorder.mcap")
-    rec = subprocess.Popen([sys.executable, "-m", "mike_ros.cli", "record", "-q", "--all", "-o", bag],
+    extra = [] if queue_depth is None else ["--queue-depth", str(queue_depth)]
+    rec = subprocess.Popen([sys.executable, "-m", "mike_ros.cli", "record", "-q", "--all", "-o", bag, *extra],
                            env=env, stderr=subprocess.PIPE, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--publisher-child",
                             "--rates", *map(str, rates), "--seconds", str(seconds)],
@@ -144,13 +148,19 @@ def bench_recorder(directory, rates, seconds):
         lock.close()
     with BagReader(bag) as r:
         counts = {t: info.count for t, info in r.topics.items()}
-    best = 0
-    for t in trials:
+    best = highest = 0
+    clean = True
+    for t in sorted(trials, key=lambda t: t["target_hz"]):
         t["recorded"] = counts.get(t["topic"], 0)
         t["lost"] = t["sent"] - t["recorded"]
+        clean = clean and t["lost"] == 0
+        if clean:
+            best = t["achieved_hz"]
         if t["lost"] == 0:
-            best = max(best, t["achieved_hz"])
-    return {"recorder_msgs_per_s_without_loss": best, "recorder_trials": trials,
+            highest = max(highest, t["achieved_hz"])
+    return {"recorder_msgs_per_s_without_loss": best, "recorder_highest_lossless_trial_hz": highest,
+            "recorder_trials": trials,
+            "recorder_queue_depth": queue_depth or "default (1000)",
             "recorder_seconds_per_rate": seconds, "recorder_exit_code": rec.returncode,
             "recorder_summary": err.strip().splitlines()[-1] if err.strip() else ""}
 
@@ -161,6 +171,7 @@ def main():
     ap.add_argument("--dir", default=None)
     ap.add_argument("--rates", type=float, nargs="+", default=[1000, 2000, 4000, 8000, 12000, 16000, 24000, 32000])
     ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--queue-depth", type=int, default=None, help="recorder --queue-depth (default: its own)")
     ap.add_argument("--no-recorder", action="store_true", help="skip the two-process recorder measurement")
     ap.add_argument("--publisher-child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -184,7 +195,7 @@ def main():
             }
             assert rn == n
         if not a.no_recorder:
-            out.update(bench_recorder(d, a.rates, a.seconds))
+            out.update(bench_recorder(d, a.rates, a.seconds, a.queue_depth))
     print(json.dumps(out, indent=2))
 
 

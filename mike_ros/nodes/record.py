@@ -4,11 +4,13 @@ Usage::
 
     mike-ros record [-o OUT.mcap] (--topics T [T ...] | --all [--include-hidden])
                     [--compression zstd|lz4|none] [--max-bag-size BYTES] [--max-bag-duration S]
-                    [--quiet] [--ros-args ...]
+                    [--queue-depth N] [--quiet] [--ros-args ...]
 
 What is recorded (the layout is :mod:`mike_ros.bag.writer`'s, see ``ROS_NOTES.md``):
 
-- Raw subscriptions: the CDR bytes exactly as they arrived, never deserialized.
+- Raw subscriptions: the CDR bytes exactly as they arrived, never deserialized (that is the publisher's
+  serialized message, which DDS pads on the wire with up to 3 zero bytes to a multiple of 4; rosbag2
+  records the same bytes, and every CDR reader ignores the padding).
 - ``log_time`` = receive time (the middleware's ``received_timestamp``; with ``use_sim_time`` the value
   of the last ``/clock`` received before the message, by receive timestamps, so a recorder that falls
   behind shifts nothing; 0 before the first ``/clock``), ``publish_time`` = the publisher's
@@ -16,7 +18,8 @@ What is recorded (the layout is :mod:`mike_ros.bag.writer`'s, see ``ROS_NOTES.md
 - One schema per type with the full ``ros2msg`` text (:func:`mike_ros.bag.message_definition`), one channel
   per topic with the publishers' offered QoS profiles as ``offered_qos_profiles``.
 - The subscription adopts the publishers' QoS as rosbag2 does: reliable only if every publisher is
-  reliable, transient_local only if every publisher is transient_local; keep-last, depth 1000.
+  reliable, transient_local only if every publisher is transient_local; keep-last, depth
+  ``--queue-depth`` (1000: at 8000 messages/s that is 125 ms of buffering while the recorder is busy).
 
 Topics: ``--topics`` names them (relative names resolve against the node namespace); ``--all`` takes
 every topic with a publisher, except hidden ones (a name part starting with ``_``) unless
@@ -103,6 +106,10 @@ def _add_arguments(p):
                    help="split into <base>_N.mcap files of about this size")
     p.add_argument("--max-bag-duration", type=float, metavar="S", default=None,
                    help="split into <base>_N.mcap files spanning about this much log time")
+    p.add_argument("--queue-depth", type=int, default=QUEUE_DEPTH, metavar="N",
+                   help=f"subscription queue per topic (keep-last, default {QUEUE_DEPTH}): how many messages "
+                        f"the middleware holds while the recorder is busy; raise it for high-rate small "
+                        f"messages on a loaded machine")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress or subscription lines")
 
 
@@ -111,6 +118,8 @@ def check_args(args):
         raise UserError("give either --topics T ... or --all, not both")
     if not args.all and not args.topics:
         raise UserError("nothing to record: name topics with --topics T ... or record everything with --all")
+    if args.queue_depth < 1:
+        raise UserError(f"--queue-depth {args.queue_depth} must be at least 1")
     if args.max_bag_size is not None and args.max_bag_size < 1024:
         raise UserError(f"--max-bag-size {args.max_bag_size} is too small: use at least 1024 bytes")
     if args.max_bag_duration is not None and not args.max_bag_duration > 0:
@@ -259,7 +268,7 @@ def make_node(args, output, prog):
             reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
             latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
             qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
+                history=HistoryPolicy.KEEP_LAST, depth=args.queue_depth,
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
             self.writer.add_topic(topic, type_name, qos=offered, definition=definition)

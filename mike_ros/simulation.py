@@ -304,13 +304,20 @@ class SimplestPlant:
         return [((0.0, 0.0), hip), (hip, foot)]
 
 
-def make_plant(model, **kw):
+def make_plant(model, warm_up=True, **kw):
+    """A plant by name. ``warm_up`` runs the compiled integrator once (numba compiles or loads its cache
+    on the first call, which can take seconds) so that a simulation never stalls after its launch."""
     if model == "mike":
-        return MikePlant(config=kw.get("config", "mike.yaml"), pressure_mpa=kw.get("pressure_mpa", 0.55))
-    if model == "simplest":
-        return SimplestPlant(gamma=kw.get("gamma", 0.004), k=kw.get("k", 25.0), phi_sp=kw.get("phi_sp", 0.3),
-                             leg_length_m=kw.get("leg_length_m", 1.0))
-    raise UserError(f"unknown model {model!r}; use 'mike' or 'simplest'")
+        plant = MikePlant(config=kw.get("config", "mike.yaml"), pressure_mpa=kw.get("pressure_mpa", 0.55))
+    elif model == "simplest":
+        plant = SimplestPlant(gamma=kw.get("gamma", 0.004), k=kw.get("k", 25.0), phi_sp=kw.get("phi_sp", 0.3),
+                              leg_length_m=kw.get("leg_length_m", 1.0))
+    else:
+        raise UserError(f"unknown model {model!r}; use 'mike' or 'simplest'")
+    if warm_up:
+        plant.advance(plant.t + 0.05)
+        plant.reset(t=0.0)
+    return plant
 
 
 # ------------------------------------------------------------------------------------------------

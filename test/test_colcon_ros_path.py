@@ -1,6 +1,7 @@
 """The real-ROS path: `colcon build` of a workspace holding this repository on a ROS 2 Jazzy underlay
 (here the .venv prefix) installs `lib/mike_ros/<exe>` for every command, where `ros2 run` looks."""
 
+import json
 import os
 import shutil
 import subprocess
@@ -72,3 +73,15 @@ def test_generated_interfaces_from_the_workspace(workspace):
     assert path.startswith(str(workspace / "install")), path
     assert int(size) > 20
     assert (workspace / "install" / "mike_ros" / "share" / "mike_ros" / "msg" / "ValveCommand.msg").exists()
+
+
+def test_colcon_built_sim_and_controller_walk_in_lockstep(workspace, tmp_path):
+    lib = workspace / "install" / "mike_ros" / "lib" / "mike_ros"
+    stats = tmp_path / "colcon_walk.json"
+    script = (f"{lib}/controller & CTL=$!; "
+              f"{lib}/sim --ros-args -p time_mode:=lockstep -p stop_after_steps:=100 -p exit_on_fall:=true "
+              f"-p stats_file:={stats}; RC=$?; kill -INT $CTL; wait $CTL; exit $RC")
+    r = _sourced(workspace, script)
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads(stats.read_text())
+    assert s["steps"] == 100 and s["fall"] is None, (s, r.stderr[-3000:])

@@ -19,8 +19,8 @@ def _sim_args(tmp_path, name, *extra):
             "-p", f"stats_file:={stats}", *extra], stats
 
 
-def _walk(procs, tmp_path, name, steps, *extra, timeout=120):
-    ctl = procs.start([MIKE_ROS, "controller"])
+def _walk(procs, tmp_path, name, steps, *extra, timeout=120, controller_args=()):
+    ctl = procs.start([MIKE_ROS, "controller", *controller_args])
     args, stats = _sim_args(tmp_path, name, "-p", f"stop_after_steps:={steps}", *extra)
     sim = procs.start(args)
     out, err = sim.communicate(timeout=timeout)
@@ -43,10 +43,13 @@ def test_lockstep_walks_100_steps_on_level_floor(procs, tmp_path):
 
 
 def test_lockstep_is_bit_for_bit_reproducible_under_load(procs, tmp_path):
-    a = _walk(procs, tmp_path, "a", 30)
+    # on the simulation clock the controller's watchdog measures silence in simulated time, so no
+    # wall-clock stall of a loaded machine can change what it commands
+    sim_clock = ("--ros-args", "-p", "use_sim_time:=true")
+    a = _walk(procs, tmp_path, "a", 30, controller_args=sim_clock)
     # the second run shares the machine with a CPU hog on each core
     hogs = [procs.start([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
-    b = _walk(procs, tmp_path, "b", 30)
+    b = _walk(procs, tmp_path, "b", 30, controller_args=sim_clock)
     for h in hogs:
         procs.stop(h, signal.SIGKILL)
     assert a["steps"] == b["steps"] == 30
@@ -89,3 +92,20 @@ def test_malformed_sim_parameters_refused(param, needle):
     assert r.returncode == 2, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and needle in lines[0] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_first_try_realtime_defaults(procs, tmp_path):
+    """`mike-ros controller` and `mike-ros sim` with no arguments walk together in real time."""
+    stats = tmp_path / "rt.json"
+    ctl = procs.start([MIKE_ROS, "controller"])
+    sim = procs.start([MIKE_ROS, "sim", "--ros-args", "-p", "stop_after_s:=6.0", "-p", f"stats_file:={stats}"])
+    t0 = time.monotonic()
+    out, err = sim.communicate(timeout=60)
+    wall = time.monotonic() - t0
+    procs.stop(ctl)
+    assert sim.returncode == 0, err[-2000:]
+    s = json.loads(stats.read_text())
+    assert s["time_mode"] == "realtime" and s["fall"] is None
+    assert s["steps"] >= 6  # about 0.55-1.2 s per step after the launch
+    assert wall >= 6.0  # paced by the wall clock
+    assert 0.9 < s["real_time_factor"] < 1.1

@@ -361,9 +361,9 @@ def make_node():
                     res = self.core.advance(target)
                     self.publish_state(res)
                     if res.switch_changed:
-                        self.publish_sample(edge=True)
+                        seq = self.publish_sample(edge=True)
                         self.next_pub["fs"] = self.plant.t + fs_period
-                        rclpy.spin_once(self, timeout_sec=0)
+                        self.await_edge_answer(seq)
                 if self.plant.t >= self.next_pub["fs"]:
                     self.next_pub["fs"] = self.plant.t + fs_period
                     self.publish_sample()
@@ -380,6 +380,13 @@ def make_node():
                         time.sleep(rest)
                 else:
                     next_tick = time.monotonic()
+
+        def await_edge_answer(self, seq):
+            """Realtime: a contact is the instant the valves must react to; take their answer as soon as it
+            comes (up to latency_budget_s of wall time; the pacing catches up afterwards)."""
+            t_end = time.monotonic() + self.v["latency_budget_s"]
+            while self.rclpy.ok() and seq in self.sent_edges and time.monotonic() < t_end:
+                self.rclpy.spin_once(self, timeout_sec=max(0.0, t_end - time.monotonic()))
 
         def stats(self):
             wall = time.monotonic() - (self.wall_start or time.monotonic())
@@ -407,6 +414,8 @@ def make_node():
             }
 
         def close(self):
+            for seq in list(self.sent_edges):  # answers still in flight when the run ended
+                self.await_edge_answer(seq)
             path = self.v["stats_file"]
             if path:
                 tmp = path + ".tmp"

@@ -26,9 +26,16 @@ from mike_ros.msg import FootSwitches, ValveCommand
 HELPER = os.path.join(os.path.dirname(__file__), "helpers", "recplay.py")
 CLI = [PYTHON, "-m", "mike_ros.cli"]
 ENV = {"PYTHONPATH": REPO}
-CORE = ["/foot_switches", "/joint_states", "/valve_command"]
-TYPES = {"/foot_switches": "mike_ros/msg/FootSwitches", "/joint_states": "sensor_msgs/msg/JointState",
-         "/valve_command": "mike_ros/msg/ValveCommand"}
+# every topic under a per-session prefix: people run the simulator by hand in the same ROS domains, and it
+# publishes /foot_switches, /joint_states and /clock too
+NS = f"/rr{os.getpid()}"
+FS, JS, VC, ODD, BE, CLOCK = (NS + t for t in ("/foot_switches", "/joint_states", "/valve_command", "/odd",
+                                                "/chatter_be", "/clock"))
+REPLAYED = NS + "/replayed/joint_states"
+CLOCK_REMAP = ["--ros-args", "-r", f"/clock:={CLOCK}"]
+CORE = [FS, JS, VC]
+TYPES = {FS: "mike_ros/msg/FootSwitches", JS: "sensor_msgs/msg/JointState", VC: "mike_ros/msg/ValveCommand"}
+PUB = [PYTHON, HELPER, "pub", "--ns", NS]
 N = 100  # cycles at 100 Hz: 100 foot switches, 100 joint states, 20 valve commands
 T0 = 1_765_000_000 * 10**9
 
@@ -54,9 +61,9 @@ def recorded(tmp_path_factory):
     bag = str(d / "run.mcap")
     ps = Procs()
     try:
-        rec = ps.start(CLI + ["record", "-o", bag, "--topics", "/foot_switches", "joint_states", "/valve_command"],
+        rec = ps.start(CLI + ["record", "-o", bag, "--topics", FS, JS[1:], VC],
                        env=ENV)
-        pub = ps.start([PYTHON, HELPER, "pub", "--count", str(N), "--rate", "100"], env=ENV)
+        pub = ps.start(PUB + ["--count", str(N), "--rate", "100"], env=ENV)
         out, perr = pub.communicate(timeout=60)
         assert pub.returncode == 0, perr
         sent = last_json(out)["sent"]
@@ -71,7 +78,7 @@ def test_recorder_stops_cleanly_on_sigint_and_counts(recorded):
     assert "Traceback" not in recorded.err
     summary = recorded.err.strip().splitlines()[-1]
     assert "wrote 220 messages" in summary
-    for part in ("/foot_switches 100/100", "/joint_states 100/100", "/valve_command 20/20"):
+    for part in (f"{FS} 100/100", f"{JS} 100/100", f"{VC} 20/20"):
         assert part in summary
 
 
@@ -86,8 +93,8 @@ def test_bag_has_all_messages_types_schemas_qos_and_times(recorded):
             assert "MSG: std_msgs/Header" in info.definition
             assert len(info.qos) == 1 and info.qos[0].reliability == "reliable"
             assert "reliability: reliable" in info.qos_yaml
-        assert r.topics["/valve_command"].qos[0].durability == "transient_local"
-        assert r.topics["/foot_switches"].qos[0].durability == "volatile"
+        assert r.topics[VC].qos[0].durability == "transient_local"
+        assert r.topics[FS].qos[0].durability == "volatile"
         msgs = list(r.messages())
     got = by_topic(msgs, key=lambda m: m.topic)
     for t in CORE:
@@ -102,9 +109,9 @@ def test_bag_has_all_messages_types_schemas_qos_and_times(recorded):
             assert 0 <= m.publish_time_ns - s[2] < 50 * 10**6
             assert 0 <= m.log_time_ns - m.publish_time_ns < 10**9  # log_time = receive time
     assert all(a.log_time_ns <= b.log_time_ns for a, b in zip(msgs, msgs[1:]))
-    fs = deserialize_message(got["/foot_switches"][41].data, FootSwitches)
+    fs = deserialize_message(got[FS][41].data, FootSwitches)
     assert fs.seq == 42 and fs.inner and not fs.outer
-    vc = deserialize_message(got["/valve_command"][3].data, ValveCommand)
+    vc = deserialize_message(got[VC][3].data, ValveCommand)
     assert vc.reason == "cycle 15" and vc.foot_switch_seq == 16
 
 
@@ -117,16 +124,16 @@ def test_recorded_bag_read_by_rosbags(recorded):
     with AnyReader([Path(recorded.bag)]) as r:
         assert {c.topic: c.msgtype for c in r.connections} == TYPES
         assert {c.topic: c.msgcount for c in r.connections} == {
-            "/foot_switches": N, "/joint_states": N, "/valve_command": N // 5}
+            FS: N, JS: N, VC: N // 5}
         qos = {c.topic: c.ext.offered_qos_profiles for c in r.connections}
-        assert qos["/valve_command"][0].durability.name == "TRANSIENT_LOCAL"
+        assert qos[VC][0].durability.name == "TRANSIENT_LOCAL"
         seen = []
         for conn, t, raw in r.messages():
             seen.append((conn.topic, t))
-            if conn.topic == "/joint_states" and len(seen) < 20:
+            if conn.topic == JS and len(seen) < 20:
                 js = r.deserialize(raw, conn.msgtype)
                 assert js.name == ["hip", "knee_inner", "knee_outer"] and js.header.frame_id == "mike"
-            if conn.topic == "/foot_switches":
+            if conn.topic == FS:
                 last_fs = r.deserialize(raw, conn.msgtype)
     assert seen == expect
     assert last_fs.seq == N
@@ -135,7 +142,7 @@ def test_recorded_bag_read_by_rosbags(recorded):
 def _replay_into_sub(procs, replay_args, sub_topics, expect, timeout=30):
     sub = procs.start([PYTHON, HELPER, "sub", *sub_topics, "--expect", str(expect), "--timeout", "20"], env=ENV)
     assert sub.stdout.readline().strip() == "ready"
-    rep = run(CLI + ["replay", *replay_args, "--wait-for-subscribers", "15"], env=ENV, timeout=timeout)
+    rep = run(CLI + ["replay", "--wait-for-subscribers", "15", *replay_args], env=ENV, timeout=timeout)
     out, _ = sub.communicate(timeout=30)
     return rep, last_json(out)["got"]
 
@@ -154,27 +161,27 @@ def test_round_trip_byte_identical_in_log_time_order(recorded, procs):
 
 
 def test_replay_rate_topics_remap_and_clock(recorded, procs):
-    subs = ["/foot_switches=mike_ros/msg/FootSwitches", "/joint_states=sensor_msgs/msg/JointState",
-            "/replayed/joint_states=sensor_msgs/msg/JointState", "/valve_command=mike_ros/msg/ValveCommand",
-            "/clock=rosgraph_msgs/msg/Clock"]
-    rep, got = _replay_into_sub(procs, [recorded.bag, "--rate", "2", "--topics", "foot_switches", "/joint_states",
-                                        "--remap", "/joint_states:=/replayed/joint_states", "--clock", "20"],
+    subs = [f"{FS}=mike_ros/msg/FootSwitches", f"{JS}=sensor_msgs/msg/JointState",
+            f"{REPLAYED}=sensor_msgs/msg/JointState", f"{VC}=mike_ros/msg/ValveCommand",
+            f"{CLOCK}=rosgraph_msgs/msg/Clock"]
+    rep, got = _replay_into_sub(procs, [recorded.bag, "--rate", "2", "--topics", FS[1:], JS,
+                                        "--remap", f"{JS}:={REPLAYED}", "--clock", "20", *CLOCK_REMAP],
                                 subs, 2 * N)
     assert rep.returncode == 0, rep.stderr
-    assert "/joint_states as /replayed/joint_states 100" in rep.stderr
+    assert f"{JS} as {REPLAYED} 100" in rep.stderr
     seen = by_topic(got, key=lambda g: g[0])
-    assert set(seen) == {"/foot_switches", "/replayed/joint_states", "/clock"}  # filtered and remapped
+    assert set(seen) == {FS, REPLAYED, CLOCK}  # filtered and remapped
     with BagReader(recorded.bag) as r:
-        msgs = list(r.messages(topics=["/foot_switches", "/joint_states"]))
+        msgs = list(r.messages(topics=[FS, JS]))
         start, end = r.start_ns, r.end_ns
-    data = sorted((g for g in got if g[0] != "/clock"), key=lambda g: g[2])
-    rename = {"/replayed/joint_states": "/joint_states"}
+    data = sorted((g for g in got if g[0] != CLOCK), key=lambda g: g[2])
+    rename = {REPLAYED: JS}
     assert [(rename.get(g[0], g[0]), g[1]) for g in data] == [(m.topic, m.data.hex()) for m in msgs]
     span_bag = (msgs[-1].log_time_ns - msgs[0].log_time_ns) / 1e9
     assert (data[-1][2] - data[0][2]) / 1e9 == pytest.approx(span_bag / 2, abs=0.12)
     from rosgraph_msgs.msg import Clock
 
-    clock = [deserialize_message(bytes.fromhex(g[1]), Clock).clock for g in seen["/clock"]]
+    clock = [deserialize_message(bytes.fromhex(g[1]), Clock).clock for g in seen[CLOCK]]
     ns = [c.sec * 10**9 + c.nanosec for c in clock]
     assert len(ns) >= 5 and all(start <= t <= end for t in ns) and ns == sorted(ns)
 
@@ -182,7 +189,7 @@ def test_replay_rate_topics_remap_and_clock(recorded, procs):
 def test_sigkilled_recorder_leaves_a_clean_prefix(tmp_path, procs):
     bag = str(tmp_path / "killed.mcap")
     rec = procs.start(CLI + ["record", "-q", "-o", bag, "--topics", *CORE], env=ENV)
-    pub = procs.start([PYTHON, HELPER, "pub", "--count", "400", "--rate", "100"], env=ENV)
+    pub = procs.start(PUB + ["--count", "400", "--rate", "100"], env=ENV)
     assert pub.stdout.readline().strip() == "publishing"
     time.sleep(2.5)
     os.killpg(rec.pid, signal.SIGKILL)
@@ -193,39 +200,39 @@ def test_sigkilled_recorder_leaves_a_clean_prefix(tmp_path, procs):
     with r:
         assert r.damaged and any("summary" in w for w in r.warnings)
         msgs = list(r.messages())
-    seqs = [deserialize_message(m.data, FootSwitches).seq for m in msgs if m.topic == "/foot_switches"]
+    seqs = [deserialize_message(m.data, FootSwitches).seq for m in msgs if m.topic == FS]
     assert len(seqs) >= 50  # at least one chunk: one is closed every second
     assert seqs == list(range(1, len(seqs) + 1))  # a clean prefix, nothing damaged inside
-    js = [deserialize_message(m.data, JointState) for m in msgs if m.topic == "/joint_states"]
+    js = [deserialize_message(m.data, JointState) for m in msgs if m.topic == JS]
     assert abs(len(js) - len(seqs)) <= 1 and js[0].header.frame_id == "mike"
 
 
 def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs):
     bag = str(tmp_path / "all.mcap")
     only = str(tmp_path / "odd.mcap")
-    rec = procs.start(CLI + ["record", "-o", bag, "--all", "--max-bag-size", "4096"], env=ENV)
-    odd = procs.start(CLI + ["record", "-q", "-o", only, "--topics", "/odd"], env=ENV)
-    pub = procs.start([PYTHON, HELPER, "pub", "--count", "30", "--extra", "--linger", "0.5"], env=ENV)
+    rec = procs.start(CLI + ["record", "-o", bag, "--all", "--max-bag-duration", "0.15"], env=ENV)
+    odd = procs.start(CLI + ["record", "-q", "-o", only, "--topics", ODD], env=ENV)
+    pub = procs.start(PUB + ["--count", "30", "--extra", "--linger", "0.5"], env=ENV)
     out, perr = pub.communicate(timeout=60)
     assert pub.returncode == 0, perr
     _, err = procs.stop(rec, signal.SIGINT)
     assert rec.returncode == 0, err
-    warned = [ln for ln in err.splitlines() if "/odd" in ln and "warning" in ln]
+    warned = [ln for ln in err.splitlines() if ODD in ln and "warning" in ln]
     assert len(warned) == 1 and "unknown message type" in warned[0] and "std_srvs/srv/SetBool_Event" in warned[0]
     assert "files)" in err.strip().splitlines()[-1]
     with BagReader(bag) as r:  # the split files all_0.mcap, all_1.mcap, ... read as one bag
         assert len(r.paths) >= 2 and not r.warnings
-        assert set(CORE) | {"/chatter_be"} <= set(r.topics)
-        assert "/odd" not in r.topics and not any("/_" in t for t in r.topics)
-        assert r.topics["/foot_switches"].count == 30 and r.topics["/valve_command"].count == 6
-        assert r.topics["/chatter_be"].qos[0].reliability == "best_effort"
-        assert r.topics["/chatter_be"].count >= 1
+        assert set(CORE) | {BE} <= set(r.topics)
+        assert ODD not in r.topics and not any("/_" in t for t in r.topics)
+        assert r.topics[FS].count == 30 and r.topics[VC].count == 6
+        assert r.topics[BE].qos[0].reliability == "best_effort"
+        assert r.topics[BE].count >= 1
     # only an unknown type requested: nothing to record -> exit 2, the warning and one error line
     _, oerr = procs.stop(odd, signal.SIGINT, timeout=10) if odd.poll() is None else odd.communicate()
     assert odd.returncode == 2, oerr
     lines = error_lines(oerr)
     assert "Traceback" not in oerr and len(lines) == 2
-    assert "warning: skipping topic /odd" in lines[0]
+    assert f"warning: skipping topic {ODD}" in lines[0]
     assert lines[1].startswith("mike-ros record: error: nothing to record")
     assert not os.path.exists(only)
 
@@ -302,14 +309,14 @@ def test_replay_bag_from_another_writer_loop_and_start_offset(tmp_path, procs):
     out = tmp_path / "other"
     payloads = []
     with Writer(out, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        c = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        c = w.add_connection(JS, "sensor_msgs/msg/JointState", typestore=store)
         for i in range(20):
             js = JointState(name=["hip"], position=[0.1 * i], velocity=[], effort=[])
             data = serialize_message(js)
             payloads.append(data.hex())
             w.write(c, T0 + i * 10**7, data)
     (mcap_file,) = [p for p in out.iterdir() if p.suffix == ".mcap"]
-    sub = procs.start([PYTHON, HELPER, "sub", "/joint_states=sensor_msgs/msg/JointState", "--expect", "30",
+    sub = procs.start([PYTHON, HELPER, "sub", f"{JS}=sensor_msgs/msg/JointState", "--expect", "30",
                        "--timeout", "20"], env=ENV)
     assert sub.stdout.readline().strip() == "ready"
     rep = procs.start(CLI + ["replay", str(mcap_file), "--loop", "--start-offset", "0.1", "--wait-for-subscribers",
@@ -326,17 +333,17 @@ def test_replay_bag_from_another_writer_loop_and_start_offset(tmp_path, procs):
 def test_record_with_sim_time_follows_replayed_clock(recorded, tmp_path, procs):
     """replay --clock drives a recorder with use_sim_time: its log times are the original bag's."""
     bag = str(tmp_path / "sim.mcap")
-    rec = procs.start(CLI + ["record", "-q", "-o", bag, "--topics", "/foot_switches", "--ros-args", "-p",
+    rec = procs.start(CLI + ["record", "-q", "-o", bag, "--topics", FS, *CLOCK_REMAP, "-p",
                              "use_sim_time:=true"], env=ENV)
-    rep = run(CLI + ["replay", recorded.bag, "--topics", "/foot_switches", "--clock", "200",
-                     "--wait-for-subscribers", "15", "-q"], env=ENV, timeout=60)
+    rep = run(CLI + ["replay", recorded.bag, "--topics", FS, "--clock", "200",
+                     "--wait-for-subscribers", "15", "-q", *CLOCK_REMAP], env=ENV, timeout=60)
     assert rep.returncode == 0, rep.stderr
     time.sleep(0.3)
     _, err = procs.stop(rec, signal.SIGINT)
     assert rec.returncode == 0, (rec.returncode, err)
     with BagReader(recorded.bag) as a, BagReader(bag) as b:
-        orig = list(a.messages("/foot_switches"))
-        sim = list(b.messages("/foot_switches"))
+        orig = list(a.messages(FS))
+        sim = list(b.messages(FS))
     assert [m.data for m in sim] == [m.data for m in orig]
     diffs = [(y.log_time_ns - x.log_time_ns) // 10**6 for x, y in zip(orig, sim)]
     assert max(map(abs, diffs)) < 50, str(diffs)
@@ -355,7 +362,7 @@ def test_recorder_disk_full_one_line_and_bag_readable(tmp_path, procs):
 
     rec = procs.start(CLI + ["record", "-q", "--compression", "none", "-o", bag, "--topics", *CORE], env=ENV,
                       preexec_fn=small_disk)
-    pub = procs.start([PYTHON, HELPER, "pub", "--count", "300", "--rate", "100"], env=ENV)
+    pub = procs.start(PUB + ["--count", "300", "--rate", "100"], env=ENV)
     assert pub.stdout.readline().strip() == "publishing"
     assert wait_for(lambda: rec.poll() is not None, timeout=20)
     _, err = rec.communicate()
@@ -371,5 +378,5 @@ def test_recorder_disk_full_one_line_and_bag_readable(tmp_path, procs):
     with r:
         msgs = list(r.messages())
     assert len(msgs) >= at_least > 0
-    seqs = [deserialize_message(m.data, FootSwitches).seq for m in msgs if m.topic == "/foot_switches"]
+    seqs = [deserialize_message(m.data, FootSwitches).seq for m in msgs if m.topic == FS]
     assert seqs == list(range(1, len(seqs) + 1))

@@ -1,14 +1,16 @@
 """Test helper processes for the record/replay tests.
 
-``recplay.py pub --count N --rate HZ [--extra]``: publishes an interleaved stream -- /foot_switches
+``recplay.py pub --count N --rate HZ [--extra] [--ns /PREFIX]``: publishes an interleaved stream -- /foot_switches
 (mike_ros/FootSwitches, reliable, volatile), /joint_states (sensor_msgs/JointState, reliable, volatile) every
 cycle and /valve_command (mike_ros/ValveCommand, reliable, transient_local, depth 5) every 5th cycle --
 once every publisher has a subscriber. ``--extra`` adds /odd (std_srvs/srv/SetBool_Event: a type with no
 .msg file), /chatter_be (std_msgs/String, best effort) and the hidden /_hidden/chatter. Prints
-``publishing`` when it starts, then one JSON line: ``{"sent": [[topic, hex, t_ns], ...]}``.
+``publishing`` when it starts, then one JSON line: ``{"sent": [[topic, hex, t_ns], ...]}``. ``--ns``
+prefixes every topic name (tests use a per-session prefix: people run the simulator by hand in the
+same ROS domains, and it publishes /foot_switches and /joint_states too).
 
-``recplay.py sub TOPIC=TYPE ... [--expect N] [--timeout S]``: raw subscriptions (reliable; /clock best
-effort); prints ``ready``, then after N messages (not counting /clock) and 0.5 s of quiet, or the
+``recplay.py sub TOPIC=TYPE ... [--expect N] [--timeout S]``: raw subscriptions (reliable; .../clock
+best effort); prints ``ready``, then after N messages (not counting /clock) and 0.5 s of quiet, or the
 timeout, one JSON line ``{"got": [[topic, hex, source_ns, received_ns], ...]}``.
 """
 
@@ -34,15 +36,16 @@ def pub(a):
     from mike_ros.msg import FootSwitches, ValveCommand
 
     node = rclpy.create_node("test_recplay_pub")
-    pubs = {"/foot_switches": node.create_publisher(FootSwitches, "/foot_switches", RELIABLE),
-            "/joint_states": node.create_publisher(JointState, "/joint_states", RELIABLE),
-            "/valve_command": node.create_publisher(ValveCommand, "/valve_command", LATCHED)}
+    ns = a.ns
+    pubs = {"/foot_switches": node.create_publisher(FootSwitches, ns + "/foot_switches", RELIABLE),
+            "/joint_states": node.create_publisher(JointState, ns + "/joint_states", RELIABLE),
+            "/valve_command": node.create_publisher(ValveCommand, ns + "/valve_command", LATCHED)}
     if a.extra:
         from std_srvs.srv import SetBool
 
-        pubs["/odd"] = node.create_publisher(SetBool.Event, "/odd", RELIABLE)
-        pubs["/chatter_be"] = node.create_publisher(String, "/chatter_be", BEST_EFFORT)
-        pubs["/_hidden/chatter"] = node.create_publisher(String, "/_hidden/chatter", RELIABLE)
+        pubs["/odd"] = node.create_publisher(SetBool.Event, ns + "/odd", RELIABLE)
+        pubs["/chatter_be"] = node.create_publisher(String, ns + "/chatter_be", BEST_EFFORT)
+        pubs["/_hidden/chatter"] = node.create_publisher(String, ns + "/_hidden/chatter", RELIABLE)
     watched = [p for t, p in pubs.items() if t in ("/foot_switches", "/joint_states", "/valve_command")]
     deadline = time.monotonic() + 30
     while not all(p.get_subscription_count() for p in watched) and time.monotonic() < deadline:
@@ -55,7 +58,7 @@ def pub(a):
         data = serialize_message(msg)
         t = time.time_ns()
         pubs[topic].publish(data)
-        sent.append([topic, data.hex(), t])
+        sent.append([ns + topic, data.hex(), t])
 
     period = 1.0 / a.rate
     t0 = time.monotonic()
@@ -97,7 +100,7 @@ def sub(a):
         topic, type_name = spec.split("=")
         pkg, ns, name = type_name.split("/")
         cls = getattr(importlib.import_module(f"{pkg}.{ns}"), name)
-        qos = BEST_EFFORT if topic == "/clock" else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        qos = BEST_EFFORT if topic.endswith("/clock") else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
         def cb(data, info, topic=topic):
             got.append([topic, data.hex(), info["source_timestamp"], info["received_timestamp"]])
@@ -108,7 +111,7 @@ def sub(a):
     deadline = time.monotonic() + a.timeout
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-        n = sum(1 for g in got if g[0] != "/clock")
+        n = sum(1 for g in got if not g[0].endswith("/clock"))
         if a.expect and n >= a.expect and time.monotonic() - last[0] > 0.5:
             break
     print(json.dumps({"got": got}), flush=True)
@@ -122,6 +125,7 @@ if __name__ == "__main__":
     p.add_argument("--rate", type=float, default=100.0)
     p.add_argument("--extra", action="store_true")
     p.add_argument("--linger", type=float, default=0.0)
+    p.add_argument("--ns", default="", help="prefix of every topic name, e.g. /rr123")
     s = sp.add_parser("sub")
     s.add_argument("topics", nargs="+")
     s.add_argument("--expect", type=int, default=0)

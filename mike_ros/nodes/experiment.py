@@ -74,6 +74,9 @@ TOPICS = [
 ]
 MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 TRIAL_TOPIC = "/experiment/trial"
+# sim time [s] after the preparatory launch's first outer contact at which the trial's reset is asked for:
+# past the controller's min_step_period_s (0.15 s), well before the next contact (~0.8 s later)
+PREP_DELAY_S = 0.25
 
 
 def stamp_ns_of(data, offset=4):
@@ -118,7 +121,7 @@ class Trial:
         self.name = name
         self.meta = meta
         self.t_start_ns = None   # reset time; messages stamped before belong to the previous trial
-        self.started = False     # the launch's airborne sample has arrived
+        self.started = True
         self.t_end_ns = None
         self.heel = []           # (t [s], step, section, step_length, step_period)
         self.fall = None
@@ -186,6 +189,9 @@ def make_node(args):
             self.types = dict(Reset=Reset, InjectStepDown=InjectStepDown, SetPressure=SetPressure)
             self.topics = list(TOPICS) + ([MARKERS] if v["record_markers"] else [])
             self.trial = None
+            self.latest_ns = 0
+            self.last_fall_ns = -1
+            self.fs_log, self.fs_log_from = [], 1 << 62
             self.seen = {}
             self.subs = []
             for topic, type_name, rel in self.topics:
@@ -209,9 +215,18 @@ def make_node(args):
         def _make_cb(self, topic):
             full = self.resolve_topic_name(topic)
             offset = 8 if topic == "sim/markers" else 4
+            is_fs = full.endswith("foot_switches")
 
             def cb(data, info=None):
                 self.seen[full] = self.seen.get(full, 0) + 1
+                st = stamp_ns_of(data, offset)
+                if st is not None and st > self.latest_ns:
+                    self.latest_ns = st
+                if full.endswith("sim/fall") and st is not None:
+                    self.last_fall_ns = max(self.last_fall_ns, st)
+                if is_fs and st is not None and st >= self.fs_log_from:
+                    fs = self.deser(data, self.msgcls["FootSwitches"])
+                    self.fs_log.append((st, bool(fs.inner), bool(fs.outer)))
                 tr = self.trial
                 if tr is None:
                     return
@@ -224,14 +239,6 @@ def make_node(args):
 
         def take(self, tr, full, offset, data, info):
             stamp = stamp_ns_of(data, offset)
-            if not tr.started:
-                if full.endswith("foot_switches") and stamp is not None and tr.t_start_ns is not None \
-                        and stamp >= tr.t_start_ns:
-                    fs = self.deser(data, self.msgcls["FootSwitches"])
-                    if not fs.inner and not fs.outer:  # the launch's airborne sample
-                        tr.started = True
-                if not tr.started:
-                    return
             if not tr.accept(stamp):
                 return
             pub = None
@@ -319,17 +326,10 @@ def make_node(args):
             meta = dict(protocol=protocol, pressure_mpa=pressure, step_down_m=height or 0.0,
                         step_down_x_m=edge_x, steps_before=v["steps_before"] if height is not None else None,
                         steps_target=n_steps, bag=name)
-            tr = self.open_trial(name, meta)
             wall0 = time.monotonic()
-            old, self.trial = self.trial, tr
-            resp = self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset")
-            if old is not None:
-                old.writer.close()
-            try:
-                t_reset = float(resp.message.split("=")[1].split()[0])
-            except (IndexError, ValueError):
-                raise UserError(f"cannot read the reset time from the sim's answer {resp.message!r}") from None
-            tr.t_start_ns = int(round((t_reset - 1e-6) * 1e9))
+            self.finish_trial()
+            tr, t_reset = self.prepared_reset(pressure, name, meta)
+            tr.t_start_ns = int(t_reset * 1e9) - 1000  # the answer prints microseconds
             pending, tr.pending = tr.pending, []
             for item in pending:
                 self.take(tr, *item)
@@ -356,7 +356,7 @@ def make_node(args):
             else:
                 t_end = tr.heel[n_steps - 1][0]
                 tr.heel = tr.heel[:n_steps]
-            tr.t_end_ns = int(round(t_end * 1e9))
+            tr.t_end_ns = int(round(t_end * 1e9)) + 1_000_000  # + 1 ms: the sample at the same instant
             # let messages stamped up to the end arrive (the sim runs on meanwhile)
             t_wait = time.monotonic() + 0.05
             while time.monotonic() < t_wait:
@@ -382,6 +382,73 @@ def make_node(args):
                 self.trial.writer.close()
                 self.trial = None
 
+        def prepared_reset(self, pressure, name, meta):
+            """Reset the sim for a trial from the same controller state every time.
+
+            The controller's debounce lockouts and last contact carry over a reset (e.g. a launch
+            touchdown on the leg that was in stance just before is locked out for debounce_s, and the hand
+            launch then differs from the canonical one of ``run_closed_loop``). So: a preparatory hand launch
+            at ``launch_pressure_mpa`` (which walks), wait for its first outer-pair contact, set the trial's
+            pressure, and reset PREP_DELAY_S of sim time after that contact (past the min-step-period check,
+            before the next contact): the controller then sees the launch exactly as a fresh controller
+            does. Retried if the reset missed that window."""
+            v = self.v
+            for _ in range(8):
+                self.set_pressure(float(v["launch_pressure_mpa"]))
+                t_pre = self.sim_reset()
+                self.fs_log = []
+                self.fs_log_from = int(t_pre * 1e9)
+                self.spin_for(lambda: self._outer_edge() is not None or self.last_fall_ns >= self.fs_log_from,
+                              v["stall_timeout_s"],
+                              "no outer-pair contact after a hand launch; is the controller running?")
+                t_o = self._outer_edge()
+                if t_o is None:  # the preparatory launch fell (controller state from before): again
+                    continue
+                if abs(pressure - float(v["launch_pressure_mpa"])) > 1e-12:
+                    self.set_pressure(pressure)
+                target = t_o + int(PREP_DELAY_S * 1e9)
+                tr = self.open_trial(name, meta)  # before the wait: nothing slow between it and the reset
+                if self.latest_ns >= target + int(0.3 * 1e9):
+                    tr.writer.close()
+                    continue  # the graph ran past the window while the bag was opened
+                self.spin_for(lambda: self.latest_ns >= target, v["stall_timeout_s"],
+                              "the sim's clock did not advance after a reset; is the controller running?")
+                self.trial = tr
+                t_reset = self.sim_reset()
+                t_r = int(t_reset * 1e9)
+                # foot-switch samples are reliable and in order: once one stamped >= the reset is here,
+                # every sample before the reset is too
+                self.spin_for(lambda: bool(self.fs_log) and self.fs_log[-1][0] >= t_r, v["stall_timeout_s"],
+                              "no foot-switch sample after a reset; is the sim running?")
+                inner_edge = any(t_o < st < t_r - 2000 and inner and not prev for st, inner, prev in self._inner_edges())
+                if not inner_edge and t_r - t_o >= int(0.2 * 1e9):
+                    return tr, t_reset
+                self.finish_trial()
+            raise UserError("could not place a trial's reset in the outer-stance phase of the preparatory launch "
+                            "(8 tries); the graph is too slow for the protocol")
+
+        def _outer_edge(self):
+            prev = None
+            for st, inner, outer in self.fs_log:
+                if prev is not None and outer and not prev[2]:
+                    return st
+                prev = (st, inner, outer)
+            return None
+
+        def _inner_edges(self):
+            prev = None
+            for st, inner, outer in self.fs_log:
+                if prev is not None:
+                    yield st, inner, prev[1]
+                prev = (st, inner, outer)
+
+        def sim_reset(self):
+            resp = self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset")
+            try:
+                return float(resp.message.split("=")[1].split()[0])
+            except (IndexError, ValueError):
+                raise UserError(f"cannot read the reset time from the sim's answer {resp.message!r}") from None
+
         def edge_position(self, ref):
             """Floor position the swing foot crosses mid-way through step steps_before + 1 of ``ref``:
             the stance foot at heel strike k is half a step length ahead of the hip (level floor, equal
@@ -400,13 +467,11 @@ def make_node(args):
 
         def protocol_launch(self):
             for p in self.v["pressures_mpa"]:
-                self.set_pressure(p)
                 self.run_trial("launch", p, self.v["launch_steps"], label="hand launch")
 
         def reference(self, protocol, p):
             v = self.v
             n = v["steps_before"] + 1 + v["steps_after"]
-            self.set_pressure(p)
             return self.run_trial(protocol, p, n, height=0.0, label="level floor (reference)"), n
 
         def survives(self, protocol, p, h, x_edge, n):

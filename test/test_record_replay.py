@@ -317,7 +317,7 @@ def test_replay_bag_from_another_writer_loop_and_start_offset(tmp_path, procs):
             w.write(c, T0 + i * 10**7, data)
     (mcap_file,) = [p for p in out.iterdir() if p.suffix == ".mcap"]
     sub = procs.start([PYTHON, HELPER, "sub", f"{JS}=sensor_msgs/msg/JointState", "--expect", "30",
-                       "--timeout", "20"], env=ENV)
+                       "--quiet", "0", "--timeout", "20"], env=ENV)
     assert sub.stdout.readline().strip() == "ready"
     rep = procs.start(CLI + ["replay", str(mcap_file), "--loop", "--start-offset", "0.1", "--wait-for-subscribers",
                              "15", "-q"], env=ENV)

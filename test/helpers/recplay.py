@@ -10,7 +10,7 @@ prefixes every topic name (tests use a per-session prefix: people run the simula
 same ROS domains, and it publishes /foot_switches and /joint_states too).
 
 ``recplay.py sub TOPIC=TYPE ... [--expect N] [--timeout S]``: raw subscriptions (reliable; .../clock
-best effort); prints ``ready``, then after N messages (not counting /clock) and 0.5 s of quiet, or the
+best effort); prints ``ready``, then after N messages (not counting /clock) and 0.5 s (``--quiet``) of quiet, or the
 timeout, one JSON line ``{"got": [[topic, hex, source_ns, received_ns], ...]}``.
 """
 
@@ -112,7 +112,7 @@ def sub(a):
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
         n = sum(1 for g in got if not g[0].endswith("/clock"))
-        if a.expect and n >= a.expect and time.monotonic() - last[0] > 0.5:
+        if a.expect and n >= a.expect and time.monotonic() - last[0] >= a.quiet:
             break
     print(json.dumps({"got": got}), flush=True)
 
@@ -130,6 +130,7 @@ if __name__ == "__main__":
     s.add_argument("topics", nargs="+")
     s.add_argument("--expect", type=int, default=0)
     s.add_argument("--timeout", type=float, default=20.0)
+    s.add_argument("--quiet", type=float, default=0.5, help="seconds without messages after --expect is reached")
     a = ap.parse_args()
     rclpy.init()
     try:

@@ -8,9 +8,7 @@ Also: SIGKILL mid-run, ``--all`` with an unknown type / hidden / best-effort top
 
 import json
 import os
-import shutil
 import signal
-import subprocess
 import time
 from types import SimpleNamespace
 

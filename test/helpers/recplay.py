@@ -9,14 +9,13 @@ once every publisher has a subscriber. ``--extra`` adds /odd (std_srvs/srv/SetBo
 prefixes every topic name (tests use a per-session prefix: people run the simulator by hand in the
 same ROS domains, and it publishes /foot_switches and /joint_states too).
 
-``recplay.py sub TOPIC=TYPE ... [--expect N] [--timeout S]``: raw subscriptions (reliable; .../clock
-best effort); prints ``ready``, then after N messages (not counting /clock) and 0.5 s (``--quiet``) of quiet, or the
-timeout, one JSON line ``{"got": [[topic, hex, source_ns, received_ns], ...]}``.
+``recplay.py sub TOPIC=TYPE ... [--expect N] [--quiet S] [--timeout S]``: raw subscriptions (reliable;
+.../clock best effort); prints ``ready``, then after N messages (not counting .../clock) and S s of quiet
+(default 0.5), or the timeout, one JSON line ``{"got": [[topic, hex, source_ns, received_ns], ...]}``.
 """
 
 import argparse
 import json
-import sys
 import time
 
 import rclpy
@@ -100,7 +99,8 @@ def sub(a):
         topic, type_name = spec.split("=")
         pkg, ns, name = type_name.split("/")
         cls = getattr(importlib.import_module(f"{pkg}.{ns}"), name)
-        qos = BEST_EFFORT if topic.endswith("/clock") else QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        qos = BEST_EFFORT if topic.endswith("/clock") else QoSProfile(depth=1000,
+                                                                        reliability=ReliabilityPolicy.RELIABLE)
 
         def cb(data, info, topic=topic):
             got.append([topic, data.hex(), info["source_timestamp"], info["received_timestamp"]])

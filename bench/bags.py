@@ -7,7 +7,7 @@ std_msgs/String every 10 messages. Payloads are serialized once with rclpy when 
 fixed CDR-sized byte string), so the numbers measure the bag code, not serialization.
 
 Recorder (``recorder_msgs_per_s_without_loss``): two processes over DDS on a private ROS_DOMAIN_ID
-with localhost discovery -- ``mike-ros record --all`` and a publisher that blasts the JointState, raw,
+with localhost discovery -- ``mike-ros record --topics ...`` and a publisher that blasts the JointState, raw,
 for ``--seconds`` at each rate of ``--rates`` in turn, each rate on its own topic (reliable, keep-last
 1000, the recorder adopts reliable). Lost = sent - written to the bag. The figure is the largest
 achieved publish rate up to which no trial lost anything (``recorder_highest_lossless_trial_hz``: the
@@ -129,7 +129,9 @@ def bench_recorder(directory, rates, seconds, queue_depth=None):
     env.pop("ROS_LOCALHOST_ONLY", None)
     bag = os.path.join(directory, "recorder.mcap")
     extra = [] if queue_depth is None else ["--queue-depth", str(queue_depth)]
-    rec = subprocess.Popen([sys.executable, "-m", "mike_ros.cli", "record", "-q", "--all", "-o", bag, *extra],
+    topics = [f"/bench/rate_{int(r)}" for r in rates]
+    rec = subprocess.Popen([sys.executable, "-m", "mike_ros.cli", "record", "-q", "-o", bag, *extra,
+                            "--topics", *topics],
                            env=env, stderr=subprocess.PIPE, text=True, start_new_session=True)
     pub = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--publisher-child",
                             "--rates", *map(str, rates), "--seconds", str(seconds)],

@@ -7,7 +7,8 @@ pressure a least-squares estimate of the step map near its fixed point,
     x* = (I - J)^{-1} b,  eigenvalues of J,
 
 with a stated uncertainty: the fit's one-step residual (RMS) propagated to the fixed point,
-|dx*| <= rms / (1 - max|lambda|). Then the steps to converge after the launch, the steps to recover after
+rms / (1 - max|lambda|), plus how far the last recorded step may still be from the fixed point,
+|x_N - x_(N-1)| max|lambda| / (1 - max|lambda|). Then the steps to converge after the launch, the steps to recover after
 a step-down, and the step-down table (largest survived / smallest failed height per pressure).
 
 Two sources of section states, the first that a bag has:
@@ -45,6 +46,9 @@ TRUTH_COORDS = ("theta", "theta_dot", "swing_rate")
 SKIP_TRANSIENT = 2          # steps after a launch left out of the fit (the fast modes decay by ~0.1 per step)
 CONVERGE_REL_TOL = 0.01     # "converged" = |theta_n - theta*| <= 1% of theta* from then on
 MIN_PAIRS = 6
+EXPECTED = dict(hs="mike_ros/msg/HeelStrike", fall="mike_ros/msg/Fall", fs="mike_ros/msg/FootSwitches",
+                js="sensor_msgs/msg/JointState", vc="mike_ros/msg/ValveCommand", mus="mike_ros/msg/MuscleState",
+                trial="std_msgs/msg/String")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -157,6 +161,10 @@ def read_bag(path, prefer="truth"):
         dec = {}
         for k, n in names.items():
             if n is None:
+                continue
+            if topics[n].type != EXPECTED[k]:
+                out["problems"].append(f"topic {n} has type {topics[n].type}, not {EXPECTED[k]}; skipped")
+                names[k] = None
                 continue
             f = decoder(topics[n].type, topics[n].definition)
             if f is None:
@@ -318,10 +326,12 @@ def fit_affine(pairs):
     except np.linalg.LinAlgError:
         xs = np.full(n, np.nan)
     margin = max(1e-3, 1.0 - lam)
+    # how far the recorded walk may still be from its fixed point: |x_N - x_N-1| lambda / (1 - lambda)
+    remainder = np.abs(Y[-1] - X[-1]) * min(lam, 0.999) / margin
     return dict(J=J.tolist(), b=b.tolist(), fixed_point=xs.tolist(), eigenvalues=[[float(e.real), float(e.imag)] for e in eig],
                 max_abs_eig=lam, residual_rms=rms.tolist(), n_pairs=len(pairs), rank=int(rank),
                 condition=float(sv[0] / sv[-1]) if len(sv) and sv[-1] > 0 else float("inf"),
-                tolerance=(rms / margin + 1e-12).tolist(),
+                tolerance=(rms / margin + remainder + 1e-12).tolist(),
                 last_state=Y[-1].tolist())
 
 

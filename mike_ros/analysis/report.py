@@ -50,14 +50,21 @@ def plot_return_map(res, path):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(5.0, 5.0))
     lo, hi = 1e9, -1e9
+    pressures = sorted({b.get("pressure_mpa") or 0.0 for b in res["bags"] if b.get("source")})
+    cmap = plt.get_cmap("viridis")
+    color = {p: cmap(i / max(1, len(pressures) - 1)) for i, p in enumerate(pressures)}
+    labelled = set()
     for b in res["bags"]:
         th = [t for t in (b.get("theta") or [])]
         if len(th) < 2 or not b.get("source"):
             continue
-        p = b.get("pressure_mpa")
-        mark = "." if b["step_down_m"] else "o"
-        ax.plot(th[:-1], th[1:], mark, ms=3, alpha=0.6,
-                label=None if b["step_down_m"] else (f"{p:.2f} MPa" if p is not None else "?"))
+        p = b.get("pressure_mpa") or 0.0
+        if b["step_down_m"]:
+            ax.plot(th[:-1], th[1:], "x", ms=3, alpha=0.35, color=color[p])
+        else:
+            lab = None if p in labelled else (f"{p:.2f} MPa" if p else "?")
+            labelled.add(p)
+            ax.plot(th[:-1], th[1:], "o", ms=3.5, color=color[p], label=lab)
         good = [t for t in th if t == t]
         if good:
             lo, hi = min(lo, min(good)), max(hi, max(good))
@@ -70,7 +77,7 @@ def plot_return_map(res, path):
             ax.plot([x], [x], "k+", ms=12)
     ax.set_xlabel("theta_n [rad]")
     ax.set_ylabel("theta_n+1 [rad]")
-    ax.set_title("Return map at heel strike (+ = fitted fixed points;\n dots: step-down trials)", fontsize=10)
+    ax.set_title("Return map at heel strike (o: level floor, x: step-down trials,\n+: fitted fixed points)", fontsize=10)
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -157,7 +164,8 @@ def demo_markdown(summary):
         for row in fp["rows"]:
             lines.append(f"| {row['name']} | {row['bags']:.6g} | {row['sim']:.6g} | {row['diff']:.2g} | {row['tol']:.2g} |")
         lines += ["", f"Within tolerance: {'yes' if fp['within_tolerance'] else 'NO'}. Tolerance = the fit's one-step "
-                  "residual propagated to the fixed point, rms / (1 - max|lambda|), floored at "
+                  "residual propagated to the fixed point, rms / (1 - max|lambda|), plus the distance the last recorded step "
+                  "may still be from the fixed point, |x_N - x_N-1| max|lambda| / (1 - max|lambda|), floored at "
                   f"{fp['tolerance_floor']:g}. Largest |eigenvalue|: bags {fp['max_abs_eig_bags']:.3f}, simulator "
                   f"{fp['max_abs_eig_sim']:.3f}.", ""]
         hw = s.get("hardware_only")

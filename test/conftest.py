@@ -48,6 +48,11 @@ def pytest_configure(config):
     os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def pytest_unconfigure(config):
+    if _domain_lock is not None:
+        _domain_lock.close()  # releases the ROS domain for the next session
+
+
 class Procs:
     """Start processes for one test; all of them (and their children) are killed at teardown."""
 

@@ -109,3 +109,12 @@ def test_first_try_realtime_defaults(procs, tmp_path):
     assert s["steps"] >= 6  # about 0.55-1.2 s per step after the launch
     assert wall >= 6.0  # paced by the wall clock
     assert 0.9 < s["real_time_factor"] < 1.1
+
+
+def test_simplest_walker_behind_the_same_contract(procs, tmp_path):
+    """model:=simplest: the valve commands select the hip-spring setpoint side (Section III-C)."""
+    s = _walk(procs, tmp_path, "simplest", 40, "-p", "model:=simplest", "-p", "k:=25.0")
+    assert s["fall"] is None and s["steps"] == 40
+    theta, theta_dot = s["heel_strikes"][-1]["section"]
+    # the controlled gait stays close to the passive fixed point (0.1534, -0.1561), as Fig. 7 says
+    assert abs(theta - 0.1534) < 0.02 and abs(theta_dot + 0.1561) < 0.02

@@ -75,8 +75,11 @@ TOPICS = [
 MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 TRIAL_TOPIC = "/experiment/trial"
 # sim time [s] after the preparatory launch's first outer contact at which the trial's reset is asked for:
-# past the controller's min_step_period_s (0.15 s), well before the next contact (~0.8 s later)
-PREP_DELAY_S = 0.25
+# past the controller's min_step_period_s (0.15 s; PREP_MIN_S is checked), well before the next contact
+# (~0.8 s later)
+PREP_DELAY_S = 0.17
+PREP_MIN_S = 0.16
+PREP_TRIES = 25
 
 
 def stamp_ns_of(data, offset=4):
@@ -210,6 +213,7 @@ def make_node(args):
             self.results = dict(protocol=v["protocol"], parameters={k: v[k] for k in v}, trials=[], sweep=[])
             self.t0 = time.monotonic()
             self.n_trials = 0
+            self.retries = 0
 
         # ------------------------------------------------------------ recording
         def _make_cb(self, topic):
@@ -393,8 +397,12 @@ def make_node(args):
             before the next contact): the controller then sees the launch exactly as a fresh controller
             does. Retried if the reset missed that window."""
             v = self.v
-            for _ in range(8):
-                self.set_pressure(float(v["launch_pressure_mpa"]))
+            tr = self.open_trial(name, meta)  # opened first: nothing slow between the wait and the reset
+            prep_p = float(v["launch_pressure_mpa"])
+            for _ in range(PREP_TRIES):
+                self.trial = None
+                tr.pending = []
+                self.set_pressure(prep_p)
                 t_pre = self.sim_reset()
                 self.fs_log = []
                 self.fs_log_from = int(t_pre * 1e9)
@@ -404,13 +412,11 @@ def make_node(args):
                 t_o = self._outer_edge()
                 if t_o is None:  # the preparatory launch fell (controller state from before): again
                     continue
-                if abs(pressure - float(v["launch_pressure_mpa"])) > 1e-12:
+                # the trial's pressure first (answered before the reset is asked for: services of a node
+                # are not served in the order they were called), then the reset
+                if abs(pressure - prep_p) > 1e-12:
                     self.set_pressure(pressure)
                 target = t_o + int(PREP_DELAY_S * 1e9)
-                tr = self.open_trial(name, meta)  # before the wait: nothing slow between it and the reset
-                if self.latest_ns >= target + int(0.3 * 1e9):
-                    tr.writer.close()
-                    continue  # the graph ran past the window while the bag was opened
                 self.spin_for(lambda: self.latest_ns >= target, v["stall_timeout_s"],
                               "the sim's clock did not advance after a reset; is the controller running?")
                 self.trial = tr
@@ -421,11 +427,13 @@ def make_node(args):
                 self.spin_for(lambda: bool(self.fs_log) and self.fs_log[-1][0] >= t_r, v["stall_timeout_s"],
                               "no foot-switch sample after a reset; is the sim running?")
                 inner_edge = any(t_o < st < t_r - 2000 and inner and not prev for st, inner, prev in self._inner_edges())
-                if not inner_edge and t_r - t_o >= int(0.2 * 1e9):
+                if not inner_edge and t_r - t_o >= int(PREP_MIN_S * 1e9):
                     return tr, t_reset
-                self.finish_trial()
-            raise UserError("could not place a trial's reset in the outer-stance phase of the preparatory launch "
-                            "(8 tries); the graph is too slow for the protocol")
+                self.retries += 1
+            self.trial = None
+            tr.writer.close()
+            raise UserError(f"could not place a trial's reset in the outer-stance phase of the preparatory launch "
+                            f"({PREP_TRIES} tries); the graph is too slow or too irregular for the protocol")
 
         def _outer_edge(self):
             prev = None
@@ -443,7 +451,11 @@ def make_node(args):
                 prev = (st, inner, outer)
 
         def sim_reset(self):
-            resp = self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset")
+            return self._reset_time(self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset"))
+
+        def _reset_time(self, resp):
+            if not resp.success:
+                raise UserError(f"sim/reset refused: {resp.message}")
             try:
                 return float(resp.message.split("=")[1].split()[0])
             except (IndexError, ValueError):
@@ -531,6 +543,7 @@ def make_node(args):
             finally:
                 self.finish_trial()
             self.results["wall_s"] = time.monotonic() - self.t0
+            self.results["reset_retries"] = self.retries
             self.results["trials"] = [{k: val for k, val in t.items() if not k.startswith("_")}
                                       for t in self.results["trials"]]
             path = os.path.join(self.v["out_dir"], "results.json")

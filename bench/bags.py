@@ -167,6 +167,33 @@ def bench_recorder(directory, rates, seconds, queue_depth=None):
             "recorder_summary": err.strip().splitlines()[-1] if err.strip() else ""}
 
 
+def bench_analyze(directory, steps=200):
+    """``analyze_s_per_hour_walking``: wall seconds ``mike-ros analyze`` (the bag analysis, truth and
+    hardware-only paths) takes per hour of recorded walking. The bag: an in-process closed-loop walk of
+    Mike at 0.55 MPa (test/helpers/walk_bag.py: foot_switches, valve_command, joint_states,
+    sim/heel_strike, as the sim node publishes them), ``steps`` steps (~0.55 s each)."""
+    sys.path.insert(0, os.path.join(ROOT, "test", "helpers"))
+    from walk_bag import write_walk_bag
+
+    from mike_ros.analysis.bag_analysis import analyze_bags
+
+    path = os.path.join(directory, "walk_0.550MPa.mcap")
+    core = write_walk_bag(path, 0.55, steps=steps)
+    walked_s = core.heel_strikes[-1].time - core.heel_strikes[0].time
+    res = {}
+    for prefer in ("truth", "hardware"):
+        t = time.perf_counter()
+        r, _ = analyze_bags([path], prefer=prefer)
+        dt = time.perf_counter() - t
+        assert r["fits"] and "fixed_point" in r["fits"][0]
+        res[prefer] = dt * 3600.0 / walked_s
+    return {"analyze_s_per_hour_walking": round(max(res.values()), 3),
+            "analyze_s_per_hour_walking_detail": {"truth_topics": round(res["truth"], 3),
+                                                  "hardware_topics_only": round(res["hardware"], 3),
+                                                  "recorded_walking_s": round(walked_s, 1), "steps": steps,
+                                                  "bag_mib": round(os.path.getsize(path) / 2**20, 3)}}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
@@ -198,6 +225,7 @@ def main():
             assert rn == n
         if not a.no_recorder:
             out.update(bench_recorder(d, a.rates, a.seconds, a.queue_depth))
+        out.update(bench_analyze(d))
     print(json.dumps(out, indent=2))
 
 

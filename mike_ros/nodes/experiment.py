@@ -29,6 +29,14 @@ and at the end the outcome) so that a bag describes itself. ``log_time`` = the m
 = the publisher's source timestamp (wall clock). A trial is the messages stamped from its reset on
 (the sim's clock runs on across resets; its step counter restarts) up to its last heel strike or its
 fall. Results: ``DIR/results.json``; one progress line per trial on stderr.
+
+Determinism: the controller's debounce lockouts and last contact survive a sim reset, so a reset at an
+arbitrary moment of the gait gives one of two different hand launches (at 0.30 MPa one walks, the other
+falls). Every trial therefore starts with a preparatory hand launch at ``launch_pressure_mpa`` and the
+trial's reset is placed in that launch's first outer-pair stance (checked from the foot-switch samples,
+retried if missed; ``reset_retries`` in results.json): the controller then sees the launch exactly as a
+fresh controller (``mike_ros.simulation.run_closed_loop``) does, and trials repeat bit for bit up to
+the step-down.
 """
 
 import json
@@ -124,7 +132,6 @@ class Trial:
         self.name = name
         self.meta = meta
         self.t_start_ns = None   # reset time; messages stamped before belong to the previous trial
-        self.started = True
         self.t_end_ns = None
         self.heel = []           # (t [s], step, section, step_length, step_period)
         self.fall = None
@@ -133,7 +140,7 @@ class Trial:
         self.last_event_wall = time.monotonic()
 
     def accept(self, stamp_ns):
-        if not self.started or stamp_ns is None or stamp_ns < self.t_start_ns:
+        if stamp_ns is None or stamp_ns < self.t_start_ns:
             return False
         return self.t_end_ns is None or stamp_ns <= self.t_end_ns
 
@@ -341,8 +348,6 @@ def make_node(args):
                 self.call(self.cli_step, self.types["InjectStepDown"].Request(position=float(edge_x),
                                                                               height=float(height)),
                           "sim/inject_step_down")
-            self.spin_for(lambda: tr.started, v["stall_timeout_s"],
-                          "the sim did not launch the walker after the reset")
             self.write_trial_msg(tr, tr.t_start_ns + 1000, dict(meta, event="start", reset_time_s=t_reset))
             tr.last_event_wall = time.monotonic()
 

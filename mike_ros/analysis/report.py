@@ -167,7 +167,9 @@ def demo_markdown(summary):
                   "residual propagated to the fixed point, rms / (1 - max|lambda|), plus the distance the last recorded step "
                   "may still be from the fixed point, |x_N - x_N-1| max|lambda| / (1 - max|lambda|), floored at "
                   f"{fp['tolerance_floor']:g}. Largest |eigenvalue|: bags {fp['max_abs_eig_bags']:.3f}, simulator "
-                  f"{fp['max_abs_eig_sim']:.3f}.", ""]
+                  f"{fp['max_abs_eig_sim']:.3f}. Only the dominant eigenvalue is identifiable from one launch "
+                  "transient (the walk converges along its slowest direction); the smaller fitted ones are not "
+                  "the simulator's.", ""]
         hw = s.get("hardware_only")
         if hw:
             lines += [f"From the hardware topics alone (foot switches + joint states) the same launch bag gives theta* = "
@@ -180,7 +182,8 @@ def demo_markdown(summary):
               f"{c['no_walking_text']}. {'Agrees.' if c['no_walking_at_lowest'] else 'Differs.'}",
               f"- Largest step-down grows with pressure: {'yes' if c['step_down_grows'] else 'no'} "
               f"({c['step_down_text']}). The paper's Mike took steps of centimetres; this model's swing-foot "
-              "clearance is about 1 mm, so its step-downs are about a millimetre (see README, model limits).",
+              "clearance is about 1 mm, so its step-downs are about a millimetre (`tools/mike_study.py` finds 0.2-1.1 mm "
+              "at 0.15-0.55 MPa from the fixed point; the trials here start from the hand launch).",
               f"- Convergence after the launch within about ten steps: {'yes' if c['converges_within_ten'] else 'no'} "
               f"(1% from step {L['steps_to_converge']}).", ""]
     return "\n".join(lines)

@@ -21,6 +21,7 @@ mike_sim:
     stop_after_s: 0.0
     exit_on_fall: false
     stats_file: ""
+    launch_hold_s: 0.1           # EST: a hand launch holds the robot up a moment; > debounce_s, < watchdog_timeout_s
     ack_resend_s: 0.5
     latency_budget_s: 0.050
     foot_switch_topic: foot_switches

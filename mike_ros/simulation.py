@@ -357,27 +357,32 @@ class SimulationCore:
             self.fall = (res.fall[0], res.fall[1], res.t, self.plant.walker()["steps"])
         return res
 
-    def next_sample(self, airborne=False):
-        """(seq, t, inner, outer) of the sample to publish now; ``airborne``: both switches open, the
-        instant before a launch puts the stance foot down (so the controller sees the touchdown)."""
+    def next_sample(self, airborne=False, t=None):
+        """(seq, t, inner, outer) of the sample to publish now; ``airborne``: both switches open (the
+        walker lifted before a launch, at time ``t``), so the controller sees the touchdown after it."""
         self.seq += 1
         inner, outer = (False, False) if airborne else self.plant.foot_switches()
-        return self.seq, self.plant.t, inner, outer
+        return self.seq, self.plant.t if t is None else t, inner, outer
 
 
-def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_period_s=0.05, on_heel_strike=None):
+LAUNCH_HOLD_S = 0.1  # [s] the sim node's default launch_hold_s: lifted, held, put down
+
+
+def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_period_s=0.05, on_heel_strike=None,
+                    launch_hold_s=LAUNCH_HOLD_S):
     """Plant + controller core in lockstep, in-process (batch experiments; no ROS).
 
     The controller sees exactly what the ROS controller node sees: samples (t, inner, outer) at the
     foot-switch changes, the controller's deadlines and every ``sample_period_s``. Returns the core."""
     core = SimulationCore(plant, sample_period_s)
 
-    def exchange(airborne=False):
-        seq, t, inner, outer = core.next_sample(airborne)
+    def exchange(airborne=False, t=None):
+        seq, t, inner, outer = core.next_sample(airborne, t)
         out = controller.on_sample(t, inner, outer, seq)
         core.apply(out.valves, controller.next_deadline())
 
-    exchange(airborne=True)  # a launch: held in the air, then the stance foot is put down
+    # a launch as the sim node does it: lifted (both feet up), held, then the stance foot is put down
+    exchange(airborne=True, t=plant.t - launch_hold_s)
     exchange()
     while True:
         if core.fall is not None:

@@ -48,6 +48,7 @@ PARAMS = {
     "stop_after_s": (0.0, "exit at this simulated time [s] (0 = run on)"),
     "exit_on_fall": (False, "exit when the walker falls"),
     "stats_file": ("", "write a JSON summary here at exit (heel strikes, fall, latencies)"),
+    "launch_hold_s": (0.1, "a reset lifts the walker and holds it this long [s] (feet off) before the launch"),
     "ack_resend_s": (0.5, "lockstep mode: re-send the pending sample after this wall time [s]"),
     "latency_budget_s": (0.050, "a contact whose valve answer takes longer than this is a missed event [s]"),
     "foot_switch_topic": ("foot_switches", "topic of mike_ros/FootSwitches output"),
@@ -83,7 +84,7 @@ def make_node():
             if v["time_mode"] not in ("realtime", "lockstep"):
                 raise UserError(f"parameter time_mode must be 'realtime' or 'lockstep', got {v['time_mode']!r}")
             for name in ("real_time_factor", "sample_period_s", "foot_switch_rate_hz", "joint_state_rate_hz",
-                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s"):
+                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s", "launch_hold_s"):
                 if not v[name] > 0:
                     raise UserError(f"parameter {name} must be > 0, got {v[name]}")
             if v["marker_rate_hz"] < 0 or v["stop_after_s"] < 0 or v["stop_after_steps"] < 0:
@@ -118,6 +119,8 @@ def make_node():
             self.awaited_seq = None
             self.pending_cmd = None
             self.launch_pending = True
+            self.lift_t = plant.t
+            plant.reset(t=plant.t + v["launch_hold_s"])
             self.next_pub = dict(js=0.0, truth=0.0, markers=0.0, fs=0.0)
             self.sent_edges = {}  # seq -> wall time of a contact-change sample awaiting its answer
             self.latencies = []
@@ -153,8 +156,11 @@ def make_node():
                 self.acked_seq = max(self.acked_seq, seq)
 
         def on_reset(self, req, resp):
+            lift_t = self.plant.t
             try:
-                self.plant.reset(req.preset, list(req.section))
+                # lifted now, put down launch_hold_s later: every launch looks the same to the controller,
+                # whatever state the last trial left it in (debounce lockouts expire, the law re-arms)
+                self.plant.reset(req.preset, list(req.section), t=lift_t + self.v["launch_hold_s"])
             except UserError as exc:
                 resp.success, resp.message = False, str(exc)
                 return resp
@@ -162,7 +168,8 @@ def make_node():
             self.core.fall = None
             self.fall_published = False
             self.launch_pending = True
-            resp.success, resp.message = True, f"reset at t = {self.plant.t:.6f} s"
+            self.lift_t = lift_t
+            resp.success, resp.message = True, f"reset: lifted at t = {lift_t:.6f} s, launched at {self.plant.t:.6f} s"
             self.get_logger().info(resp.message)
             return resp
 
@@ -187,8 +194,8 @@ def make_node():
             return resp
 
         # ---------------------------------------------------------------- outputs
-        def publish_sample(self, airborne=False, edge=False):
-            seq, t, inner, outer = self.core.next_sample(airborne)
+        def publish_sample(self, airborne=False, edge=False, t=None):
+            seq, t, inner, outer = self.core.next_sample(airborne, t)
             stamp = s_to_stamp(t)
             self.pub_clock.publish(self.msg["Clock"](clock=stamp))
             m = self.msg["FootSwitches"](inner=inner, outer=outer, seq=seq)
@@ -283,13 +290,14 @@ def make_node():
             self.awaited_seq = None
 
         def launch(self):
-            """A hand launch: held in the air, then the stance foot is put down (both are samples)."""
+            """A hand launch: lifted at ``lift_t`` (a sample with both feet up), put down ``launch_hold_s``
+            later (the stance foot's contact, the first sample of the new trial)."""
             self.launch_pending = False
             if self.lockstep:
-                self.wait_ack(self.publish_sample(airborne=True))
+                self.wait_ack(self.publish_sample(airborne=True, t=self.lift_t))
                 self.wait_ack(self.publish_sample(edge=True))
             else:
-                self.publish_sample(airborne=True)
+                self.publish_sample(airborne=True, t=self.lift_t)
                 self.publish_sample(edge=True)
             self.publish_state(None, force=True)
 

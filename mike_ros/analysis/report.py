@@ -181,8 +181,8 @@ def demo_markdown(summary):
               f"- No stable walking at the lowest pressures: paper below 0.35 MPa; here "
               f"{c['no_walking_text']}. {'Agrees.' if c['no_walking_at_lowest'] else 'Differs.'}",
               f"- Largest step-down grows with pressure: {'yes' if c['step_down_grows'] else 'no'} "
-              f"({c['step_down_text']}). The paper's Mike took steps of centimetres; this model's swing-foot "
-              "clearance is about 1 mm, so its step-downs are about a millimetre (`tools/mike_study.py` finds 0.2-1.1 mm "
+              f"({c['step_down_text']}). The paper gives the trend, not the heights in its text; this model's "
+              "swing-foot clearance is about 1 mm, so its step-downs are about a millimetre (`tools/mike_study.py` finds 0.2-1.1 mm "
               "at 0.15-0.55 MPa from the fixed point; the trials here start from the hand launch).",
               f"- Convergence after the launch within about ten steps: {'yes' if c['converges_within_ten'] else 'no'} "
               f"(1% from step {L['steps_to_converge']}).", ""]

@@ -51,6 +51,17 @@ hip:
   # 1 + beta at the setpoint (see mike_ros/models/pneumatics.py). EST: beta = 0.8 ("much more": 9x).
   damping_length_dependence: 0.8
   bearing_damping_nms: 0.01   # EST: ball-bearing hip axle, small compared with the muscles (~1 N m s/rad)
+  # Pressure-INDEPENDENT dry (Coulomb) friction of the hip [N m], smooth: -f tanh(dphi/dt / v_s).
+  # EST 0.05 N m (range 0.02-0.1), NOT applied by default (0.0): it gives no pressure threshold (below).
+  #  - bearing: the hip axle carries ~50 N (4.7 kg hip mass + dynamic load) on a ~5 mm journal radius:
+  #    ball bearings (mu ~0.005) 0.001 N m, plastic bushings (mu ~0.1) 0.025 N m;
+  #  - braid/bladder: the part of the McKibben hysteresis that does not scale with pressure (fibre-on-
+  #    fibre friction of the unloaded braid, rubber hysteresis; the pressure-proportional part is the
+  #    damping above): ~1 N per muscle, the force it takes to stretch a vented 10 mm muscle; moment arm
+  #    ~1.1 cm (two 10 x 100 mm muscles, braid angle 20 deg, give 5 N m/rad at 0.6 MPa with
+  #    dF/dL ~ 19 kN/m each by the Chou-Hannaford law); four hip muscles change length -> ~0.045 N m.
+  # Result: see tools/mike_study.py ("dry_friction" sensitivity) and the report of issue 4.
+  dry_friction_nm: 0.0
 
 knee:
   # EST: the knee extensors (C outer, D inner) hold the knee against its stop with about 2 N m per leg pair
@@ -63,6 +74,13 @@ knee:
   passive_preload_nm: 0.1
   passive_stiffness_nm_per_rad: 0.2
   damping_nms: 0.01        # EST: knee bearing friction
+  # Pressure-INDEPENDENT dry (Coulomb) friction of the knee [N m], smooth: -f tanh(dpsi/dt / v_s).
+  # EST 0.03 N m (range 0.01-0.06), NOT applied by default (0.0): it gives no pressure threshold.
+  #  - bearing: the knee hinge carries only the shank pair (~5 N): < 0.005 N m;
+  #  - the two vented extensors of a pair are stretched as the knee flexes during the 400 ms release:
+  #    ~1 N braid/bladder friction each (as at the hip) on a ~1.5 cm moment arm -> ~0.03 N m.
+  # Result: see tools/mike_study.py ("dry_friction" sensitivity) and the report of issue 4.
+  dry_friction_nm: 0.0
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
 
@@ -92,6 +110,9 @@ simulation:
   # EST: a foot landing with its knee this close to full extension (and extending) snaps the knee straight:
   # knee strike and heel strike in the same instant (~1 degree: backlash of a hinge against its stop).
   knee_landing_tolerance_rad: 0.02
+  # Velocity scale of the smooth (tanh) Coulomb friction: small against the joint rates of a step
+  # (hip ~2 rad/s, knee ~3 rad/s), large enough that the integrator resolves the sign change.
+  friction_velocity_scale_rad_s: 0.05
   fall_angle_rad: 1.2      # stance leg this far from the floor normal = fallen
   max_step_time_s: 3.0     # no heel strike within this time = stalled (fell backward or stood still)
 

@@ -18,7 +18,8 @@ def params():
 def passive(p):
     """Actuation and damping off (all muscle, spring and damper torques zero)."""
     return replace(p, hip_k_per_pa=0.0, hip_c_per_pa=0.0, hip_c0=0.0, knee_T0=0.0, knee_Tk=0.0, knee_kp0=0.0,
-                   knee_kp=0.0, knee_c=0.0, scuff_tol=-1.0, rtol=1e-12, atol=1e-14)
+                   knee_kp=0.0, knee_c=0.0, hip_f_dry=0.0, knee_f_dry=0.0, scuff_tol=-1.0, rtol=1e-12,
+                   atol=1e-14)
 
 
 def angular_momentum(P, p, pd, about, bodies=range(5)):
@@ -68,6 +69,41 @@ def test_work_balance_with_muscles(params):
     E = m.energy()
     assert E["work"] != 0.0
     assert abs(E["total"] - E0 - E["work"]) / abs(E0) < 1e-9
+
+
+def test_dry_friction_dissipates_and_balances(params):
+    """Pressure-independent dry friction (hip and knee, smooth Coulomb): with only friction acting on a
+    free-knee swing the energy never rises and its change equals the (negative) friction work; with the
+    muscles on as well, energy change = muscle + damper + friction work still holds."""
+    p = replace(passive(params), hip_f_dry=0.05, knee_f_dry=0.03)
+    m = MikeModel(p, pressure_mpa=0.3)
+    m.reset(InitialCondition(theta=0.2, theta_dot=-1.0, swing_rate=1.0, knee=0.3, knee_rate=1.0))
+    assert not m.locked
+    E0 = m.energy()["total"]
+    E_prev = E0
+    for k in range(1, 8):
+        assert not m.advance(0.03 * k)
+        E = m.energy()
+        assert E["total"] <= E_prev + 1e-12
+        assert E["work"] < 0.0
+        assert abs(E["total"] - E0 - E["work"]) / abs(E0) < 1e-9
+        E_prev = E["total"]
+    m2 = MikeModel(replace(params, hip_f_dry=0.05, knee_f_dry=0.03, rtol=1e-11, atol=1e-13), pressure_mpa=0.55)
+    start_closed_loop(m2, InitialCondition(theta=0.12, theta_dot=-0.6, swing_rate=-0.57))
+    E0 = m2.energy()["total"]
+    m2.advance(0.06)
+    E = m2.energy()
+    assert abs(E["total"] - E0 - E["work"]) / abs(E0) < 1e-9
+
+
+def test_dry_friction_smooth_law():
+    from mike_ros.models.pneumatics import dry_friction
+
+    assert dry_friction(0.0, 1.0, 0.05) == 0.0
+    assert dry_friction(0.05, 0.0, 0.05) == 0.0
+    assert abs(dry_friction(0.05, 2.0, 0.05) + 0.05) < 1e-12  # full sliding torque well above v_s
+    for v in (-3.0, -0.01, 0.02, 1.0):
+        assert dry_friction(0.05, v, 0.05) * v < 0.0  # always opposes the motion
 
 
 def _one_step(params, pressure=0.55):

@@ -84,6 +84,9 @@ class MikeParams:
     knee_kp0: float = 0.0
     knee_kp: float = 0.0
     knee_c: float = 0.0
+    hip_f_dry: float = 0.0
+    knee_f_dry: float = 0.0
+    friction_v_s: float = 0.05
     knee_release_s: float = 0.4
     psi_max: float = 2.0
     tau_fill: float = 0.05
@@ -140,7 +143,8 @@ class MikeParams:
             v = getattr(self, key)
             need(np.isfinite(v) and v > 0, key, f"must be a positive number, got {v}")
         for key in ("m_t", "m_s", "I_t", "I_s", "R", "c_t", "c_s", "tau_fill", "tau_vent", "hip_k_per_pa",
-                    "hip_c_per_pa", "hip_c0", "knee_T0", "knee_Tk", "knee_kp0", "knee_kp", "knee_c"):
+                    "hip_c_per_pa", "hip_c0", "knee_T0", "knee_Tk", "knee_kp0", "knee_kp", "knee_c",
+                    "hip_f_dry", "knee_f_dry"):
             v = getattr(self, key)
             need(np.isfinite(v) and v >= 0, key, f"must be a non-negative number, got {v}")
         need(self.tau_fill > 0 and self.tau_vent > 0, "tau_fill/tau_vent", "must be > 0 s")
@@ -151,6 +155,8 @@ class MikeParams:
         need(abs(self.gamma) < 0.5, "gamma", f"(slope {self.gamma} rad) must be a small angle (|gamma| < 0.5)")
         need(0 < self.p_min < self.p_max, "pressure range", "needs 0 < min < max")
         need(0 <= self.phi_sp < 1.5, "phi_sp", f"(hip setpoint {self.phi_sp} rad) must be in [0, 1.5)")
+        need(np.isfinite(self.friction_v_s) and self.friction_v_s > 0, "friction_v_s",
+             f"(velocity scale of the dry friction) must be > 0 rad/s, got {self.friction_v_s}")
         need(self.knee_release_s > 0, "knee_release_s", "must be > 0 s")
         need(0.0 <= self.hip_beta <= 1.0, "hip_beta", f"(length dependence of the hip damping) must be in [0, 1], got {self.hip_beta}")
         if not self.knees_locked:
@@ -217,6 +223,9 @@ def params_from_config(cfg):
     p.knee_kp0 = _get(cfg, "knee.passive_preload_nm")
     p.knee_kp = _get(cfg, "knee.passive_stiffness_nm_per_rad")
     p.knee_c = _get(cfg, "knee.damping_nms")
+    p.hip_f_dry = _get(cfg, "hip.dry_friction_nm")
+    p.knee_f_dry = _get(cfg, "knee.dry_friction_nm")
+    p.friction_v_s = _get(cfg, "simulation.friction_velocity_scale_rad_s")
     p.knee_release_s = _get(cfg, "knee.release_s")
     p.psi_max = _get(cfg, "knee.max_flexion_rad")
     p.p_min = _get(cfg, "pneumatics.regulator_min_mpa") * MPA
@@ -360,6 +369,7 @@ class MikeModel:
         C[core.C_FORCELOCK] = 1.0 if p.knees_locked else 0.0
         C[core.C_PSIMAX] = p.psi_max
         C[core.C_KLAND] = p.knee_land_tol
+        C[core.C_FHIP], C[core.C_FKNEE], C[core.C_FVS] = p.hip_f_dry, p.knee_f_dry, p.friction_v_s
 
     def set_pressure(self, pressure_mpa):
         """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""

@@ -7,7 +7,7 @@ State vector y (12 entries, SI units):
     3-5  u = dq/dt                                            [rad/s]
     6-9  gauge pressures of valve groups A, B, C, D           [Pa]
     10   CO2 mass taken from the bottle                       [kg]
-    11   work done on the mechanism by muscles and dampers     [J]
+    11   work done on the mechanism by muscles, dampers and dry friction [J]
 Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
 The stance knee is always locked (its extensor is on during stance).
 
@@ -32,7 +32,8 @@ C_X0, C_HST = 21, 22
 C_PHIMIN, C_SCUFF, C_FALL, C_FORCELOCK, C_PSIMAX = 23, 24, 25, 26, 27
 C_BETA = 28
 C_KLAND = 29
-NC = 30
+C_FHIP, C_FKNEE, C_FVS = 30, 31, 32
+NC = 33
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
@@ -40,7 +41,8 @@ __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer le
     17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
     23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
     26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping;
-    29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike).
+    29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike);
+    30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s].
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
@@ -68,7 +70,8 @@ def joint_forces(y, C):
     else:
         phi = q2 - q1
         dphi = u2 - u1
-    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP], C[C_BETA])
+    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP], C[C_BETA],
+                    C[C_FHIP], C[C_FVS])
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -79,7 +82,8 @@ def joint_forces(y, C):
     p_ext = pD if outer_stance else pC  # extensors of the swing leg: D (inner) or C (outer)
     psi = q2 - q3
     dpsi = u2 - u3
-    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC])
+    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC],
+                               C[C_FKNEE], C[C_FVS])
     Q[2] += tk
     Q[1] -= tk
     power = th * dphi - tk * dpsi

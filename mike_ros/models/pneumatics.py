@@ -29,6 +29,13 @@ psi >= 0 (0 = fully extended, against the stop), the extending torque on the sha
 
     tau_ext = p (T0 + Tk psi) - (kp0 + kp psi) - c_k dpsi/dt.
 
+Dry friction (pressure independent, off by default): the hip bearing and the part of the McKibben
+braid/bladder friction and hysteresis (Chou & Hannaford 1996) assumed NOT to scale with pressure add
+-f_hip tanh(dphi/dt / v_s) to tau_hip; the knee bearing and the vented extensors add
++f_knee tanh(dpsi/dt / v_s) to the extending torque tau_ext (it opposes the flexion rate). tanh with a small velocity scale v_s is a smooth Coulomb
+law (the integrator stays accurate); its power is always <= 0, and it is included in the mechanism's
+work integral like the viscous terms, so energy change = work of muscles, dampers and friction.
+
 CO2: the gas that fills a muscle of volume V from atmospheric to gauge pressure p at temperature T has
 mass V p / (R_CO2 T) (isothermal, volume change with contraction neglected), so the consumption rate is
 sum_i n_i V_i max(dp_i/dt, 0) / (R_CO2 T). Venting uses no gas from the bottle.
@@ -65,16 +72,28 @@ def length_weight(s, phi_sp, beta):
 
 
 @njit(cache=True)
-def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp, beta):
-    """Torque [N m] on the outer leg pair about the hip (reaction on the inner pair), eq. (10) analogue."""
-    c = c_per_pa * (pB * length_weight(phi, phi_sp, beta) + pA * length_weight(-phi, phi_sp, beta)) + c0
-    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - c * dphi
+def dry_friction(f, rate, v_s):
+    """Smooth Coulomb friction torque [N m]: -f tanh(rate / v_s) (f >= 0 the sliding torque, v_s > 0 the
+    velocity scale of the smoothing). Always dissipative: its power -f tanh(rate / v_s) rate <= 0."""
+    if f <= 0.0:
+        return 0.0
+    return -f * math.tanh(rate / v_s)
 
 
 @njit(cache=True)
-def knee_extension_torque(psi, dpsi, p, T0, Tk, kp0, kp, ck):
-    """Extending torque [N m] on the shank at knee flexion psi [rad] (>= 0) with extensor pressure p [Pa]."""
-    return p * (T0 + Tk * psi) - (kp0 + kp * psi) - ck * dpsi
+def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp, beta, f_dry=0.0, v_s=1.0):
+    """Torque [N m] on the outer leg pair about the hip (reaction on the inner pair), eq. (10) analogue,
+    plus the pressure-independent dry friction f_dry (bearing + braid) smoothed with velocity scale v_s."""
+    c = c_per_pa * (pB * length_weight(phi, phi_sp, beta) + pA * length_weight(-phi, phi_sp, beta)) + c0
+    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - c * dphi + dry_friction(f_dry, dphi, v_s)
+
+
+@njit(cache=True)
+def knee_extension_torque(psi, dpsi, p, T0, Tk, kp0, kp, ck, f_dry=0.0, v_s=1.0):
+    """Extending torque [N m] on the shank at knee flexion psi [rad] (>= 0) with extensor pressure p [Pa],
+    plus the pressure-independent dry friction f_dry of the knee (smoothed with velocity scale v_s)."""
+    # the dry friction opposes the flexion rate dpsi: an EXTENDING torque +f tanh(dpsi / v_s) when flexing
+    return p * (T0 + Tk * psi) - (kp0 + kp * psi) - ck * dpsi - dry_friction(f_dry, dpsi, v_s)
 
 
 def hip_stiffness(p_pa, k_per_pa):

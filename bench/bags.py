@@ -18,10 +18,8 @@ Usage: bench/bags.py [--messages N] [--dir DIR] [--rates HZ ...] [--seconds S] [
 """
 
 import argparse
-import fcntl
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -72,17 +70,9 @@ def bench_read(path, **kw):
 
 def _claim_domain():
     """A ROS_DOMAIN_ID no test session or other bench holds (same flock files as test/conftest.py)."""
-    ids = list(range(1, 101))
-    random.Random(os.getpid()).shuffle(ids)
-    for d in ids:
-        f = open(f"/tmp/mike_ros_domain_{d}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        return d, f
-    raise SystemExit("no free ROS_DOMAIN_ID in 1..100")
+    from mike_ros.rosenv import claim_domain
+
+    return claim_domain()
 
 
 def publisher_child(rates, seconds):

@@ -11,7 +11,6 @@ paced by the wall clock: 1000 steps of Mike take about 10 minutes (use --realtim
 import argparse
 import json
 import os
-import random
 import subprocess
 import sys
 import tempfile
@@ -44,8 +43,11 @@ def main():
     ap.add_argument("--lockstep-steps", type=int, default=300)
     ap.add_argument("--realtime-steps", type=int, default=1000)
     args = ap.parse_args()
-    os.environ["ROS_DOMAIN_ID"] = str(random.Random(os.getpid()).randint(1, 100))
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    sys.path.insert(0, REPO)
+    from mike_ros.rosenv import isolate
+
+    global _DOMAIN_LOCK
+    _DOMAIN_LOCK = isolate(os.environ)  # held until exit
     print(f"bench/graph.py: lockstep walk of {args.lockstep_steps} steps ...", file=sys.stderr)
     ls = walk("lockstep", args.lockstep_steps, extra_ctl=("-p", "use_sim_time:=true"))
     print(f"bench/graph.py: realtime walk of {args.realtime_steps} steps (about "

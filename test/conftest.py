@@ -5,9 +5,7 @@ this machine holds (an flock on /tmp/mike_ros_domain_<id>.lock), restricts disco
 every process a test starts is killed (whole process group) when the test ends.
 """
 
-import fcntl
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -23,27 +21,11 @@ MIKE_ROS = os.path.join(VENV_BIN, "mike-ros")
 _domain_lock = None
 
 
-def _claim_domain():
-    global _domain_lock
-    ids = list(range(1, 101))
-    random.Random(os.getpid()).shuffle(ids)
-    for d in ids:
-        f = open(f"/tmp/mike_ros_domain_{d}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        _domain_lock = f
-        return d
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..100")
-
-
 def pytest_configure(config):
-    if "ROS_DOMAIN_ID_FIXED" not in os.environ:
-        os.environ["ROS_DOMAIN_ID"] = str(_claim_domain())
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.pop("ROS_LOCALHOST_ONLY", None)
+    global _domain_lock
+    from mike_ros.rosenv import isolate
+
+    _domain_lock = isolate(os.environ)
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     os.environ.setdefault("MPLBACKEND", "Agg")
 

@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from conftest import MIKE_ROS, run, wait_for
+from conftest import MIKE_ROS, run
 
 
 def _sim_args(tmp_path, name, *extra):

@@ -1,8 +1,6 @@
 """The per-step API for the simulator node (issue 5): SimplestWalker."""
 
-import math
 
-import numpy as np
 import pytest
 
 from mike_ros.analysis.fixed_point import find_fixed_point

@@ -10,10 +10,8 @@ graph (also on Ctrl-C), analyses the bags (:mod:`mike_ros.analysis.bag_analysis`
 
 import argparse
 import datetime
-import fcntl
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -32,17 +30,9 @@ def progress(text):
 
 def _claim_domain():
     """A ROS_DOMAIN_ID nobody else on this machine holds (same lock files as the tests and benches)."""
-    ids = list(range(101, 200)) + list(range(1, 101))
-    random.Random(os.getpid()).shuffle(ids)
-    for d in ids:
-        f = open(f"/tmp/mike_ros_domain_{d}.lock", "w")
-        try:
-            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            f.close()
-            continue
-        return d, f
-    raise UserError("no free ROS_DOMAIN_ID in 1..199; set ROS_DOMAIN_ID yourself")
+    from mike_ros.rosenv import claim_domain
+
+    return claim_domain(list(range(101, 200)) + list(range(1, 101)))
 
 
 class Graph:
@@ -171,8 +161,6 @@ def main(argv, prog="mike-ros demo"):
     for e in errors:
         progress(f"warning: {e}")
     launch_bag = next(b for b in res["bags"] if b["meta"].get("protocol") == "launch")
-    fit = next((f for f in res["fits"] if f["source"] == "truth" and f.get("pressure_mpa") == 0.55
-                and "fixed_point" in f), None)
     # fixed point from the launch bag alone (the Fig. 9 walk) vs the simulator's
     lres, _ = analyze_bags([launch_bag["path"]])
     lfit = next((f for f in lres["fits"] if "fixed_point" in f), None)

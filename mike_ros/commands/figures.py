@@ -88,8 +88,6 @@ def main(argv, prog="mike-ros figures"):
         plots.plot_basin(res, path, fixed_point=fpr, regions=True, lines=True,
                          title=f"Fig. 6: rimless wheel, 2 alpha = {2 * alpha:g}: basin "
                                f"{100 * s['fraction_of_feasible']:.1f} % of feasible")
-        import matplotlib.image  # noqa: F401  (dashed line added below)
-
         _dashed_alpha(path, res, fpr, alpha, s)
         summary["rimless"] = {"fraction_of_feasible": s["fraction_of_feasible"], "fixed_point": list(fpr)}
         files.append(path)

@@ -8,7 +8,6 @@
 import sys
 
 from mike_ros.commands import _simplest_args as sa
-from mike_ros.errors import UserError
 
 
 def _model_of(argv):

@@ -87,7 +87,16 @@ def test_demo_quick(tmp_path):
     assert latest.is_symlink()
     s = json.load(open(latest / "summary.json"))
     sweep = {row["pressure_mpa"]: row for row in s["step_down_sweep"]}
-    assert sweep[0.30]["walks"] is False  # paper: no stable walking below 0.35 MPa
+    # The paper has no stable walking below 0.35 MPa. The model has no gait threshold there (issue 4: its
+    # level gait is stable down to ~0.1 MPa, with or without dry friction); what fails at low pressure is
+    # the hand launch, whose basin shrinks: since the knee damper's sign was corrected the launch fails
+    # below ~0.276 MPa, so at 0.30 MPa it walks. The graph must agree with the pure model there.
+    from mike_ros.analysis.mike_gait import walk
+    from mike_ros.models.mike import InitialCondition, load_params
+
+    pm = load_params()
+    model_walks = not walk(pm, 0.30, n_steps=20, ic=InitialCondition.hand_launch(pm))["fell"]
+    assert sweep[0.30]["walks"] is model_walks
     assert sweep[0.55]["walks"] and sweep[0.40]["walks"]
     assert sweep[0.55]["max_step_down_m"] >= sweep[0.40]["max_step_down_m"] > 0
     assert s["launch"]["steps_to_converge"] <= 12

@@ -43,7 +43,8 @@ def test_hand_launch_converges_within_about_ten_steps(fp55, params):
 
 def test_hand_launch_needs_pressure(params):
     """The model's threshold: the level gait's basin shrinks with pressure and the hand launch leaves it
-    between 0.2 and 0.55 MPa (reported: ~0.31 MPa vs the paper's 0.35 MPa)."""
+    between 0.2 and 0.55 MPa (reported: ~0.276 MPa vs the paper's 0.35 MPa; ~0.31 MPa before the knee
+    damper's sign was corrected). The level gait itself stays stable down to ~0.1 MPa."""
     L = params.launch
     ic = InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"], swing_rate=L["swing_rate_rad_s"])
     assert not walk(params, 0.55, n_steps=20, ic=ic)["fell"]
@@ -70,3 +71,18 @@ def test_step_down_grows_with_pressure(params):
         x = fp["x"]
         hs.append(max_step_down(params, p, x_fp=x, h_hi=0.05, tol=1e-4))
     assert hs[0] > hs[1] > hs[2] >= 0.0
+
+
+def test_estimated_dry_friction_gives_no_threshold(params):
+    """Pressure-independent dry friction at its estimate (config/mike.yaml: 0.05 N m hip, 0.03 N m knee; off
+    by default) leaves a stable level gait far below the paper's 0.35 MPa: friction is not what sets the
+    paper's threshold in this model (issue 4 report)."""
+    from dataclasses import replace
+
+    p = replace(params, hip_f_dry=0.05, knee_f_dry=0.03)
+    x = None
+    for pr in (0.55, 0.5, 0.45, 0.4, 0.35, 0.3, 0.25, 0.2):
+        fp = fixed_point(p, pr, x0=x)
+        assert fp["converged"] and fp["stable"], pr
+        x = fp["x"]
+    assert fp["max_abs_eig"] < 0.9

@@ -96,6 +96,20 @@ def test_dry_friction_dissipates_and_balances(params):
     assert abs(E["total"] - E0 - E["work"]) / abs(E0) < 1e-9
 
 
+def test_viscous_dampers_dissipate(params):
+    """Hip and knee viscous dampers alone (no springs, no muscles): energy never rises over a free-knee swing
+    (the knee damper once had the wrong sign and put energy in)."""
+    for ch in (dict(knee_c=0.05), dict(hip_c0=0.05)):
+        m = MikeModel(replace(passive(params), **ch), pressure_mpa=0.3)
+        for kr in (1.0, -1.0):
+            m.reset(InitialCondition(theta=0.2, theta_dot=-1.0, swing_rate=1.0, knee=0.3, knee_rate=kr))
+            E0 = m.energy()["total"]
+            m.advance(0.06)
+            E = m.energy()
+            assert E["work"] < 0.0, ch
+            assert abs(E["total"] - E0 - E["work"]) / abs(E0) < 1e-9
+
+
 def test_dry_friction_smooth_law():
     from mike_ros.models.pneumatics import dry_friction
 

@@ -78,6 +78,16 @@ def main():
                               M_h=base.M_h - (base.m_t + base.m_s)),
         "scuff_tolerance_1mm": dict(scuff_tol=0.001),
         "scuff_tolerance_4mm": dict(scuff_tol=0.004),
+        # pressure-independent dry friction (config/mike.yaml: estimates 0.05 N m hip, 0.03 N m knee; off)
+        "dry_friction_estimate": dict(hip_f_dry=0.05, knee_f_dry=0.03),
+        "hip_dry_friction_0.02": dict(hip_f_dry=0.02),
+        "hip_dry_friction_0.1": dict(hip_f_dry=0.1),
+        "hip_dry_friction_0.2": dict(hip_f_dry=0.2),
+        "hip_dry_friction_0.3": dict(hip_f_dry=0.3),
+        "knee_dry_friction_0.01": dict(knee_f_dry=0.01),
+        "knee_dry_friction_0.1": dict(knee_f_dry=0.1),
+        "knee_dry_friction_0.3": dict(knee_f_dry=0.3),
+        "dry_friction_estimate_tau_0.1s": dict(hip_f_dry=0.05, knee_f_dry=0.03, tau_fill=0.1, tau_vent=0.1),
     }
     if a.quick:
         variants = dict(list(variants.items())[:2])
@@ -90,7 +100,10 @@ def main():
         except Exception as exc:
             sens[name] = dict(error=str(exc))
             continue
-        sens[name] = dict(threshold_mpa=th["threshold_mpa"], reason=th["reason"], step_down_055_mm=sd.get("max_step_down_mm"))
+        sens[name] = dict(threshold_mpa=th["threshold_mpa"], reason=th["reason"], step_down_055_mm=sd.get("max_step_down_mm"),
+                          max_abs_eig_055=sd.get("max_abs_eig"),
+                          max_abs_eig_lowest=th["branch"][-1][1] if th["branch"] else None,
+                          hand_launch_walks={str(pr): launch_walks(p, pr) for pr in (0.3, 0.35, 0.55)})
     out["sensitivity"] = sens
     out["wall_s"] = time.time() - t0
     json.dump(out, sys.stdout, indent=1, default=float)

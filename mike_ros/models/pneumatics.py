@@ -27,7 +27,10 @@ rising linearly to 1 + beta at the setpoint, so beta = 0 is uniform damping and 
 Knees: the extensors (C, D) pull the knee straight against weak passive flexion springs. With knee flexion
 psi >= 0 (0 = fully extended, against the stop), the extending torque on the shank is
 
-    tau_ext = p (T0 + Tk psi) - (kp0 + kp psi) - c_k dpsi/dt.
+    tau_ext = p (T0 + Tk psi) - (kp0 + kp psi) + c_k dpsi/dt
+
+(the damper opposes the flexion rate: the power on the knee is -tau_ext dpsi/dt, the damper's
+-c_k (dpsi/dt)^2 <= 0; until 2026-12 the sign was wrong and the "damper" put energy in).
 
 Dry friction (pressure independent, off by default): the hip bearing and the part of the McKibben
 braid/bladder friction and hysteresis (Chou & Hannaford 1996) assumed NOT to scale with pressure add
@@ -92,8 +95,9 @@ def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp, beta, f_dry=0.
 def knee_extension_torque(psi, dpsi, p, T0, Tk, kp0, kp, ck, f_dry=0.0, v_s=1.0):
     """Extending torque [N m] on the shank at knee flexion psi [rad] (>= 0) with extensor pressure p [Pa],
     plus the pressure-independent dry friction f_dry of the knee (smoothed with velocity scale v_s)."""
-    # the dry friction opposes the flexion rate dpsi: an EXTENDING torque +f tanh(dpsi / v_s) when flexing
-    return p * (T0 + Tk * psi) - (kp0 + kp * psi) - ck * dpsi - dry_friction(f_dry, dpsi, v_s)
+    # damping and dry friction oppose the flexion rate dpsi: with the knee flexing (dpsi > 0) they EXTEND
+    # (+ck dpsi, +f tanh(dpsi / v_s)); the power on the knee is -tau_ext dpsi, so theirs is <= 0
+    return p * (T0 + Tk * psi) - (kp0 + kp * psi) + ck * dpsi - dry_friction(f_dry, dpsi, v_s)
 
 
 def hip_stiffness(p_pa, k_per_pa):

@@ -60,7 +60,9 @@ hip:
   #    damping above): ~1 N per muscle, the force it takes to stretch a vented 10 mm muscle; moment arm
   #    ~1.1 cm (two 10 x 100 mm muscles, braid angle 20 deg, give 5 N m/rad at 0.6 MPa with
   #    dF/dL ~ 19 kN/m each by the Chou-Hannaford law); four hip muscles change length -> ~0.045 N m.
-  # Result: see tools/mike_study.py ("dry_friction" sensitivity) and the report of issue 4.
+  # Result (tools/mike_study.py "sensitivity"): 0.02-0.2 N m keep a stable level gait from 0.55 MPa down
+  # to ~0.10 MPa (largest |lambda| 0.79-0.81 at 0.55 MPa, 0.64-0.69 at the low end; the step-down at
+  # 0.55 MPa falls from 1.37 to 0.59 mm); 0.3 N m: no gait at 0.55 MPa either. No pressure threshold.
   dry_friction_nm: 0.0
 
 knee:
@@ -73,13 +75,17 @@ knee:
   # weak compared with the shank's own gravity torque (~0.6 N m at 1 rad).
   passive_preload_nm: 0.1
   passive_stiffness_nm_per_rad: 0.2
-  damping_nms: 0.01        # EST: knee bearing friction
-  # Pressure-INDEPENDENT dry (Coulomb) friction of the knee [N m], smooth: -f tanh(dpsi/dt / v_s).
+  damping_nms: 0.01        # EST: knee bearing friction (viscous, opposes the flexion rate; sign fixed 2026-12-12)
+  # Pressure-INDEPENDENT dry (Coulomb) friction of the knee [N m], smooth f tanh(dpsi/dt / v_s) against
+  # the flexion rate.
   # EST 0.03 N m (range 0.01-0.06), NOT applied by default (0.0): it gives no pressure threshold.
   #  - bearing: the knee hinge carries only the shank pair (~5 N): < 0.005 N m;
   #  - the two vented extensors of a pair are stretched as the knee flexes during the 400 ms release:
   #    ~1 N braid/bladder friction each (as at the hip) on a ~1.5 cm moment arm -> ~0.03 N m.
-  # Result: see tools/mike_study.py ("dry_friction" sensitivity) and the report of issue 4.
+  # Result: 0.01-0.1 N m keep a stable level gait down to ~0.10 MPa (|lambda| 0.63-0.79 at the low end);
+  # 0.3 N m: the fixed point survives but the hand launch fails at every pressure. No pressure threshold.
+  # Both at their estimates (0.05 hip, 0.03 knee): stable down to ~0.10 MPa, |lambda| 0.81 at 0.55 MPa
+  # and 0.67 at 0.1 MPa, step-down at 0.55 MPa 1.07 mm (1.37 mm without); insensitive to v_s (0.02-0.1).
   dry_friction_nm: 0.0
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall

@@ -100,6 +100,12 @@ def run_node(make_node, ros_argv, prog, default_params=()):
     node = None
     try:
         node = make_node()
+        # Everything imported and compiled so far (numba, numpy, rclpy: a large heap) is moved out of the
+        # garbage collector's reach, so that a full collection never pauses a callback for tens of ms.
+        import gc
+
+        gc.collect()
+        gc.freeze()
         node.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -376,8 +376,8 @@ def make_node():
                     self.next_pub["fs"] = self.plant.t + fs_period
                     self.publish_sample()
                 self.publish_state(None)
-                if self.check_done():
-                    break
+                if self.check_done() or (v["stop_after_s"] and target >= v["stop_after_s"]):
+                    break  # (after a fall simulated time stands still; the wall-paced target does not)
                 next_tick += tick
                 delay = next_tick - time.monotonic()
                 if delay > 0:
@@ -418,12 +418,13 @@ def make_node():
                                       hex=[_f2h(h.time)] + [_f2h(x) for x in h.section])
                                  for h in self.core.heel_strikes],
                 "latency_ms_p50": pct(0.50), "latency_ms_p99": pct(0.99), "latency_ms_max": pct(1.0),
-                "latency_samples": len(lat), "missed_events": missed, "commands_received": self.commands,
+                "latency_samples": len(lat), "latency_ms_worst": [x * 1e3 for x in lat[-5:]], "missed_events": missed, "commands_received": self.commands,
             }
 
         def close(self):
-            for seq in list(self.sent_edges):  # answers still in flight when the run ended
-                self.await_edge_answer(seq)
+            if self.rclpy.ok():
+                for seq in list(self.sent_edges):  # answers still in flight when the run ended
+                    self.await_edge_answer(seq)
             path = self.v["stats_file"]
             if path:
                 tmp = path + ".tmp"

@@ -5,8 +5,9 @@ mike_experiment:
   ros__parameters:
     protocol: launch             # launch | step-down | step-down-sweep
     # PAPER IV-C, Fig. 11: regulator pressures tried 0.3-0.55 MPa ("lower than 0.35 MPa did not provide
-    # stable walking"; "the muscles prohibit pressures higher than 0.55 MPa"); the demo uses steps of 0.05.
-    pressures_mpa: [0.30, 0.35, 0.40, 0.45, 0.50, 0.55]
+    # stable walking"; "the muscles prohibit pressures higher than 0.55 MPa"); the demo uses steps of 0.05,
+    # plus 0.25 MPa: the model's hand launch stops walking at ~0.28 MPa (issue 4), the sweep shows where.
+    pressures_mpa: [0.25, 0.30, 0.35, 0.40, 0.45, 0.50, 0.55]
     launch_pressure_mpa: 0.55    # PAPER Fig. 9: the typical walk at 0.55 MPa
     launch_steps: 40             # EST: Fig. 9 shows ten steps; 40 give the least-squares fit a tail near the fixed point
     steps_before: 12             # EST: the step-down is met on step steps_before + 1 after the hand launch;

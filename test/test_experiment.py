@@ -90,13 +90,15 @@ def test_demo_quick(tmp_path):
     # The paper has no stable walking below 0.35 MPa. The model has no gait threshold there (issue 4: its
     # level gait is stable down to ~0.1 MPa, with or without dry friction); what fails at low pressure is
     # the hand launch, whose basin shrinks: since the knee damper's sign was corrected the launch fails
-    # below ~0.276 MPa, so at 0.30 MPa it walks. The graph must agree with the pure model there.
+    # below ~0.276 MPa: the demo adds 0.25 MPa to the paper's 0.30-0.55 to show that limit. The graph must
+    # agree with the pure model there, and the report then shows no walking at the lowest pressure.
     from mike_ros.analysis.mike_gait import walk
     from mike_ros.models.mike import InitialCondition, load_params
 
     pm = load_params()
-    model_walks = not walk(pm, 0.30, n_steps=20, ic=InitialCondition.hand_launch(pm))["fell"]
-    assert sweep[0.30]["walks"] is model_walks
+    model_walks = not walk(pm, 0.25, n_steps=20, ic=InitialCondition.hand_launch(pm))["fell"]
+    assert sweep[0.25]["walks"] is model_walks is False
+    assert s["paper_comparison"]["no_walking_at_lowest"] is True
     assert sweep[0.55]["walks"] and sweep[0.40]["walks"]
     assert sweep[0.55]["max_step_down_m"] >= sweep[0.40]["max_step_down_m"] > 0
     assert s["launch"]["steps_to_converge"] <= 12

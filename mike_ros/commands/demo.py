@@ -130,7 +130,9 @@ def main(argv, prog="mike-ros demo"):
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     cmd = [sys.executable, "-m", "mike_ros.cli"]
-    pressures = a.pressures or ("0.30,0.40,0.55" if a.quick else "0.30,0.35,0.40,0.45,0.50,0.55")
+    # the paper's 0.30-0.55 MPa, plus 0.25 MPa: the model's hand launch stops walking at ~0.28 MPa
+    # (issue 4), so the sweep shows where its low-pressure limit lies
+    pressures = a.pressures or ("0.25,0.40,0.55" if a.quick else "0.25,0.30,0.35,0.40,0.45,0.50,0.55")
     sweep_args = ["--protocol", "step-down-sweep", "--pressures", pressures]
     if a.quick:
         sweep_args += ["--resolution", "0.00025", "--max-height", "0.002"]

@@ -179,7 +179,7 @@ def demo_markdown(summary):
     c = s["paper_comparison"]
     lines += ["## Compared with the paper (Section IV-C)", "",
               f"- No stable walking at the lowest pressures: paper below 0.35 MPa; here "
-              f"{c['no_walking_text']}. {'Agrees.' if c['no_walking_at_lowest'] else 'Differs.'}",
+              f"{c['no_walking_text']}. " + _threshold_verdict(c),
               f"- Largest step-down grows with pressure: {'yes' if c['step_down_grows'] else 'no'} "
               f"({c['step_down_text']}). The paper gives the trend, not the heights in its text; this model's "
               "swing-foot clearance is about 1 mm, so its step-downs are about a millimetre (`tools/mike_study.py` finds 0.2-1.1 mm "
@@ -187,3 +187,16 @@ def demo_markdown(summary):
               f"- Convergence after the launch within about ten steps: {'yes' if c['converges_within_ten'] else 'no'} "
               f"(1% from step {L['steps_to_converge']}).", ""]
     return "\n".join(lines)
+
+
+def _threshold_verdict(c):
+    """Agreement of the low-pressure limit with the paper's, said as precisely as the sweep allows."""
+    if not c["no_walking_at_lowest"]:
+        return "Differs: the model walks at every pressure tried."
+    low, paper = c.get("lowest_walking_mpa"), c.get("paper_threshold_mpa", 0.35)
+    if low is None or abs(low - paper) < 0.026:
+        return "Agrees."
+    side = "lower" if low < paper else "higher"
+    return (f"The same kind of limit at a {side} pressure: the model's hand launch walks from {low:.2f} MPa, "
+            f"the paper's Mike from {paper:.2f} MPa (the model's level gait itself stays stable down to ~0.1 MPa: "
+            "what fails is the launch, whose basin shrinks with pressure).")

@@ -228,6 +228,7 @@ def main(argv, prog="mike-ros demo"):
                                      "tolerance", "eigenvalues", "max_abs_eig", "error")} for f in res["fits"]],
         paper_comparison=dict(
             no_walking_at_lowest=no_walk_low,
+            lowest_walking_mpa=lowest_walk if walking else None,
             no_walking_text=(f"no walking at {low_text} MPa, walking from "
                              f"{lowest_walk:.2f} MPa" if lows and lowest_walk else
                              "walking at every pressure tried" if walking else "no walking at all"),

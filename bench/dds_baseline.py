@@ -1,0 +1,118 @@
+"""Baseline for bench/graph.py's latency: the round trip of a trivial rclpy ping-pong (FootSwitches out,
+ValveCommand back, 200 Hz, reliable) between two processes, and of a raw UDP ping-pong, on loopback.
+Tells how much of the graph's latency tail is the transport and executor rather than the nodes.
+Prints one JSON line: {"rclpy": {...}, "udp": {...}} with p50/p99/p999/max in ms."""
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PY = os.path.join(REPO, ".venv", "bin", "python")
+
+
+def stats(lat):
+    lat = sorted(lat)
+    n = len(lat)
+    return dict(n=n, p50_ms=lat[n // 2] * 1e3, p99_ms=lat[int(n * 0.99)] * 1e3, p999_ms=lat[int(n * 0.999)] * 1e3,
+                max_ms=lat[-1] * 1e3)
+
+
+def rclpy_child(mode, seconds):
+    import gc
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from mike_ros.msg import FootSwitches, ValveCommand
+
+    q = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+    rclpy.init()
+    node = rclpy.create_node(f"dds_baseline_{mode}")
+    if mode == "echo":
+        pub = node.create_publisher(ValveCommand, "baseline/vc", q)
+        node.create_subscription(FootSwitches, "baseline/fs", lambda m: pub.publish(ValveCommand(foot_switch_seq=m.seq)), q)
+        gc.collect()
+        gc.freeze()
+        try:
+            rclpy.spin(node)
+        except Exception:
+            pass
+        return
+    pub = node.create_publisher(FootSwitches, "baseline/fs", q)
+    sent, lat = {}, []
+
+    def on(m):
+        t = sent.pop(m.foot_switch_seq, None)
+        if t is not None:
+            lat.append(time.monotonic() - t)
+
+    node.create_subscription(ValveCommand, "baseline/vc", on, q)
+    while pub.get_subscription_count() == 0 or node.count_publishers("baseline/vc") == 0:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)
+    gc.collect()
+    gc.freeze()
+    seq, nxt, t_end = 0, time.monotonic(), time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        seq += 1
+        sent[seq] = time.monotonic()
+        pub.publish(FootSwitches(seq=seq))
+        nxt += 0.005
+        while time.monotonic() < nxt:
+            rclpy.spin_once(node, timeout_sec=max(0.0, nxt - time.monotonic()))
+    print(json.dumps(dict(stats(lat), lost=len(sent))))
+
+
+def udp(seconds):
+    srv = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    srv.bind(("127.0.0.1", 0))
+    port = srv.getsockname()[1]
+    child = subprocess.Popen([sys.executable, "-c", (
+        "import socket,sys; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(('127.0.0.1', 0));"
+        "print(s.getsockname()[1], flush=True)\nwhile True:\n d,a=s.recvfrom(64); s.sendto(d,a)")],
+        stdout=subprocess.PIPE, text=True)
+    echo_port = int(child.stdout.readline())
+    lat, nxt, t_end = [], time.monotonic(), time.monotonic() + seconds
+    try:
+        while time.monotonic() < t_end:
+            t = time.monotonic()
+            srv.sendto(b"x" * 32, ("127.0.0.1", echo_port))
+            srv.recvfrom(64)
+            lat.append(time.monotonic() - t)
+            nxt += 0.005
+            time.sleep(max(0.0, nxt - time.monotonic()))
+    finally:
+        child.kill()
+    del port
+    return stats(lat)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--child", choices=["echo", "ping"])
+    a = ap.parse_args()
+    if a.child:
+        return rclpy_child(a.child, a.seconds)
+    sys.path.insert(0, REPO)
+    from mike_ros.rosenv import isolate
+
+    env = dict(os.environ)
+    lock = isolate(env)
+    echo = subprocess.Popen([PY, __file__, "--child", "echo"], env=env, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        out = subprocess.run([PY, __file__, "--child", "ping", "--seconds", str(a.seconds)], env=env,
+                             capture_output=True, text=True, timeout=a.seconds + 60).stdout
+    finally:
+        os.killpg(echo.pid, 9)
+        lock.close()
+    print(json.dumps({"rclpy": json.loads(out.strip().splitlines()[-1]), "udp": udp(a.seconds)}))
+
+
+if __name__ == "__main__":
+    main()

@@ -315,7 +315,11 @@ def make_plant(model, warm_up=True, **kw):
     else:
         raise UserError(f"unknown model {model!r}; use 'mike' or 'simplest'")
     if warm_up:
-        plant.advance(plant.t + 0.05)
+        # two closed-loop steps reach every compiled path (swing, knee strike, heel strike); a first-call
+        # compile in the middle of a step would stall a lockstep graph past the controller's watchdog
+        from mike_ros.control.valve_controller import ValveControllerCore
+
+        run_closed_loop(plant, ValveControllerCore(), steps=2, duration_s=5.0)
         plant.reset(t=0.0)
     return plant
 

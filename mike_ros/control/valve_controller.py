@@ -125,16 +125,20 @@ class ValveControllerCore:
             return Output(self.valves, "watchdog: time went backwards", self.valves != before, log)
         self.last_sample_t = t
         self.last_seq = seq
-        self.raw = (bool(inner), bool(outer))
         if self.accepted is None:
-            self.accepted = self.raw  # first sample: initialise, act on the next edge only
+            self.raw = self.accepted = (bool(inner), bool(outer))  # first sample: act on the next edge only
             log.append(("info", f"first foot-switch sample inner={inner} outer={outer}; "
                                 "waiting for the next foot contact"))
             self._track_support(t)
             return Output(self.valves, "startup", True, log)
+        # timers due up to now first: a lockout that ended before this sample accepts the state the
+        # switch had then (the previous sample's), not this one
         r = self._timers(t, log)
         reason = r or reason
-        for i, leg in enumerate(LEGS):
+        self.raw = (bool(inner), bool(outer))
+        # contacts before releases: a sample where one foot lands as the other lifts never passes through
+        # "both feet up" (which would re-arm the law as for a launch)
+        for i in sorted(range(2), key=lambda i: not self.raw[i]):
             locked = self.lockout_until[i] is not None and t < self.lockout_until[i] - TIME_EPS
             if self.raw[i] != self.accepted[i] and not locked:
                 r = self._accept(i, self.raw[i], t, log)
@@ -178,7 +182,9 @@ class ValveControllerCore:
         self.lockout_until[i] = t + self.params.debounce_s if self.params.debounce_s > 0 else None
         self._track_support(t)
         if self.accepted == (False, False):
-            self.law.last_leg = None  # lifted off the floor (a launch): the next contact of either leg fires
+            # lifted off the floor (a launch): a new start, the next contact of either leg fires
+            self.law.last_leg = None
+            self.last_contact = None
         if not state:
             return None
         leg = LEGS[i]

@@ -30,13 +30,9 @@ and at the end the outcome) so that a bag describes itself. ``log_time`` = the m
 (the sim's clock runs on across resets; its step counter restarts) up to its last heel strike or its
 fall. Results: ``DIR/results.json``; one progress line per trial on stderr.
 
-Determinism: the controller's debounce lockouts and last contact survive a sim reset, so a reset at an
-arbitrary moment of the gait gives one of two different hand launches (at 0.30 MPa one walks, the other
-falls). Every trial therefore starts with a preparatory hand launch at ``launch_pressure_mpa`` and the
-trial's reset is placed in that launch's first outer-pair stance (checked from the foot-switch samples,
-retried if missed; ``reset_retries`` in results.json): the controller then sees the launch exactly as a
-fresh controller (``mike_ros.simulation.run_closed_loop``) does, and trials repeat bit for bit up to
-the step-down.
+Determinism: a sim reset lifts the walker, holds it and puts it down, and the controller re-arms when
+both feet are up, so every trial starts with the same hand launch whatever the previous trial left (the
+sim's clock runs on across resets); in lockstep, trials repeat bit for bit up to the step-down.
 """
 
 import json
@@ -82,12 +78,7 @@ TOPICS = [
 ]
 MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 TRIAL_TOPIC = "/experiment/trial"
-# sim time [s] after the preparatory launch's first outer contact at which the trial's reset is asked for:
-# past the controller's min_step_period_s (0.15 s; PREP_MIN_S is checked), well before the next contact
-# (~0.8 s later)
-PREP_DELAY_S = 0.17
-PREP_MIN_S = 0.16
-PREP_TRIES = 25
+
 
 
 def stamp_ns_of(data, offset=4):
@@ -201,7 +192,6 @@ def make_node(args):
             self.trial = None
             self.latest_ns = 0
             self.last_fall_ns = -1
-            self.fs_log, self.fs_log_from = [], 1 << 62
             self.seen = {}
             self.subs = []
             for topic, type_name, rel in self.topics:
@@ -220,13 +210,11 @@ def make_node(args):
             self.results = dict(protocol=v["protocol"], parameters={k: v[k] for k in v}, trials=[], sweep=[])
             self.t0 = time.monotonic()
             self.n_trials = 0
-            self.retries = 0
 
         # ------------------------------------------------------------ recording
         def _make_cb(self, topic):
             full = self.resolve_topic_name(topic)
             offset = 8 if topic == "sim/markers" else 4
-            is_fs = full.endswith("foot_switches")
 
             def cb(data, info=None):
                 self.seen[full] = self.seen.get(full, 0) + 1
@@ -235,9 +223,6 @@ def make_node(args):
                     self.latest_ns = st
                 if full.endswith("sim/fall") and st is not None:
                     self.last_fall_ns = max(self.last_fall_ns, st)
-                if is_fs and st is not None and st >= self.fs_log_from:
-                    fs = self.deser(data, self.msgcls["FootSwitches"])
-                    self.fs_log.append((st, bool(fs.inner), bool(fs.outer)))
                 tr = self.trial
                 if tr is None:
                     return
@@ -392,68 +377,18 @@ def make_node(args):
                 self.trial = None
 
         def prepared_reset(self, pressure, name, meta):
-            """Reset the sim for a trial from the same controller state every time.
+            """Reset the sim for a trial at ``pressure``; returns (trial, launch time [s]).
 
-            The controller's debounce lockouts and last contact carry over a reset (e.g. a launch
-            touchdown on the leg that was in stance just before is locked out for debounce_s, and the hand
-            launch then differs from the canonical one of ``run_closed_loop``). So: a preparatory hand launch
-            at ``launch_pressure_mpa`` (which walks), wait for its first outer-pair contact, set the trial's
-            pressure, and reset PREP_DELAY_S of sim time after that contact (past the min-step-period check,
-            before the next contact): the controller then sees the launch exactly as a fresh controller
-            does. Retried if the reset missed that window."""
-            v = self.v
-            tr = self.open_trial(name, meta)  # opened first: nothing slow between the wait and the reset
-            prep_p = float(v["launch_pressure_mpa"])
-            for _ in range(PREP_TRIES):
-                self.trial = None
-                tr.pending = []
-                self.set_pressure(prep_p)
-                t_pre = self.sim_reset()
-                self.fs_log = []
-                self.fs_log_from = int(t_pre * 1e9)
-                self.spin_for(lambda: self._outer_edge() is not None or self.last_fall_ns >= self.fs_log_from,
-                              v["stall_timeout_s"],
-                              "no outer-pair contact after a hand launch; is the controller running?")
-                t_o = self._outer_edge()
-                if t_o is None:  # the preparatory launch fell (controller state from before): again
-                    continue
-                # the trial's pressure first (answered before the reset is asked for: services of a node
-                # are not served in the order they were called), then the reset
-                if abs(pressure - prep_p) > 1e-12:
-                    self.set_pressure(pressure)
-                target = t_o + int(PREP_DELAY_S * 1e9)
-                self.spin_for(lambda: self.latest_ns >= target, v["stall_timeout_s"],
-                              "the sim's clock did not advance after a reset; is the controller running?")
-                self.trial = tr
-                t_reset = self.sim_reset()
-                t_r = int(t_reset * 1e9)
-                # foot-switch samples are reliable and in order: once one stamped >= the reset is here,
-                # every sample before the reset is too
-                self.spin_for(lambda: bool(self.fs_log) and self.fs_log[-1][0] >= t_r, v["stall_timeout_s"],
-                              "no foot-switch sample after a reset; is the sim running?")
-                inner_edge = any(t_o < st < t_r - 2000 and inner and not prev for st, inner, prev in self._inner_edges())
-                if not inner_edge and t_r - t_o >= int(PREP_MIN_S * 1e9):
-                    return tr, t_reset
-                self.retries += 1
-            self.trial = None
-            tr.writer.close()
-            raise UserError(f"could not place a trial's reset in the outer-stance phase of the preparatory launch "
-                            f"({PREP_TRIES} tries); the graph is too slow or too irregular for the protocol")
-
-        def _outer_edge(self):
-            prev = None
-            for st, inner, outer in self.fs_log:
-                if prev is not None and outer and not prev[2]:
-                    return st
-                prev = (st, inner, outer)
-            return None
-
-        def _inner_edges(self):
-            prev = None
-            for st, inner, outer in self.fs_log:
-                if prev is not None:
-                    yield st, inner, prev[1]
-                prev = (st, inner, outer)
+            A sim reset lifts the walker, holds it for the sim's ``launch_hold_s`` and puts it down: the
+            controller re-arms on the lift, so every trial's launch is the same whatever the previous trial
+            left in the controller (tested in test_control_core / test_experiment)."""
+            tr = self.open_trial(name, meta)
+            tr.pending = []
+            # the pressure first, answered before the reset is asked for (services of a node are not
+            # served in the order they were called)
+            self.set_pressure(pressure)
+            self.trial = tr
+            return tr, self.sim_reset()
 
         def sim_reset(self):
             return self._reset_time(self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset"))
@@ -548,7 +483,6 @@ def make_node(args):
             finally:
                 self.finish_trial()
             self.results["wall_s"] = time.monotonic() - self.t0
-            self.results["reset_retries"] = self.retries
             self.results["trials"] = [{k: val for k, val in t.items() if not k.startswith("_")}
                                       for t in self.results["trials"]]
             path = os.path.join(self.v["out_dir"], "results.json")

@@ -169,7 +169,7 @@ def make_node():
             self.fall_published = False
             self.launch_pending = True
             self.lift_t = lift_t
-            resp.success, resp.message = True, f"reset: lifted at t = {lift_t:.6f} s, launched at {self.plant.t:.6f} s"
+            resp.success, resp.message = True, f"reset: launched at t = {self.plant.t:.6f} s (lifted at {lift_t:.6f} s)"
             self.get_logger().info(resp.message)
             return resp
 

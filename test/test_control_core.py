@@ -108,3 +108,23 @@ def test_bad_parameters_have_a_reason(field, value):
     core = ValveControllerCore()
     assert core.set_params(p) == reason
     assert core.params == ControllerParams()
+
+
+@pytest.mark.parametrize("lift_after", [0.002, 0.05, 0.3])
+def test_launch_after_any_history_equals_a_fresh_start(lift_after):
+    """A lift (both feet up) re-arms the controller: the launch that follows gives the same valves and
+    deadline as for a fresh controller, whatever step, lockout or knee timer was under way."""
+    p = ControllerParams()
+    fresh = ValveControllerCore(p)
+    fresh.on_sample(10.0 - 0.1, False, False)
+    a = fresh.on_sample(10.0, True, False)
+    used = ValveControllerCore(p)
+    used.on_sample(9.0, True, False)
+    used.on_sample(9.5, True, True)  # outer contact: D off, timer to 9.9
+    used.on_sample(9.5 + lift_after / 2, False, True)
+    lift = 9.5 + lift_after
+    used.on_sample(lift, False, False)  # lifted (possibly inside a lockout or the min step period)
+    b = used.on_sample(lift + 0.1, True, False)  # put down on the inner pair
+    assert (a.valves, a.reason) == (b.valves, b.reason) == (ValveState(False, True, False, True), "inner contact")
+    assert used.next_deadline() - (lift + 0.1) == pytest.approx(fresh.next_deadline() - 10.0)
+    assert not used.safe

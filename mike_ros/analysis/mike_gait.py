@@ -198,22 +198,7 @@ def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, 
     if record:
         sample()
         while not model.fallen and len(heels) < n_steps and model.t < t_end:
-            t_next = model.t + dt_record
-            while not model.fallen and model.t < t_next and len(heels) < n_steps:
-                dl = ctl.next_deadline()
-                target = t_next if dl is None else min(dl, t_next)
-                evs = model.advance(target)
-                for e in evs:
-                    if e.kind == "foot_switch":
-                        v = ctl.on_foot_switch(e.data["leg"], e.data["contact"], e.t)
-                        if v is not None:
-                            model.set_valves(v)
-                    elif e.kind == "heel_strike":
-                        heels.append(e)
-                if dl is not None and model.t >= dl:
-                    v = ctl.on_time(model.t)
-                    if v is not None:
-                        model.set_valves(v)
+            heels += run_closed_loop(model, ctl, n_steps=n_steps - len(heels), t_end=min(model.t + dt_record, t_end))
             sample()
     else:
         heels = run_closed_loop(model, ctl, n_steps=n_steps, t_end=t_end)

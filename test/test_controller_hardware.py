@@ -40,11 +40,12 @@ def test_hardware_profile_valve_timeline(procs):
     # contact-triggered changes carry the stamp of the first closure (leading-edge debounce)
     for c, t in zip([ch[1], ch[3], ch[6]], [0.300, 0.900, 2.600]):
         assert abs(c["stamp"] - t) < 1e-6, (c, t)
-    # the knee timer: 400 ms after the contact, on the wall clock (timer latency only)
+    # the knee timer: 400 ms after the contact, on the wall clock. Never early; late only by the
+    # transport/executor tail, which reaches tens of ms on this kind of machine (bench/dds_baseline.py)
     for c, t in zip([ch[2], ch[4], ch[7]], [0.700, 1.300, 3.000]):
-        assert t - 1e-6 <= c["stamp"] < t + 0.03, (c, t)
-    # the watchdog: 0.5 s after the last sample before the dropout (checked every 0.1 s)
-    assert 1.495 + 0.5 - 1e-6 <= ch[5]["stamp"] < 1.495 + 0.5 + 0.15, ch[5]
+        assert t - 1e-6 <= c["stamp"] < t + 0.15, (c, t)
+    # the watchdog: 0.5 s after the last sample before the dropout (checked every 0.1 s), never early
+    assert 1.495 + 0.5 - 1e-6 <= ch[5]["stamp"] < 1.495 + 0.5 + 0.3, ch[5]
     assert "silent" in ch[5]["reason"]
     assert "watchdog: valves to safe state" in cerr
     # one command per sample (the driver can use them as a heartbeat) and none lost

@@ -69,13 +69,17 @@ def basin_axes(ax, res, fixed_point=None, regions=True, lines=False, title=None)
         ax.set_title(title, fontsize=10)
 
 
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+
+
 def plot_basin(res, path, fixed_point=None, regions=True, lines=True, title=None):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 5))
     basin_axes(ax, res, fixed_point, regions=regions, lines=lines, title=title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_feasible(res, path, fixed_point=None, title=None):
@@ -96,9 +100,7 @@ def plot_feasible(res, path, fixed_point=None, title=None):
     ax.annotate("B", xy=(0.6, -0.615), xytext=(0.70, -0.45), fontsize=13, weight="bold",
                 arrowprops=dict(arrowstyle="->", lw=1))
     ax.legend(loc="upper right", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_stiffness(results, path, fixed_point=None, title=None):
@@ -134,9 +136,7 @@ def plot_stiffness(results, path, fixed_point=None, title=None):
     ax.legend(handles=handles, loc="lower right", fontsize=8)
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_bifurcation(branches, orbits, path, gamma_pd=None, title=None):
@@ -169,9 +169,7 @@ def plot_bifurcation(branches, orbits, path, gamma_pd=None, title=None):
     ax.legend(fontsize=8, loc="upper left")
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def plot_step(t, y, path, title=None):
@@ -186,6 +184,4 @@ def plot_step(t, y, path, title=None):
     ax.legend()
     if title:
         ax.set_title(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)

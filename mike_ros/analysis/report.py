@@ -17,6 +17,20 @@ def _plt():
     return plt
 
 
+def _finish(fig, ax, path, xlabel, ylabel, title, legend_fontsize=None):
+    """Labels, grid, optional legend; write the PNG and free the figure. Returns ``path``."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    if legend_fontsize:
+        ax.legend(fontsize=legend_fontsize)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    _plt().close(fig)
+    return path
+
+
 def plot_convergence(res, path, title="Theta per step after the hand launch (cf. paper Fig. 9)"):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
@@ -34,16 +48,7 @@ def plot_convergence(res, path, title="Theta per step after the hand launch (cf.
     for f in res["fits"]:
         if "fixed_point" in f and f["source"] == "truth" and f.get("pressure_mpa") == 0.55:
             ax.axhline(f["fixed_point"][0], color="k", lw=0.8, ls="--", label="fitted fixed point (0.55 MPa)")
-    ax.set_xlabel("step n")
-    ax.set_ylabel("theta at heel strike [rad]")
-    ax.set_title(title, fontsize=10)
-    if n:
-        ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, "step n", "theta at heel strike [rad]", title, 7 if n else None)
 
 
 def plot_return_map(res, path):
@@ -75,15 +80,8 @@ def plot_return_map(res, path):
         if "fixed_point" in f:
             x = f["fixed_point"][0]
             ax.plot([x], [x], "k+", ms=12)
-    ax.set_xlabel("theta_n [rad]")
-    ax.set_ylabel("theta_n+1 [rad]")
-    ax.set_title("Return map at heel strike (o: level floor, x: step-down trials,\n+: fitted fixed points)", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, "theta_n [rad]", "theta_n+1 [rad]",
+                   "Return map at heel strike (o: level floor, x: step-down trials,\n+: fitted fixed points)", 7)
 
 
 def plot_step_down(table, path):
@@ -98,15 +96,8 @@ def plot_step_down(table, path):
     nowalk = [r["pressure_mpa"] for r in table if r.get("walks") is False]
     if nowalk:
         ax.plot(nowalk, [0.0] * len(nowalk), "s", color="gray", label="no walking on level floor")
-    ax.set_xlabel("regulator pressure [MPa]")
-    ax.set_ylabel("step-down height [mm]")
-    ax.set_title("Largest survivable step-down vs hip pressure (cf. paper Fig. 11)", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _finish(fig, ax, path, "regulator pressure [MPa]", "step-down height [mm]",
+                   "Largest survivable step-down vs hip pressure (cf. paper Fig. 11)", 8)
 
 
 def plot_analysis(res, out_dir):

@@ -31,7 +31,7 @@ def stamp_to_s(stamp):
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-def s_to_stamp(t, msg_cls=None):
+def s_to_stamp(t):
     from builtin_interfaces.msg import Time
 
     ns = int(round(t * 1e9))

@@ -87,6 +87,24 @@ knee:
   # Both at their estimates (0.05 hip, 0.03 knee): stable down to ~0.10 MPa, |lambda| 0.81 at 0.55 MPa
   # and 0.67 at 0.1 MPa, step-down at 0.55 MPa 1.07 mm (1.37 mm without); insensitive to v_s (0.02-0.1).
   dry_friction_nm: 0.0
+  # PAPER IV-A: the knees "are actively extended with McKibben muscles (C) and (D) which are counteracted by
+  # weak passive springs": nothing but the extensor keeps the STANCE knee straight against its
+  # hyperextension stop. true: the stance knee stays locked only while the extending torque the locked leg
+  # needs at the knee (generated stance_knee_moment, upper-body angular-momentum balance about the knee)
+  # is at most what the extensor gives at full extension, p_stance x extensor_torque - passive_preload
+  # (+ dry_friction as stiction); beyond it the knee buckles = a fall (the load's flexing moment grows by
+  # ~W l_t ~ 17 N m/rad, the extensor's by 10 p N m/(rad MPa) only). false: the idealised always-locked knee.
+  # Result (tools/mike_knee_buckling.py): the extending demand peaks just after heel strike (round foot
+  # ahead of the knee, ground reaction behind it): 0.59 N m at 0.55 MPa, 0.39 N m at 0.15 MPa, against
+  # 1.61 and 0.39 N m of extensor -> THRESHOLD 0.152 MPa (paper: 0.35 MPa; always-locked knee: 0.10 MPa,
+  # where the gait ends by a scuff). It is set by extensor_torque_nm_per_mpa (x0.5: 0.378 MPa; x1.5: no
+  # buckle, 0.10), foot_radius_frac (x0.5: 0.10; x1.5: 0.227), passive_preload_nm (x0.5/x1.5: 0.136/0.173),
+  # a McKibben threshold pressure of 20 kPa at the knee (0.180); hardly by tau_fill (0.153-0.155).
+  # Heel strike: the locked-knee impulse asks the knee for an EXTENDING angular impulse (-0.004 N m s),
+  # which neither the stop (it only pushes towards flexion) nor a finite muscle force can give: the real
+  # knee yields ~0.45 rad/s at impact, ~1 mJ, absorbed by the holding margin within ~0.001-0.006 rad
+  # above 0.2 MPa (estimate only: the stance phase has no flexing-knee coordinate).
+  stance_knee_can_buckle: true
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
 

@@ -44,7 +44,8 @@ def test_hand_launch_converges_within_about_ten_steps(fp55, params):
 def test_hand_launch_needs_pressure(params):
     """The model's threshold: the level gait's basin shrinks with pressure and the hand launch leaves it
     between 0.2 and 0.55 MPa (reported: ~0.276 MPa vs the paper's 0.35 MPa; ~0.31 MPa before the knee
-    damper's sign was corrected). The level gait itself stays stable down to ~0.1 MPa."""
+    damper's sign was corrected). The level gait itself stays stable down to ~0.15 MPa, where the stance
+    knee buckles (test_mike_knee_buckling.py)."""
     L = params.launch
     ic = InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"], swing_rate=L["swing_rate_rad_s"])
     assert not walk(params, 0.55, n_steps=20, ic=ic)["fell"]

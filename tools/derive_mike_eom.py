@@ -22,11 +22,19 @@ Two coordinate sets are derived:
    q2 the swing thigh, q3 the swing shank. The stance foot rolls without slip on a flat floor of
    height h_st: its arc centre is C1 = (x0 - R q1, h_st + R), x0 = contact point at q1 = 0. Outputs:
    M(q) (3x3) and h(q, u) (3) with  M(q) q'' = h(q, u) + Q  (Q = generalized joint torques), the
-   energy, the points the event functions need.
+   energy, the points the event functions need, and the stance-knee holding moment (below).
 2. Floating coordinates p = (xh, yh, a1, a2, b1, b2): the hip position and the thigh/shank angles of
    legs a and b, no contact. Outputs: M_f(p) (6x6), the Jacobians of both foot arc centres, and the
    per-body kinematics (mass, inertia, CoM position and velocity, angular rate) for momentum checks.
    The impacts (heel strike, knee strike) are solved in these coordinates.
+
+Stance-knee holding moment (the stance knee is kinematically locked in the stance coordinates; on Mike it
+is held straight only by its extensor muscles against the hyperextension stop): M_k(q, u, q'') = the moment
+[N m, counter-clockwise] that the stance shank exerts on everything above the stance knee K1 (hip, stance
+thigh, swing thigh, swing shank), from that upper part's angular-momentum balance about K1:
+    M_k = sum_i [ (r_i - K1) x m_i (a_i - g) + I_i alpha_i ],   a_i = J_i q'' + (dJ_i/dt) u.
+The hip and swing-knee torques are internal to the upper part and drop out. M_k > 0 tends to flex the knee
+(thigh turned forward of the shank): only the stop can give that; M_k < 0 extends it: only the extensor can.
 
 Parameter vector P (same order in the generated code):
     P = [M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma]
@@ -92,7 +100,20 @@ def stance_model():
     h = sp.Matrix([sp.diff(T, qi) - sp.diff(V, qi) for qi in q]) - dTdu.jacobian(q) * u
     h = h.applyfunc(sp.simplify)
     points = sp.Matrix([H[0], H[1], K2[0], K2[1], C2[0], C2[1], C1[0], C1[1]])
-    return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H)
+    # stance-knee holding moment (see the module doc)
+    a1, a2, a3 = sp.symbols("a1 a2 a3", real=True)
+    acc = sp.Matrix([a1, a2, a3])
+    K1 = H + lt * e(q1)
+    grav = sp.Matrix([g * sp.sin(gam), -g * sp.cos(gam)])
+    Mk = 0
+    for m, I, r, alpha in ((Mh, 0, H, 0), (mt, It, G_st_t, a1), (mt, It, G_sw_t, a2), (ms, Is, G_sw_s, a3)):
+        v = r.jacobian(q) * u
+        a = v.jacobian(u) * acc + v.jacobian(q) * u
+        d = r - K1
+        f = m * (a - grav)
+        Mk += d[0] * f[1] - d[1] * f[0] + I * alpha
+    Mk = sp.simplify(sp.expand(Mk))
+    return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H, Mk=Mk)
 
 
 def floating_model():
@@ -163,6 +184,10 @@ def main():
     parts.append(emit_function("stance_energy", "q, u, x0, h_st, P", unpack_P + unpack_q + unpack_u,
                                [st["T"], st["V"]], (2,),
                                "(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame."))
+    parts.append(emit_function("stance_knee_moment", "q, u, a, P",
+                               unpack_P + unpack_q + unpack_u + ["a1, a2, a3 = a[0], a[1], a[2]"], [st["Mk"]], (1,),
+                               "Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and "
+                               "q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."))
     parts.append(emit_function("stance_points", "q, x0, h_st, P", unpack_P + unpack_q, list(st["points"]), (8,),
                                "(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."))
     parts.append(emit_function("float_mass", "p, P", unpack_P + unpack_p, list(fl["M"]), (6, 6),

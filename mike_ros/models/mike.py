@@ -9,7 +9,8 @@ gamma; Mike's own floor is level, gamma = 0). Every segment angle is the absolut
 proximal->distal direction from the downward floor normal, counter-clockwise positive ("distal end in
 front" is positive). In 2-D a "leg" is one of Mike's two leg PAIRS (inner, outer).
 
-Stance coordinates q = (q1, q2, q3): q1 the stance leg (its knee is locked), q2 the swing thigh, q3 the swing
+Stance coordinates q = (q1, q2, q3): q1 the stance leg (its knee is locked as long as its extensor can hold
+it, see below), q2 the swing thigh, q3 the swing
 shank. The stance foot rolls without slip; the swing knee is free (3 DOF) until it reaches full extension
 (knee strike, inelastic), then locked (2 DOF) until heel strike; it unlocks again only if the knee's
 free acceleration would flex it (unilateral stop). Knee flexion psi = q2 - q3 >= 0.
@@ -32,6 +33,14 @@ pairs, C outer / D inner knee extensors, ``set_valves``); each group's pressure 
 first-order lag, the hip torque is an eq. (10)-like spring with stiffness proportional to pressure and
 setpoint +-phi_sp, damping proportional to pressure and growing towards the muscle's extension
 (Section V-D); the knee extensors hold the swing knee against weak passive flexion springs.
+
+Stance knee: Mike's stance knee is straight only because its extensor (C or D) pulls it against the
+hyperextension stop. The moment the locked stance leg must transmit at the knee is computed from the
+generated upper-body angular-momentum balance (``stance_knee_moment``); when the extending part of it
+exceeds what the extensor gives at its current pressure (p T0 - kp0 + f_knee), the knee buckles: with the
+whole body weight on it the buckle cannot be arrested (the load's flexing moment grows by ~W l_t ~ 17 N m
+per rad of flexion, the extensor's by only Tk p ~ 1-6 N m/rad), so it ends the walk as a fall
+("stance knee buckled"). ``knee_buckling = False`` restores the always-locked stance knee.
 
 Impacts: heel strike solved in floating coordinates (hip x, y, four segment angles) with the new foot
 rolling without slip and both knees locked during the impulse; knee strike as a plastic knee-stop impact in
@@ -104,6 +113,7 @@ class MikeParams:
     max_step_time: float = 3.0
     knees_locked: bool = False
     knee_land_tol: float = 0.02
+    knee_buckling: bool = True
     launch: dict = field(default_factory=dict)
 
     @property
@@ -250,6 +260,10 @@ def params_from_config(cfg):
     p.fall_angle = _get(cfg, "simulation.fall_angle_rad")
     p.max_step_time = _get(cfg, "simulation.max_step_time_s")
     p.knee_land_tol = _get(cfg, "simulation.knee_landing_tolerance_rad")
+    kb = _get(cfg, "knee.stance_knee_can_buckle")
+    if kb not in (0.0, 1.0):
+        raise UserError(f"config/mike.yaml: key 'knee.stance_knee_can_buckle' must be true or false, got {kb}")
+    p.knee_buckling = bool(kb)
     if not (0.0 <= p.knee_land_tol < 0.2):
         raise UserError("config/mike.yaml: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
     p.launch = {k: _get(cfg, f"launch.{k}") for k in ("theta_rad", "theta_dot_rad_s", "swing_rate_rad_s")}
@@ -370,6 +384,7 @@ class MikeModel:
         C[core.C_PSIMAX] = p.psi_max
         C[core.C_KLAND] = p.knee_land_tol
         C[core.C_FHIP], C[core.C_FKNEE], C[core.C_FVS] = p.hip_f_dry, p.knee_f_dry, p.friction_v_s
+        C[core.C_BUCKLE] = 1.0 if (p.knee_buckling and not p.knees_locked) else 0.0  # rigid legs cannot buckle
 
     def set_pressure(self, pressure_mpa):
         """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""
@@ -533,6 +548,15 @@ class MikeModel:
         d.update(knees)
         return d
 
+    def stance_knee_hold(self, y=None):
+        """(demand, supply) [N m] of the stance knee now: the extending torque the locked stance leg needs
+        at its knee (negative: the hyperextension stop holds it) and the extending torque its extensor
+        gives at full extension (pressure x T0 - passive preload + knee dry friction)."""
+        y = self.y if y is None else y
+        a, _free, _pw = core.accelerations(y, self.locked, self._P, self._C)
+        d, s = core.stance_knee_hold(y, a, self._C, self._P)
+        return float(d), float(s)
+
     def pressures(self):
         """Gauge pressures [Pa] of groups A, B, C, D."""
         return dict(zip("abcd", (float(v) for v in self.y[6:10])))
@@ -612,6 +636,10 @@ class MikeModel:
                 else:
                     reason = "fell: swing knee over-flexed"
                 self._fall(reason, out)
+            elif code == core.EV_BUCKLE:
+                demand, supply = self.stance_knee_hold()
+                self._fall("fell: stance knee buckled (holding torque %.3f N m > extensor %.3f N m at %.3f MPa)"
+                           % (demand, supply, self.y[8 if self.stance == "outer" else 9] / MPA), out)
             elif code == core.EV_SCUFF:
                 self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)
             elif code == core.EV_BENT and (self.y[1] - self.y[2]) <= p.knee_land_tol and (self.y[4] - self.y[5]) <= 0.0:

@@ -9,7 +9,10 @@ State vector y (12 entries, SI units):
     10   CO2 mass taken from the bottle                       [kg]
     11   work done on the mechanism by muscles, dampers and dry friction [J]
 Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
-The stance knee is always locked (its extensor is on during stance).
+The stance knee is kinematically locked, but only as long as its extensor muscles can hold it: the knee
+moment the locked stance leg has to transmit (``stance_knee_moment``, generated) is compared with the
+extending torque the stance extensor gives at full extension, and a demand beyond it ends the step as a
+buckle (event 7, with C[33] = 1).
 
 Control/parameter vector C (floats):
 """
@@ -19,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import stance_forces, stance_mass, stance_points
+from mike_ros.models.mike_eom_generated import stance_forces, stance_knee_moment, stance_mass, stance_points
 from mike_ros.models.pneumatics import hip_torque, knee_extension_torque, pressure_rate
 
 # indices into C
@@ -33,7 +36,8 @@ C_PHIMIN, C_SCUFF, C_FALL, C_FORCELOCK, C_PSIMAX = 23, 24, 25, 26, 27
 C_BETA = 28
 C_KLAND = 29
 C_FHIP, C_FKNEE, C_FVS = 30, 31, 32
-NC = 33
+C_BUCKLE = 33
+NC = 34
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
@@ -42,14 +46,17 @@ __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer le
     23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
     26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping;
     29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike);
-    30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s].
+    30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s];
+    33 stance knee can buckle (1.0): its holding torque is limited to what its extensor gives.
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
-5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee.
+5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee,
+7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives).
 """
 
-EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT = 0, 1, 2, 3, 4, 5, 6
+EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
+NEV = 6  # number of event functions
 
 
 @njit(cache=True)
@@ -160,22 +167,49 @@ def rhs(y, locked, P, C):
 
 
 @njit(cache=True)
+def stance_knee_hold(y, a, C, P):
+    """(demand, supply) [N m] of the locked stance knee, given the state y and the accelerations a.
+
+    demand = the extending torque the knee must transmit to stay straight = -M_k (generated
+    ``stance_knee_moment``: > 0 flexes, which the hyperextension stop takes, so only -M_k > 0 is a
+    demand on the muscle); supply = the extending torque available at full extension: the stance
+    extensor group (D when the inner pair stands, C when the outer) at its current pressure, p T0, minus
+    the passive flexion spring's preload kp0, plus the knee's dry (static) friction f_knee. The stop
+    holds the knee for demand <= supply; beyond it the knee flexes (buckles)."""
+    mk = stance_knee_moment(y[0:3], y[3:6], a, P)[0]
+    p_st = y[8] if C[C_OUTER_STANCE] > 0.5 else y[9]
+    supply = p_st * C[C_KT0] - C[C_KP0] + C[C_FKNEE]
+    return -mk, supply
+
+
+@njit(cache=True)
 def events(y, locked, P, C, fx, fh):
-    """Event function values (5): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
-    acceleration), fall (margin)."""
+    """Event function values (6): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
+    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off)."""
     pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
-    ev = np.empty(5)
+    ev = np.empty(NEV)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
-    if locked and C[C_FORCELOCK] < 0.5:
-        a, free, power = accelerations(y, locked, P, C, True)
+    need_unlock = locked and C[C_FORCELOCK] < 0.5
+    buckle = C[C_BUCKLE] > 0.5
+    if need_unlock or buckle:
+        a, free, power = accelerations(y, locked, P, C, need_unlock)
+    else:
+        a = np.zeros(3)
+        free = np.zeros(3)
+    if need_unlock:
         ev[3] = free[1] - free[2]
     else:
         ev[3] = -1.0
     ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
+    if buckle:
+        demand, supply = stance_knee_hold(y, a, C, P)
+        ev[5] = supply - demand
+    else:
+        ev[5] = 1.0
     return ev
 
 
@@ -247,6 +281,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
     e0 = events(y, locked, P, C, fx, fh)
+    if e0[5] < 0.0:
+        # already beyond what the stance extensor holds (just after an impact or a valve switch)
+        return t, y, EV_BUCKLE, h, 0
     scuff_on = C[C_SCUFF] >= 0.0
     nsteps = 0
     while t < t_end:
@@ -276,7 +313,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         best_s = 2.0 * h
         best_k = -1
         best_ahead = False
-        for k in range(5):
+        for k in range(NEV):
             if k == 1 and not scuff_on:
                 continue
             if k == 2 and locked:
@@ -314,6 +351,8 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 code = EV_KNEE
             elif best_k == 3:
                 code = EV_UNLOCK
+            elif best_k == 5:
+                code = EV_BUCKLE
             else:
                 code = EV_FALL
             return t + best_s, ys, code, h, nsteps

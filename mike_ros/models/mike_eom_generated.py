@@ -149,6 +149,68 @@ def stance_energy(q, u, x0, h_st, P):
 
 
 @njit(cache=True)
+def stance_knee_moment(q, u, a, P):
+    """Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."""
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    q1, q2, q3 = q[0], q[1], q[2]
+    u1, u2, u3 = u[0], u[1], u[2]
+    a1, a2, a3 = a[0], a[1], a[2]
+    x0 = M_h*l_t
+    x1 = a1*l_s
+    x2 = R*a1
+    x3 = c_t*m_t
+    x4 = x2*x3
+    x5 = l_t*m_s
+    x6 = x1*x5
+    x7 = l_t**2
+    x8 = a1*x7
+    x9 = c_t**2*m_t
+    x10 = m_s*x8
+    x11 = m_s*x7
+    x12 = a2*x11
+    x13 = a3*m_s
+    x14 = x0*x2
+    x15 = x2*x5
+    x16 = 2*m_t
+    x17 = l_t*x16
+    x18 = x17*x2
+    x19 = x1*x3
+    x20 = math.cos(q1)
+    x21 = c_s*m_s
+    x22 = x2*x21
+    x23 = math.cos(q2)
+    x24 = g*math.sin(gamma - q1)
+    x25 = -q3
+    x26 = -q2
+    x27 = g*math.sin(gamma + x26)
+    x28 = q1 + x25
+    x29 = math.cos(x28)
+    x30 = q1 + x26
+    x31 = math.cos(x30)
+    x32 = q2 + x25
+    x33 = c_s*math.cos(x32)
+    x34 = l_t*x13
+    x35 = c_s*x5
+    x36 = l_t*x3
+    x37 = x31*x36
+    x38 = u1**2
+    x39 = math.sin(x28)
+    x40 = x38*x39
+    x41 = x21*x40
+    x42 = u3**2
+    x43 = x35*math.sin(x32)
+    x44 = math.sin(x30)
+    x45 = x38*x44
+    x46 = x3*x45
+    x47 = x45*x5
+    x48 = x11*x44
+    x49 = u2**2
+    out = np.empty(1)
+    out[0] = I_s*a3 + I_t*a1 + I_t*a2 + M_h*x8 - R*x41 - R*x46 - R*x47 - a1*c_t*x17 - a1*x29*x35 - a1*x37 + a1*x9 + a2*x33*x5 - a2*x37 + a2*x9 + c_s**2*x13 - c_s*x29*x34 - g*x21*math.sin(gamma + x25) + l_s*x41 + l_s*x46 + l_s*x47 + l_t*x46 + x0*x1 + x0*x24 + x1*x17 - x1*x21*x29 - x10*x31 + x10 - x12*x31 + x12 + x14*x20 - x14 + x15*x20 - x15*x23 + x15*x31 - x15 + x16*x8 + x17*x24 + x18*x20 - x18 - x19*x31 - x19 - x20*x4 + x22*x29 - x22*math.cos(q3) - x23*x4 - x24*x3 + x24*x5 - x27*x3 - x27*x5 + x31*x4 - x31*x6 + x33*x34 - x35*x39*x42 + x35*x40 - x36*x44*x49 + x38*x48 + x4 + x42*x43 - x43*x49 - x48*x49 + x6
+    return out
+
+
+@njit(cache=True)
 def stance_points(q, x0, h_st, P):
     """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]

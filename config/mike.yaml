@@ -60,6 +60,8 @@ hip:
   #    damping above): ~1 N per muscle, the force it takes to stretch a vented 10 mm muscle; moment arm
   #    ~1.1 cm (two 10 x 100 mm muscles, braid angle 20 deg, give 5 N m/rad at 0.6 MPa with
   #    dF/dL ~ 19 kN/m each by the Chou-Hannaford law); four hip muscles change length -> ~0.045 N m.
+  # (The friction results here and under knee: were measured with the always-locked stance knee, before
+  # knee.stance_knee_can_buckle; with it the gait ends at ~0.15 MPa by the stance knee buckling.)
   # Result (tools/mike_study.py "sensitivity"): 0.02-0.2 N m keep a stable level gait from 0.55 MPa down
   # to ~0.10 MPa (largest |lambda| 0.79-0.81 at 0.55 MPa, 0.64-0.69 at the low end; the step-down at
   # 0.55 MPa falls from 1.37 to 0.59 mm); 0.3 N m: no gait at 0.55 MPa either. No pressure threshold.
@@ -99,7 +101,10 @@ knee:
   # 1.61 and 0.39 N m of extensor -> THRESHOLD 0.152 MPa (paper: 0.35 MPa; always-locked knee: 0.10 MPa,
   # where the gait ends by a scuff). It is set by extensor_torque_nm_per_mpa (x0.5: 0.378 MPa; x1.5: no
   # buckle, 0.10), foot_radius_frac (x0.5: 0.10; x1.5: 0.227), passive_preload_nm (x0.5/x1.5: 0.136/0.173),
-  # a McKibben threshold pressure of 20 kPa at the knee (0.180); hardly by tau_fill (0.153-0.155).
+  # a McKibben threshold pressure of 20 kPa at the knee (0.180, modelled as a preload larger by T0 p0),
+  # knee dry friction 0.03 N m as stiction (0.136); hardly by tau_fill (0.153-0.155). Also the step-down
+  # at 0.55 MPa: 1.27 mm (1.37 mm always locked): the knee after the step-down buckles, its extensor
+  # not yet refilled (0.18 MPa) at the early heel strike.
   # Heel strike: the locked-knee impulse asks the knee for an EXTENDING angular impulse (-0.004 N m s),
   # which neither the stop (it only pushes towards flexion) nor a finite muscle force can give: the real
   # knee yields ~0.45 rad/s at impact, ~1 mJ, absorbed by the holding margin within ~0.001-0.006 rad

@@ -24,6 +24,11 @@ mike_sim:
     launch_hold_s: 0.1           # EST: a hand launch holds the robot up a moment; > debounce_s, < watchdog_timeout_s
     ack_resend_s: 0.5
     latency_budget_s: 0.050
+    max_catch_up_s: 0.02         # EST: a stall up to 20 ms (a few ticks; this VM stalls ~3 ms typically) is caught up,
+                                 # the rest of a longer one slips simulated time (bench/host_jitter.py)
+    realtime_priority: 0         # SCHED_FIFO priority of all threads (0 = off); real-time deployments: 40-80
+                                 # (needs root/CAP_SYS_NICE; bench/graph.py uses 40, see README "Latency")
+    lock_memory: false           # mlockall(): no page faults in callbacks (needs root/CAP_IPC_LOCK)
     foot_switch_topic: foot_switches
     valve_command_topic: valve_command
     joint_state_topic: joint_states

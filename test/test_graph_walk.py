@@ -108,7 +108,8 @@ def test_first_try_realtime_defaults(procs, tmp_path):
     assert s["time_mode"] == "realtime" and s["fall"] is None
     assert s["steps"] >= 6  # about 0.55-1.2 s per step after the launch
     assert wall >= 6.0  # paced by the wall clock
-    assert 0.9 < s["real_time_factor"] < 1.1
+    # paced by the wall clock, except for stalls of the machine, which slip (test_realtime_exec.py)
+    assert 0.9 < s["sim_time_s"] / (s["wall_time_s"] - s["slipped_s"]) < 1.1
 
 
 def test_simplest_walker_behind_the_same_contract(procs, tmp_path):

@@ -26,7 +26,8 @@ import time
 
 from mike_ros.config import find_config
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, s_to_stamp, warn_unknown_parameters
+from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, parse_cli, reliable_qos, run_node, s_to_stamp, \
+    warn_unknown_parameters
 
 PARAMS = {
     "model": ("mike", "walker model: 'mike' (SI, kneed, arc feet) or 'simplest' (paper eqs. (1)-(11))"),
@@ -44,6 +45,8 @@ PARAMS = {
     "marker_rate_hz": (25.0, "sim/markers rate [Hz] of simulated time (0 = off)"),
     "truth_rate_hz": (20.0, "sim/muscles and sim/walker rate [Hz] of simulated time"),
     "realtime_tick_s": (0.001, "realtime mode: integration/pacing tick [s] of wall time"),
+    "max_catch_up_s": (0.02, "realtime mode: the most wall time the simulation catches up after a stall of the "
+                             "machine [s]; the rest of a longer stall slips simulated time (stats: slips)"),
     "stop_after_steps": (0, "exit after this many heel strikes (0 = run on)"),
     "stop_after_s": (0.0, "exit at this simulated time [s] (0 = run on)"),
     "exit_on_fall": (False, "exit when the walker falls"),
@@ -54,6 +57,7 @@ PARAMS = {
     "foot_switch_topic": ("foot_switches", "topic of mike_ros/FootSwitches output"),
     "valve_command_topic": ("valve_command", "topic of mike_ros/ValveCommand input"),
     "joint_state_topic": ("joint_states", "topic of sensor_msgs/JointState output"),
+    **REALTIME_PARAMS,
 }
 
 
@@ -84,7 +88,8 @@ def make_node():
             if v["time_mode"] not in ("realtime", "lockstep"):
                 raise UserError(f"parameter time_mode must be 'realtime' or 'lockstep', got {v['time_mode']!r}")
             for name in ("real_time_factor", "sample_period_s", "foot_switch_rate_hz", "joint_state_rate_hz",
-                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s", "launch_hold_s"):
+                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s", "launch_hold_s",
+                         "max_catch_up_s"):
                 if not v[name] > 0:
                     raise UserError(f"parameter {name} must be > 0, got {v[name]}")
             if v["marker_rate_hz"] < 0 or v["stop_after_s"] < 0 or v["stop_after_steps"] < 0:
@@ -124,12 +129,15 @@ def make_node():
             self.next_pub = dict(js=0.0, truth=0.0, markers=0.0, fs=0.0)
             self.sent_edges = {}  # seq -> wall time of a contact-change sample awaiting its answer
             self.latencies = []
+            self.latency_log = []  # (wall time of the contact sample [CLOCK_MONOTONIC s], latency [s], seq)
             self.missed = 0
+            self.slips = []  # (simulated time [s], slipped wall time [s]) of each stall not caught up
             self.commands = 0
             self.fall_published = False
             self.done = False
             self.wall_start = None
             self.sim_start = plant.t
+            apply_realtime(self, v["realtime_priority"], v["lock_memory"])
             self.get_logger().info(
                 f"simulating '{v['model']}' in {v['time_mode']} mode"
                 + (f" at {v['pressure_mpa']:.2f} MPa" if v["model"] == "mike" else f", k = {v['k']}")
@@ -143,8 +151,10 @@ def make_node():
             seq = msg.foot_switch_seq
             now = time.monotonic()
             for s in [s for s in self.sent_edges if s <= seq]:
-                lat = now - self.sent_edges.pop(s)
+                t_pub = self.sent_edges.pop(s)
+                lat = now - t_pub
                 self.latencies.append(lat)
+                self.latency_log.append((t_pub, lat, s))
                 if lat > self.v["latency_budget_s"]:
                     self.missed += 1
             if self.lockstep:
@@ -354,6 +364,7 @@ def make_node():
             v = self.v
             tick = v["realtime_tick_s"]
             fs_period = 1.0 / v["foot_switch_rate_hz"]
+            catch_up = v["max_catch_up_s"] * v["real_time_factor"]
             wall0 = time.monotonic()
             sim0 = self.plant.t
             next_tick = wall0
@@ -363,6 +374,18 @@ def make_node():
                     self.launch()
                     wall0, sim0 = time.monotonic(), self.plant.t
                 target = sim0 + (time.monotonic() - wall0) * v["real_time_factor"]
+                lag = target - self.plant.t
+                if lag > catch_up and not self.plant.fallen:
+                    # the machine (or this process) stalled: integrating the whole backlog at once would run
+                    # the walker that long without the controller's answers, so the rest slips instead
+                    slip = lag - catch_up
+                    sim0 -= slip
+                    target -= slip
+                    self.slips.append((self.plant.t, slip / v["real_time_factor"]))
+                    self.get_logger().warn(f"realtime: {lag / v['real_time_factor'] * 1e3:.0f} ms behind the wall "
+                                           f"clock (the machine stalled); simulated time slips "
+                                           f"{slip / v['real_time_factor'] * 1e3:.0f} ms",
+                                           throttle_duration_sec=10.0)
                 if v["stop_after_s"]:
                     target = min(target, v["stop_after_s"])
                 while not self.plant.fallen and self.plant.t < target:
@@ -393,8 +416,13 @@ def make_node():
             """Realtime: a contact is the instant the valves must react to; take their answer as soon as it
             comes (up to latency_budget_s of wall time; the pacing catches up afterwards)."""
             t_end = time.monotonic() + self.v["latency_budget_s"]
+            stalled = False
             while self.rclpy.ok() and seq in self.sent_edges and time.monotonic() < t_end:
                 self.rclpy.spin_once(self, timeout_sec=max(0.0, t_end - time.monotonic()))
+                now = time.monotonic()
+                if not stalled and now > t_end + self.v["max_catch_up_s"]:
+                    # the machine stalled during the wait (both ends stood still): the answer is on its way
+                    stalled, t_end = True, now + 0.005
 
         def stats(self):
             wall = time.monotonic() - (self.wall_start or time.monotonic())
@@ -418,7 +446,14 @@ def make_node():
                                       hex=[_f2h(h.time)] + [_f2h(x) for x in h.section])
                                  for h in self.core.heel_strikes],
                 "latency_ms_p50": pct(0.50), "latency_ms_p99": pct(0.99), "latency_ms_max": pct(1.0),
-                "latency_samples": len(lat), "latency_ms_worst": [x * 1e3 for x in lat[-5:]], "missed_events": missed, "commands_received": self.commands,
+                "slips": None if self.lockstep else len(self.slips),
+                "slipped_s": None if self.lockstep else sum(x for _t, x in self.slips),
+                "latency_samples": len(lat), "latency_ms_worst": [x * 1e3 for x in lat[-5:]], "missed_events": missed,
+                # every contact sample: [CLOCK_MONOTONIC s when published, latency s or null if never answered, seq],
+                # so a benchmark can tell which samples a machine hiccup overlapped (bench/host_jitter.py)
+                "latency_log": [list(x) for x in self.latency_log]
+                + [[t, None, s] for s, t in self.sent_edges.items()],
+                "commands_received": self.commands,
             }
 
         def close(self):

@@ -11,3 +11,6 @@ mike_controller:
     max_flight_s: 2.0            # EST: both feet off the floor for 2 s = lifted, not walking
     min_step_period_s: 0.15      # EST: Mike's steps take about 0.5-0.6 s (model: 0.55 s); 0.15 s is chatter
     safe_valves: [false, false, true, true]  # EST: hips vented (limp, no setpoint), knees extended (no buckle)
+    realtime_priority: 0         # SCHED_FIFO priority of all threads (0 = off); real-time deployments: 40-80
+                                 # (needs root/CAP_SYS_NICE; bench/graph.py uses 40, see README "Latency")
+    lock_memory: false           # mlockall(): no page faults in callbacks (needs root/CAP_IPC_LOCK)

@@ -81,6 +81,43 @@ def default_params_args(*names):
     return args
 
 
+# Real-time execution, shared by the nodes on the realtime path (sim, controller); the same two knobs as
+# ros2_control's controller_manager (thread_priority, lock_memory). Off by default: they need privileges
+# (root, CAP_SYS_NICE or an rtprio/memlock ulimit) that a first run should not ask for.
+REALTIME_PARAMS = {
+    "realtime_priority": (0, "SCHED_FIFO priority 1-99 for all of the node's threads, DDS ones included "
+                             "(0 = ordinary scheduling); needs root, CAP_SYS_NICE or 'ulimit -r'"),
+    "lock_memory": (False, "mlockall() the process so that no page fault stalls a callback; needs root, "
+                           "CAP_IPC_LOCK or 'ulimit -l'"),
+}
+
+
+def apply_realtime(node, priority, lock_memory):
+    """Apply ``realtime_priority`` and ``lock_memory`` to the running process (after rclpy created its
+    threads; threads started later inherit the policy). A refusal is a one-line UserError."""
+    import ctypes
+    import os
+
+    if not isinstance(priority, int) or isinstance(priority, bool) or not 0 <= priority <= 99:
+        raise UserError(f"parameter realtime_priority must be an integer 0-99 (0 = off), got {priority!r}")
+    if priority:
+        try:
+            for tid in os.listdir("/proc/self/task"):
+                os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
+        except PermissionError:
+            raise UserError(f"realtime_priority:={priority} refused by the system (SCHED_FIFO needs root, "
+                            f"CAP_SYS_NICE or an rtprio limit: 'ulimit -r {priority}'); or use realtime_priority:=0") \
+                from None
+    if lock_memory:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(1 | 2) != 0:  # MCL_CURRENT | MCL_FUTURE
+            raise UserError(f"lock_memory:=true refused by the system ({os.strerror(ctypes.get_errno())}; needs "
+                            f"root, CAP_IPC_LOCK or 'ulimit -l unlimited'); or use lock_memory:=false")
+    if priority or lock_memory:
+        node.get_logger().info(f"real-time execution: SCHED_FIFO priority {priority or 'off'}, memory "
+                               f"{'locked' if lock_memory else 'not locked'}")
+
+
 def run_node(make_node, ros_argv, prog, default_params=()):
     """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM.
 

@@ -11,8 +11,8 @@ imports anything of the simulator: which side of the wire it is on is a matter o
 
 from mike_ros.control.valve_controller import ControllerParams, ValveControllerCore
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, s_to_stamp, stamp_to_s, \
-    warn_unknown_parameters
+from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, parse_cli, reliable_qos, run_node, \
+    s_to_stamp, stamp_to_s, warn_unknown_parameters
 
 PARAMS = {
     # name: (default, description)
@@ -25,6 +25,7 @@ PARAMS = {
     "max_flight_s": (2.0, "both switches open longer than this is implausible [s]"),
     "min_step_period_s": (0.15, "alternating contacts closer than this are implausible [s]"),
     "safe_valves": ([False, False, True, True], "valve state [A, B, C, D] the watchdog commands"),
+    **REALTIME_PARAMS,
 }
 
 
@@ -52,7 +53,7 @@ def make_node():
             warn_unknown_parameters(self, PARAMS)
             values = {}
             for name, (default, desc) in PARAMS.items():
-                read_only = name.endswith("_topic")
+                read_only = name.endswith("_topic") or name in REALTIME_PARAMS
                 values[name] = declare(self, name, default, desc, read_only=read_only)
             params = _params_from(values)
             reason = params.validate()
@@ -64,12 +65,14 @@ def make_node():
             self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
                                                 reliable_qos())
             self.deadline_timer = None
+            self.armed_deadline = None
             self.last_stamp = None
             self.clock_at_last = None
             self.watchdog_timer = self.create_timer(params.watchdog_timeout_s / 5.0, self.on_watchdog)
             self.add_on_set_parameters_callback(self.on_set_parameters)
             self.ValveCommand = ValveCommand
             self.SetParametersResult = SetParametersResult
+            apply_realtime(self, values["realtime_priority"], values["lock_memory"])
             self.get_logger().info(
                 f"feet-forward controller: {values['foot_switch_topic']} -> {values['valve_command_topic']}, "
                 f"knee release {params.knee_release_s:.3f} s, clock "
@@ -104,6 +107,9 @@ def make_node():
             self.arm_deadline(deadline)
 
         def arm_deadline(self, deadline):
+            if deadline == self.armed_deadline and self.deadline_timer is not None:
+                return  # already armed: re-creating a timer per sample only churns the executor's wait set
+            self.armed_deadline = deadline
             if self.deadline_timer is not None:
                 self.destroy_timer(self.deadline_timer)
                 self.deadline_timer = None
@@ -137,7 +143,7 @@ def make_node():
             values = dict(self.values)
             for p in params:
                 if p.name in PARAMS:
-                    if p.name.endswith("_topic"):
+                    if p.name.endswith("_topic") or p.name in REALTIME_PARAMS:
                         return self.SetParametersResult(successful=False, reason=f"{p.name} is read-only")
                     values[p.name] = p.value
             try:

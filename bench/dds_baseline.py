@@ -1,7 +1,11 @@
 """Baseline for bench/graph.py's latency: the round trip of a trivial rclpy ping-pong (FootSwitches out,
 ValveCommand back, 200 Hz, reliable) between two processes, and of a raw UDP ping-pong, on loopback.
 Tells how much of the graph's latency tail is the transport and executor rather than the nodes.
-Prints one JSON line: {"rclpy": {...}, "udp": {...}} with p50/p99/p999/max in ms."""
+Both rclpy processes run as bench/graph.py runs the nodes (SCHED_FIFO 40, --realtime-priority 0 for
+ordinary scheduling), beside bench/host_jitter.py's per-CPU hiccup meter; ``rclpy_clear`` are the round
+trips that no CPU hiccup overlapped.
+Prints one JSON line: {"rclpy": {...}, "rclpy_clear": {...}, "udp": {...}, "host": {...}} with
+p50/p99/p999/max in ms."""
 
 import argparse
 import json
@@ -22,8 +26,11 @@ def stats(lat):
                 max_ms=lat[-1] * 1e3)
 
 
-def rclpy_child(mode, seconds):
+def rclpy_child(mode, seconds, priority):
     import gc
+
+    if priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))  # before rclpy starts its threads
 
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -44,12 +51,13 @@ def rclpy_child(mode, seconds):
             pass
         return
     pub = node.create_publisher(FootSwitches, "baseline/fs", q)
-    sent, lat = {}, []
+    sent, lat, log = {}, [], []
 
     def on(m):
         t = sent.pop(m.foot_switch_seq, None)
         if t is not None:
             lat.append(time.monotonic() - t)
+            log.append((t, lat[-1]))
 
     node.create_subscription(ValveCommand, "baseline/vc", on, q)
     while pub.get_subscription_count() == 0 or node.count_publishers("baseline/vc") == 0:
@@ -62,10 +70,11 @@ def rclpy_child(mode, seconds):
         seq += 1
         sent[seq] = time.monotonic()
         pub.publish(FootSwitches(seq=seq))
-        nxt += 0.005
+        # a slot missed while the machine stalled is skipped, not sent in a burst afterwards
+        nxt = max(nxt + 0.005, time.monotonic() + 0.001)
         while time.monotonic() < nxt:
             rclpy.spin_once(node, timeout_sec=max(0.0, nxt - time.monotonic()))
-    print(json.dumps(dict(stats(lat), lost=len(sent))))
+    print(json.dumps(dict(stats(lat), lost=len(sent), log=log)))
 
 
 def udp(seconds):
@@ -96,22 +105,32 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--child", choices=["echo", "ping"])
+    ap.add_argument("--realtime-priority", type=int, default=40)
     a = ap.parse_args()
     if a.child:
-        return rclpy_child(a.child, a.seconds)
+        return rclpy_child(a.child, a.seconds, a.realtime_priority)
     sys.path.insert(0, REPO)
+    sys.path.insert(0, os.path.join(REPO, "bench"))
+    from host_jitter import HiccupMeter
+
     from mike_ros.rosenv import isolate
 
     env = dict(os.environ)
     lock = isolate(env)
-    echo = subprocess.Popen([PY, __file__, "--child", "echo"], env=env, stderr=subprocess.DEVNULL, start_new_session=True)
-    try:
-        out = subprocess.run([PY, __file__, "--child", "ping", "--seconds", str(a.seconds)], env=env,
-                             capture_output=True, text=True, timeout=a.seconds + 60).stdout
-    finally:
-        os.killpg(echo.pid, 9)
-        lock.close()
-    print(json.dumps({"rclpy": json.loads(out.strip().splitlines()[-1]), "udp": udp(a.seconds)}))
+    prio = ["--realtime-priority", str(a.realtime_priority)]
+    with HiccupMeter() as meter:
+        echo = subprocess.Popen([PY, __file__, "--child", "echo", *prio], env=env, stderr=subprocess.DEVNULL,
+                                start_new_session=True)
+        try:
+            out = subprocess.run([PY, __file__, "--child", "ping", "--seconds", str(a.seconds), *prio], env=env,
+                                 capture_output=True, text=True, timeout=a.seconds + 60).stdout
+        finally:
+            os.killpg(echo.pid, 9)
+            lock.close()
+    r = json.loads(out.strip().splitlines()[-1])
+    clear = [lat for t, lat in r.pop("log") if not meter.overlaps(t, t + lat)]
+    print(json.dumps({"rclpy": r, "rclpy_clear": stats(clear), "realtime_priority": a.realtime_priority,
+                      "udp": udp(a.seconds), "host": meter.summary()}))
 
 
 if __name__ == "__main__":

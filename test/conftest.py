@@ -83,6 +83,22 @@ def procs():
     ps.stop_all()
 
 
+@pytest.fixture(scope="session")
+def params():
+    """Mike's parameters from config/mike.yaml (the Mike-model tests share one copy)."""
+    from mike_ros.models.mike import load_params
+
+    return load_params()
+
+
+@pytest.fixture(scope="session")
+def fp55(params):
+    """Mike's closed-loop level-floor fixed point at 0.55 MPa (solved once per test session)."""
+    from mike_ros.analysis.mike_gait import fixed_point
+
+    return fixed_point(params, 0.55)
+
+
 def run(argv, timeout=120, env=None, **kw):
     """Run a command to completion (text mode, captured); a test helper."""
     full_env = dict(os.environ)

@@ -2,20 +2,9 @@
 pressure threshold and step-down trend."""
 
 import numpy as np
-import pytest
 
-from mike_ros.analysis.mike_gait import Fell, fixed_point, max_step_down, walk
-from mike_ros.models.mike import InitialCondition, load_params
-
-
-@pytest.fixture(scope="module")
-def params():
-    return load_params()
-
-
-@pytest.fixture(scope="module")
-def fp55(params):
-    return fixed_point(params, 0.55)
+from mike_ros.analysis.mike_gait import fixed_point, max_step_down, walk
+from mike_ros.models.mike import InitialCondition
 
 
 def test_level_gait_at_055_is_stable(fp55, params):

@@ -11,18 +11,8 @@ from mike_ros.analysis.mike_gait import (Fell, fixed_point, ic_from_section, pre
                                          start_closed_loop)
 from mike_ros.errors import UserError
 from mike_ros.models import mike_core as core
-from mike_ros.models.mike import MikeModel, load_params, params_from_config
+from mike_ros.models.mike import MikeModel, params_from_config
 from mike_ros.models.mike_eom_generated import float_kinematics
-
-
-@pytest.fixture(scope="module")
-def params():
-    return load_params()
-
-
-@pytest.fixture(scope="module")
-def fp55(params):
-    return fixed_point(params, 0.55)
 
 
 def body_accelerations(m):

@@ -2,17 +2,9 @@
 
 from dataclasses import replace
 
-import numpy as np
-import pytest
-
 from mike_ros.analysis.mike_gait import simplest_limit_fixed_point, start_closed_loop, run_closed_loop
-from mike_ros.models.mike import InitialCondition, MikeModel, load_params
+from mike_ros.models.mike import InitialCondition, MikeModel
 from mike_ros.models.mike_eom_generated import float_kinematics, float_mass
-
-
-@pytest.fixture(scope="module")
-def params():
-    return load_params()
 
 
 def passive(p):
@@ -64,7 +56,7 @@ def test_work_balance_with_muscles(params):
     """With muscles and dampers on, E(t) - E(0) equals the integrated muscle/damper power."""
     m = MikeModel(replace(params, rtol=1e-11, atol=1e-13), pressure_mpa=0.55)
     ic = InitialCondition(theta=0.12, theta_dot=-0.6, swing_rate=-0.57)
-    ctl = start_closed_loop(m, ic)
+    start_closed_loop(m, ic)
     E0 = m.energy()["total"]
     m.advance(0.06)  # before the knee unlocks; valves switching does not matter for the balance
     E = m.energy()

@@ -31,6 +31,19 @@ def test_fixed_point_json(capsys):
     assert out["stable"] is True
 
 
+def test_fixed_point_near_the_buckling_threshold(capsys):
+    """Just above the threshold (0.152 MPa) the gait is found (by continuation where the default guess's
+    first step buckles); just below it the answer is one line naming the buckled knee."""
+    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.16", "--json")
+    assert rc == 0, err
+    d = json.loads(out)
+    assert d["stable"] and d["converged"] and 0.09 < d["theta"] < 0.1
+    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.14")
+    assert rc == 2
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "stance knee buckled" in lines[0] and "0.14" in lines[0]
+
+
 def test_walk_json_and_plot(capsys, tmp_path):
     png = tmp_path / "walk.png"
     rc, out, err = run_cli(capsys, "walk", "--model", "mike", "--pressure", "0.55", "--steps", "4", "--json",

@@ -176,6 +176,23 @@ def fixed_point(params, pressure_mpa, x0=None, tol=1e-10, max_iter=30, converge_
     )
 
 
+def fixed_point_continued(params, pressure_mpa, p_start=0.55, step=0.025):
+    """:func:`fixed_point`, and where the default guess falls (near the buckling threshold the first step
+    from it can buckle the knee while the gait itself exists), by continuation along the gait branch
+    from ``p_start`` down to ``pressure_mpa``, each fixed point the guess for the next pressure."""
+    try:
+        return fixed_point(params, pressure_mpa)
+    except Fell:
+        if pressure_mpa >= p_start:
+            raise
+    n = int(math.ceil((p_start - pressure_mpa) / step - 1e-9))
+    x = None
+    for pr in [p_start - step * i for i in range(n)] + [pressure_mpa]:
+        fp = fixed_point(params, pr, x0=x)
+        x = fp["x"]
+    return fp
+
+
 def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, record=False, dt_record=0.01):
     """Closed-loop walk of ``n_steps`` steps; returns a dict with the heel strikes (and a sampled trajectory
     when ``record``)."""

@@ -58,10 +58,10 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
     _common(p)
     args = p.parse_args(argv)
     params = _params(args)
-    from mike_ros.analysis.mike_gait import Fell, eig_json, fixed_point
+    from mike_ros.analysis.mike_gait import Fell, eig_json, fixed_point_continued
 
     try:
-        fp = fixed_point(params, args.pressure)
+        fp = fixed_point_continued(params, args.pressure)
     except Fell as exc:
         raise UserError(f"no gait found at --pressure {args.pressure} MPa: the walker {exc}; "
                         "try a higher pressure") from None

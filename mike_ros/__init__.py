@@ -14,3 +14,6 @@ import pkgutil
 __path__ = pkgutil.extend_path(__path__, __name__)
 
 from mike_ros._version import __version__  # noqa: E402,F401
+from mike_ros import _numba_cache  # noqa: E402
+
+_numba_cache.configure()

@@ -15,15 +15,16 @@ import subprocess
 import sys
 import time
 
+from host_jitter import HiccupMeter, percentile  # bench/ is on sys.path: this runs as a script
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = os.path.join(REPO, ".venv", "bin", "python")
 
 
 def stats(lat):
     lat = sorted(lat)
-    n = len(lat)
-    return dict(n=n, p50_ms=lat[n // 2] * 1e3, p99_ms=lat[int(n * 0.99)] * 1e3, p999_ms=lat[int(n * 0.999)] * 1e3,
-                max_ms=lat[-1] * 1e3)
+    return dict(n=len(lat), **{f"{k}_ms": percentile(lat, q) * 1e3
+                               for k, q in (("p50", 0.5), ("p99", 0.99), ("p999", 0.999), ("max", 1.0))})
 
 
 def rclpy_child(mode, seconds, priority):
@@ -110,9 +111,6 @@ def main():
     if a.child:
         return rclpy_child(a.child, a.seconds, a.realtime_priority)
     sys.path.insert(0, REPO)
-    sys.path.insert(0, os.path.join(REPO, "bench"))
-    from host_jitter import HiccupMeter
-
     from mike_ros.rosenv import isolate
 
     env = dict(os.environ)

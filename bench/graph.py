@@ -23,6 +23,8 @@ import sys
 import tempfile
 import time
 
+from host_jitter import HiccupMeter, percentile  # bench/ is on sys.path: this runs as a script
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MIKE_ROS = os.path.join(REPO, ".venv", "bin", "mike-ros")
 
@@ -54,8 +56,6 @@ def main():
     ap.add_argument("--no-lock-memory", action="store_true", help="do not mlockall() the nodes in the realtime walk")
     args = ap.parse_args()
     sys.path.insert(0, REPO)
-    sys.path.insert(0, os.path.join(REPO, "bench"))
-    from host_jitter import HiccupMeter
     from mike_ros.rosenv import isolate
 
     global _DOMAIN_LOCK
@@ -78,15 +78,18 @@ def main():
     if rt is None:
         print(json.dumps(out))
         return
-    budget_ms = 50.0  # the sim's default latency_budget_s
-    log = [(t, lat) for t, lat, _seq in rt["latency_log"]]
-    clear_log = [(t, lat) for t, lat in log if lat is not None and not meter.overlaps(t, t + lat)]
+    budget = rt["latency_budget_s"]
+    clear_log, hit = [], []  # samples no hiccup overlapped / samples one did (or never answered)
+    for t, lat, _seq in rt["latency_log"]:
+        if lat is None or meter.overlaps(t, t + lat):
+            hit.append(lat)
+        else:
+            clear_log.append((t, lat))
     clear = sorted(lat * 1e3 for _t, lat in clear_log)
-    hit = [(t, lat) for t, lat in log if lat is None or meter.overlaps(t, t + (lat or budget_ms / 1e3))]
     slow = [t for t, lat in clear_log if lat > 0.002]
 
     def pct(v, q):
-        return round(v[min(len(v) - 1, int(q * len(v)))], 3) if v else None
+        return round(percentile(v, q), 3) if v else None
 
     out.update({
         "latency_ms_p50": rt["latency_ms_p50"],
@@ -104,9 +107,9 @@ def main():
         "latency_ms_p50_clear": pct(clear, 0.5),
         "latency_ms_p99_clear": pct(clear, 0.99),
         "latency_ms_max_clear": pct(clear, 1.0),
-        "missed_events_clear": sum(1 for v in clear if v > budget_ms),
+        "missed_events_clear": sum(1 for v in clear if v > budget * 1e3),
         "samples_overlapped_by_host_hiccups": len(hit),
-        "missed_events_overlapped_by_host_hiccups": sum(1 for _t, lat in hit if lat is None or lat * 1e3 > budget_ms),
+        "missed_events_overlapped_by_host_hiccups": sum(1 for lat in hit if lat is None or lat > budget),
         "clear_samples_over_2ms": len(slow),
         "clear_samples_over_2ms_within_50ms_after_a_hiccup": sum(1 for t in slow if meter.since_last(t) < 0.05),
         "host": meter.summary(),

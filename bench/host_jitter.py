@@ -27,6 +27,11 @@ import time
 PERIOD_S = 0.0005
 
 
+def percentile(sorted_values, q):
+    """The q-quantile of an ascending list (the element at index q*n, clamped; q = 1 is the maximum)."""
+    return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
+
+
 def meter(out_path, threshold_s, seconds, cpu):
     """The meter's loop (child process): appends [start, end] of each hiccup (CLOCK_MONOTONIC seconds)."""
     os.sched_setaffinity(0, {cpu})
@@ -103,7 +108,7 @@ class HiccupMeter:
         n = len(lens)
 
         def pct(q):
-            return round(lens[min(n - 1, int(q * n))] * 1e3, 3) if n else 0.0
+            return round(percentile(lens, q) * 1e3, 3) if n else 0.0
 
         return dict(hiccups=n, hiccups_per_s=round(n / wall, 2) if wall else None,
                     frozen_fraction=round(sum(lens) / wall, 4) if wall else None,

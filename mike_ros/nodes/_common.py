@@ -94,11 +94,12 @@ REALTIME_PARAMS = {
 
 def apply_realtime(node, priority, lock_memory):
     """Apply ``realtime_priority`` and ``lock_memory`` to the running process (after rclpy created its
-    threads; threads started later inherit the policy). A refusal is a one-line UserError."""
+    threads; threads started later inherit the policy). A refusal is a one-line UserError; ``declare`` has
+    already refused values of the wrong type."""
     import ctypes
     import os
 
-    if not isinstance(priority, int) or isinstance(priority, bool) or not 0 <= priority <= 99:
+    if not 0 <= priority <= 99:
         raise UserError(f"parameter realtime_priority must be an integer 0-99 (0 = off), got {priority!r}")
     if priority:
         try:

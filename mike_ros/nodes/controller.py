@@ -29,6 +29,11 @@ PARAMS = {
 }
 
 
+def _read_only(name):
+    """Topics and the real-time execution knobs are fixed for the life of the node."""
+    return name.endswith("_topic") or name in REALTIME_PARAMS
+
+
 def _params_from(values):
     return ControllerParams(
         knee_release_s=float(values["knee_release_s"]),
@@ -53,8 +58,7 @@ def make_node():
             warn_unknown_parameters(self, PARAMS)
             values = {}
             for name, (default, desc) in PARAMS.items():
-                read_only = name.endswith("_topic") or name in REALTIME_PARAMS
-                values[name] = declare(self, name, default, desc, read_only=read_only)
+                values[name] = declare(self, name, default, desc, read_only=_read_only(name))
             params = _params_from(values)
             reason = params.validate()
             if reason:
@@ -143,7 +147,7 @@ def make_node():
             values = dict(self.values)
             for p in params:
                 if p.name in PARAMS:
-                    if p.name.endswith("_topic") or p.name in REALTIME_PARAMS:
+                    if _read_only(p.name):
                         return self.SetParametersResult(successful=False, reason=f"{p.name} is read-only")
                     values[p.name] = p.value
             try:

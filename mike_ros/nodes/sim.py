@@ -128,9 +128,7 @@ def make_node():
             plant.reset(t=plant.t + v["launch_hold_s"])
             self.next_pub = dict(js=0.0, truth=0.0, markers=0.0, fs=0.0)
             self.sent_edges = {}  # seq -> wall time of a contact-change sample awaiting its answer
-            self.latencies = []
             self.latency_log = []  # (wall time of the contact sample [CLOCK_MONOTONIC s], latency [s], seq)
-            self.missed = 0
             self.slips = []  # (simulated time [s], slipped wall time [s]) of each stall not caught up
             self.commands = 0
             self.fall_published = False
@@ -152,11 +150,7 @@ def make_node():
             now = time.monotonic()
             for s in [s for s in self.sent_edges if s <= seq]:
                 t_pub = self.sent_edges.pop(s)
-                lat = now - t_pub
-                self.latencies.append(lat)
-                self.latency_log.append((t_pub, lat, s))
-                if lat > self.v["latency_budget_s"]:
-                    self.missed += 1
+                self.latency_log.append((t_pub, now - t_pub, s))
             if self.lockstep:
                 if self.awaited_seq is not None and seq == self.awaited_seq:
                     self.pending_cmd = (valves, deadline)
@@ -381,11 +375,11 @@ def make_node():
                     slip = lag - catch_up
                     sim0 -= slip
                     target -= slip
-                    self.slips.append((self.plant.t, slip / v["real_time_factor"]))
+                    slip_wall = slip / v["real_time_factor"]
+                    self.slips.append((self.plant.t, slip_wall))
                     self.get_logger().warn(f"realtime: {lag / v['real_time_factor'] * 1e3:.0f} ms behind the wall "
                                            f"clock (the machine stalled); simulated time slips "
-                                           f"{slip / v['real_time_factor'] * 1e3:.0f} ms",
-                                           throttle_duration_sec=10.0)
+                                           f"{slip_wall * 1e3:.0f} ms", throttle_duration_sec=10.0)
                 if v["stop_after_s"]:
                     target = min(target, v["stop_after_s"])
                 while not self.plant.fallen and self.plant.t < target:
@@ -427,13 +421,14 @@ def make_node():
         def stats(self):
             wall = time.monotonic() - (self.wall_start or time.monotonic())
             sim = self.plant.t - self.sim_start
-            lat = sorted(self.latencies)
+            lat = sorted(x[1] for x in self.latency_log)
 
             def pct(q):
                 return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] * 1e3 if lat else None
 
             # lockstep waits for every answer, so nothing can be missed there; latencies are still reported
-            missed = None if self.lockstep else self.missed + len(self.sent_edges)
+            budget = self.v["latency_budget_s"]
+            missed = None if self.lockstep else sum(1 for x in lat if x > budget) + len(self.sent_edges)
             return {
                 "model": self.plant.model_name, "time_mode": self.v["time_mode"],
                 "steps": len(self.core.heel_strikes), "sim_time_s": sim, "wall_time_s": wall,
@@ -449,6 +444,7 @@ def make_node():
                 "slips": None if self.lockstep else len(self.slips),
                 "slipped_s": None if self.lockstep else sum(x for _t, x in self.slips),
                 "latency_samples": len(lat), "latency_ms_worst": [x * 1e3 for x in lat[-5:]], "missed_events": missed,
+                "latency_budget_s": budget,
                 # every contact sample: [CLOCK_MONOTONIC s when published, latency s or null if never answered, seq],
                 # so a benchmark can tell which samples a machine hiccup overlapped (bench/host_jitter.py)
                 "latency_log": [list(x) for x in self.latency_log]

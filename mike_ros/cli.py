@@ -20,10 +20,11 @@ COMMANDS = {
     "replay": ("mike_ros.nodes.replay", "play an MCAP bag back onto the ROS graph"),
     "analyze": ("mike_ros.commands.analyze", "offline Poincare analysis of recorded bags (return map, fixed point, eigenvalues)"),
     "fixed-point": ("mike_ros.commands.fixed_point", "fixed point, step time and eigenvalues of a gait (simplest walker or Mike)"),
-    "basin": ("mike_ros.commands.basin", "cell-mapping basin of attraction (simplest walker or rimless wheel)"),
+    "basin": ("mike_ros.commands.basin", "basin of attraction: cell mapping (simplest walker, rimless wheel) or Mike's section slice (on Dask)"),
     "bifurcation": ("mike_ros.commands.bifurcation", "fixed point versus slope and the period-doubling cascade (paper Fig. 3)"),
     "walk": ("mike_ros.commands.walk", "simulate N steps of Mike with a given regulator pressure (no ROS)"),
     "figures": ("mike_ros.commands.figures", "regenerate the paper's Figs. 3-7 as PNG files"),
+    "uncertainty": ("mike_ros.commands.uncertainty", "Latin-hypercube uncertainty and sensitivity of Mike's gait over the EST parameters (on Dask)"),
     "demo": ("mike_ros.commands.demo", "the main job: launch protocol and step-down sweep, bags and report in runs/"),
 }
 

@@ -11,12 +11,26 @@ from mike_ros.commands import _simplest_args as sa
 from mike_ros.errors import UserError
 
 
+def _model_in(argv):
+    for i, a in enumerate(argv):
+        if a == "--model" and i + 1 < len(argv):
+            return argv[i + 1]
+        if a.startswith("--model="):
+            return a.split("=", 1)[1]
+    return None
+
+
 def main(argv, prog="mike-ros basin"):
+    if _model_in(argv) == "mike":  # Mike's section slice: a study on the engine (mike_ros.studies.mike_basin)
+        from mike_ros.commands.mike_basin import main as mike_main
+
+        return mike_main(argv, prog)
     cfg = sa.defaults()
     b = cfg.get("basin", {})
     p = sa.parser(prog, "Cell-mapping basin of attraction of the simplest walker (passive or with the hip "
                         "spring of eq. (10)) or of the rimless wheel (Fig. 6).")
-    p.add_argument("--model", choices=["simplest", "rimless"], default="simplest")
+    p.add_argument("--model", choices=["simplest", "rimless", "mike"], default="simplest",
+                   help="'mike': Mike's basin in a section slice (see 'mike-ros basin --model mike --help')")
     sa.add_model_args(p, cfg)
     p.add_argument("--alpha", type=float, default=cfg.get("rimless", {}).get("alpha", 0.15),
                    help="rimless wheel spoke half-angle (interspoke angle 2 alpha, paper 0.15)")

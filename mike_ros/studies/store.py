@@ -1,0 +1,202 @@
+"""Columnar result store of a study: one Parquet file per completed batch plus a manifest.
+
+Layout of a store directory::
+
+    _manifest.json          what the study is (spec, hash), its runs, the completed batches
+    part-000000.parquet     the rows of batch 0 (trial_id, seed, the study's columns, _run)
+    part-000001.parquet     ...
+
+``pyarrow.parquet.read_table(DIR)`` (or ``pandas.read_parquet(DIR)``) reads all the partitions: files whose
+names start with ``_`` or ``.`` (the manifest, temporaries) are skipped by Arrow's dataset discovery.
+Rows are sorted by ``trial_id`` only in :meth:`Store.table`; the files follow the order of completion.
+
+Crash safety: a partition is written to a temporary file and renamed, so a file that exists is complete.
+The partition files are the truth: each carries the study hash, its batch number and the run that wrote
+it in its Parquet key-value metadata, and a resumed run adopts every matching file, even one written
+just before a crash that the manifest had not recorded yet. ``_run`` (per row) and the manifest's
+``runs`` list show which invocation computed each trial.
+"""
+
+import datetime
+import glob
+import json
+import os
+import time
+
+import numpy as np
+
+from mike_ros.errors import UserError
+
+MANIFEST = "_manifest.json"
+FORMAT = "mike_ros.study/1"
+META_HASH = b"mike_ros.study_hash"
+META_BATCH = b"mike_ros.batch"
+META_RUN = b"mike_ros.run"
+
+
+def _now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def part_name(batch):
+    return f"part-{batch:06d}.parquet"
+
+
+def _atomic_write_bytes(path, data):
+    tmp = os.path.join(os.path.dirname(path), "." + os.path.basename(path) + f".{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class Store:
+    """The Parquet store of one study in directory ``path``."""
+
+    def __init__(self, path, study):
+        self.path = os.path.abspath(path)
+        self.study = study
+        self.manifest = None
+        self.run = 0
+        self._last_manifest_write = 0.0
+
+    # ------------------------------------------------------------------------------------------
+    def prepare(self, resume):
+        """Create or reopen the store; returns the set of completed batch numbers.
+
+        ``resume``: keep every partition of this study already written (a different study in the same
+        directory is an error). Otherwise the study starts over: its earlier partitions are removed."""
+        st = self.study
+        try:
+            os.makedirs(self.path, exist_ok=True)
+        except OSError as exc:
+            raise UserError(f"--out {self.path}: cannot create the study directory ({exc.strerror})") from None
+        mpath = os.path.join(self.path, MANIFEST)
+        old = None
+        if os.path.exists(mpath):
+            try:
+                with open(mpath) as f:
+                    old = json.load(f)
+            except (OSError, ValueError):
+                old = None  # a damaged manifest: the partition files below still tell what is done
+        for tmp in glob.glob(os.path.join(self.path, ".part-*.tmp")):
+            os.remove(tmp)
+        done = {}
+        if resume:
+            if old is not None and old.get("spec_hash") not in (None, st.spec_hash):
+                raise UserError(f"--resume: the store {self.path} holds another study ({old.get('study')}, "
+                                f"hash {old.get('spec_hash', '?')[:12]}, this one {st.spec_hash[:12]}); give the "
+                                "same arguments as the killed run or a new --out")
+            done = self._scan()
+        else:
+            for f in glob.glob(os.path.join(self.path, "part-*.parquet")):
+                os.remove(f)
+        runs = list(old.get("runs", [])) if (resume and old) else []
+        self.run = 1 + max([r.get("run", 0) for r in runs] + [max(done.values(), default=0)])
+        runs.append({"run": self.run, "started": _now(), "finished": None, "executor": None,
+                     "batches_before": len(done), "submitted": 0, "completed": 0})
+        batches = {}
+        if resume and old:
+            batches = {b: v for b, v in old.get("batches", {}).items() if int(b) in done}
+        for b, run in done.items():
+            batches.setdefault(str(b), {"file": part_name(b), "trials": list(st.batch_range(b)), "run": run,
+                                        "adopted_from_file": True})
+        self.manifest = {
+            "format": FORMAT, "study": st.name, "spec_hash": st.spec_hash, "spec": st.spec,
+            "n_trials": st.n_trials, "batch_size": st.batch_size, "n_batches": st.n_batches, "seed": st.seed,
+            "columns": None, "mike_ros_version": st.code_version, "runs": runs, "batches": batches,
+            "complete": len(done) == st.n_batches,
+        }
+        if old and old.get("columns"):
+            self.manifest["columns"] = old["columns"]
+        self.write_manifest(force=True)
+        return set(done)
+
+    def _scan(self):
+        """Completed batches found on disk: {batch: run} of partition files of this study."""
+        import pyarrow.parquet as pq
+
+        done = {}
+        for f in sorted(glob.glob(os.path.join(self.path, "part-*.parquet"))):
+            try:
+                md = pq.read_schema(f).metadata or {}
+            except Exception:  # noqa: BLE001 - an unreadable file is not a completed batch
+                os.remove(f)
+                continue
+            if md.get(META_HASH, b"").decode() != self.study.spec_hash:
+                raise UserError(f"--resume: {f} belongs to another study; give the same arguments as the killed "
+                                "run or a new --out")
+            b = int(md[META_BATCH])
+            if 0 <= b < self.study.n_batches and os.path.basename(f) == part_name(b):
+                done[b] = int(md.get(META_RUN, b"0"))
+        return done
+
+    # ------------------------------------------------------------------------------------------
+    def set_run_info(self, **info):
+        self.manifest["runs"][-1].update(info)
+
+    def write_batch(self, batch, columns, info):
+        """Write the rows of ``batch`` (dict name -> 1-D array, including trial_id and seed)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        cols = dict(columns)
+        n = len(cols["trial_id"])
+        cols["_run"] = np.full(n, self.run, dtype=np.int32)
+        table = pa.table(cols)
+        table = table.replace_schema_metadata({META_HASH: self.study.spec_hash.encode(),
+                                               META_BATCH: str(batch).encode(), META_RUN: str(self.run).encode()})
+        path = os.path.join(self.path, part_name(batch))
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink, compression="zstd")
+        _atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        m = self.manifest
+        if m["columns"] is None:
+            m["columns"] = {f.name: str(f.type) for f in table.schema}
+        m["batches"][str(batch)] = {"file": part_name(batch), "trials": list(self.study.batch_range(batch)),
+                                    "run": self.run, **info}
+        m["runs"][-1]["completed"] += 1
+        self.write_manifest()
+
+    def write_manifest(self, force=False):
+        """Rewrite the manifest (at most once a second unless ``force``: the files are the truth)."""
+        now = time.monotonic()
+        if not force and now - self._last_manifest_write < 1.0:
+            return
+        m = self.manifest
+        m["complete"] = len(m["batches"]) == m["n_batches"]
+        m["batches"] = dict(sorted(m["batches"].items(), key=lambda kv: int(kv[0])))
+        _atomic_write_bytes(os.path.join(self.path, MANIFEST), json.dumps(m, indent=1).encode())
+        self._last_manifest_write = now
+
+    def finish(self):
+        self.manifest["runs"][-1]["finished"] = _now()
+        self.write_manifest(force=True)
+
+    # ------------------------------------------------------------------------------------------
+    def table(self, columns=None):
+        """All rows of the study as one ``pyarrow.Table`` sorted by trial_id."""
+        return read_table(self.path, columns)
+
+
+def read_table(path, columns=None):
+    """Read a study directory into one ``pyarrow.Table`` sorted by ``trial_id``."""
+    import pyarrow.parquet as pq
+
+    files = sorted(glob.glob(os.path.join(path, "part-*.parquet")))
+    if not files:
+        raise UserError(f"{path}: no study results (part-*.parquet) found")
+    tables = [pq.read_table(f, columns=columns) for f in files]
+    import pyarrow as pa
+
+    t = pa.concat_tables(tables)
+    return t.sort_by("trial_id")
+
+
+def read_manifest(path):
+    try:
+        with open(os.path.join(path, MANIFEST)) as f:
+            return json.load(f)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{path}: cannot read {MANIFEST} ({exc})") from None

@@ -1,0 +1,203 @@
+"""Uncertainty of Mike's gait over the estimated (EST) parameters of ``config/mike.yaml``.
+
+Plan: a Latin hypercube (SALib ``sample.latin``, seeded) of N samples over the plausible range of each
+EST parameter; one trial per sample. A trial rebuilds the model from the config with the sample's values
+(:func:`mike_ros.models.mike.params_from_config`, so every derived quantity follows) and measures
+
+- the fixed point of the level-floor gait at 0.55 MPa (theta, theta_dot, step time, largest |eigenvalue|),
+  :func:`mike_ros.analysis.mike_gait.fixed_point`;
+- the low-pressure limit: the lowest regulator pressure with a stable gait,
+  :func:`mike_ros.analysis.mike_gait.pressure_threshold` (continuation from 0.55 MPa, then bisection);
+- the largest survivable step-down at 0.55 MPa, :func:`mike_ros.analysis.mike_gait.max_step_down`
+  (bisection on the height of :func:`~mike_ros.analysis.mike_gait.survives_step_down`).
+
+These are the protocols of the pure analysis code (the experiment protocols of ``mike_ros/experiments``
+were not on this branch when the study was written); they are called in :func:`trial_batch` only.
+
+Ranges: a ``<key>_range: [lo, hi]`` next to an EST value in the config is used when present. Otherwise
+the table :data:`FALLBACK_RANGES` below (our estimates, stated as such in the output). Sensitivity: SALib's
+RBD-FAST first-order index S1 (valid on LHS samples) and Spearman rank correlations (scipy); the ranking
+is by |S1| when there are enough samples for RBD-FAST (N >= 2 M + 1 with M = 4), else by |rho|.
+"""
+
+import copy
+import math
+
+import numpy as np
+
+from mike_ros.errors import UserError
+from mike_ros.studies.engine import Study
+
+# EST parameters that exist in today's config and their plausible ranges, our estimates (the config's
+# prose gives the reasoning for each value; the ranges are about +-20-30 % of it unless said otherwise).
+FALLBACK_RANGES = {
+    "mass.thigh_fraction": (0.08, 0.12),            # McGeer's 0.100; Mike's segments are unpublished
+    "mass.shank_fraction": (0.05, 0.075),           # McGeer's 0.062 incl. the arc foot
+    "geometry.leg_length_m": (0.56, 0.64),          # 0.60 = 0.70 m height minus ~0.1 m above the hip axle
+    "geometry.foot_radius_frac": (0.15, 0.25),      # McGeer's 0.2 l
+    "hip.setpoint_rad": (0.25, 0.35),               # the inter-leg angle of a natural step, 0.3
+    "hip.damping_ratio_at_max": (0.5, 0.9),         # "somewhat less than critical" (PAPER IV-B): < 1
+    "hip.damping_length_dependence": (0.6, 0.95),   # "much more resistance" near extension (PAPER V-D)
+    "knee.extensor_torque_nm_per_mpa": (2.5, 4.1),  # two 10 mm McKibben muscles on a ~1.5 cm moment arm
+    "knee.passive_preload_nm": (0.05, 0.15),        # "weak passive springs" (PAPER IV-A)
+    "pneumatics.tau_fill_s": (0.03, 0.08),          # valve + tubing + muscle; "significant" air flow dynamics
+    "pneumatics.tau_vent_s": (0.03, 0.08),
+}
+OUTPUTS = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "step_time", "max_abs_eigenvalue")
+RBD_M = 4
+
+
+def _get(cfg, path):
+    cur = cfg
+    for k in path.split("."):
+        cur = cur[k]
+    return cur
+
+
+def _set(cfg, path, value):
+    keys = path.split(".")
+    cur = cfg
+    for k in keys[:-1]:
+        cur = cur[k]
+    cur[keys[-1]] = value
+
+
+def config_ranges(cfg):
+    """{path: (lo, hi)} of every ``<key>_range: [lo, hi]`` in the config next to a numeric ``<key>``."""
+    out = {}
+
+    def walk(d, prefix):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(v, prefix + k + ".")
+            elif k.endswith("_range") and isinstance(v, (list, tuple)) and len(v) == 2:
+                base = k[: -len("_range")]
+                if isinstance(d.get(base), (int, float)) and not isinstance(d.get(base), bool):
+                    out[prefix + base] = (float(v[0]), float(v[1]))
+
+    walk(cfg, "")
+    return out
+
+
+def parameter_ranges(cfg):
+    """(ranges, source): the config's own ranges if it has any, else :data:`FALLBACK_RANGES`."""
+    rng = config_ranges(cfg)
+    if rng:
+        source = "config (<key>_range beside each EST value)"
+    else:
+        rng = {k: v for k, v in FALLBACK_RANGES.items() if _exists(cfg, k)}
+        source = ("fallback table in mike_ros/studies/uncertainty.py (the config has no machine-readable ranges): "
+                  "estimates of about +-20-30 % around each EST value")
+    for k, (lo, hi) in rng.items():
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise UserError(f"config range of '{k}' must be [lo, hi] with lo < hi, got [{lo}, {hi}]")
+    return dict(sorted(rng.items())), source
+
+
+def _exists(cfg, path):
+    try:
+        v = _get(cfg, path)
+    except (KeyError, TypeError):
+        return False
+    return isinstance(v, (int, float))
+
+
+def trial_batch(ctx, ids, seeds):
+    """One trial per LHS sample: fixed point at p_nominal, pressure threshold, largest step-down."""
+    from mike_ros.analysis import mike_gait as mg
+    from mike_ros.models.mike import params_from_config
+
+    n = ids.size
+    cols = {k: np.full(n, np.nan) for k in OUTPUTS}
+    status = np.zeros(n, dtype=np.int8)  # 0 ok, 1 invalid parameters, 2 no gait at p_nominal
+    for k, tid in enumerate(ids):
+        cfg = copy.deepcopy(ctx["config"])
+        for j, path in enumerate(ctx["names"]):
+            _set(cfg, path, float(ctx["X"][tid][j]))
+        try:
+            params = params_from_config(cfg)
+        except UserError:
+            status[k] = 1
+            continue
+        p0 = ctx["p_nominal"]
+        try:
+            fp = mg.fixed_point(params, p0)
+        except mg.Fell:
+            status[k] = 2
+            continue
+        if not (fp["converged"] and fp["stable"]):
+            status[k] = 2
+            continue
+        cols["theta"][k], cols["theta_dot"][k] = fp["theta"], fp["theta_dot"]
+        cols["step_time"][k], cols["max_abs_eigenvalue"][k] = fp["step_time"], fp["max_abs_eig"]
+        th = mg.pressure_threshold(params, p_hi=p0, step=ctx["p_step"], tol=ctx["p_tol"])
+        if th["threshold_mpa"] is not None:
+            cols["threshold_mpa"][k] = th["threshold_mpa"]
+        cols["max_step_down_m"][k] = mg.max_step_down(params, p0, x_fp=fp["x"], h_hi=ctx["h_hi"], tol=ctx["h_tol"])
+    cols["status"] = status
+    return cols
+
+
+def make_study(cfg, n_samples, seed=1, p_nominal=0.55, p_step=0.05, p_tol=0.005, h_hi=0.02, h_tol=1e-4,
+               batch_size=1, config_name="mike.yaml"):
+    from SALib.sample import latin
+
+    if not (2 <= n_samples <= 100000):
+        raise UserError(f"--samples {n_samples}: give 2..100000")
+    ranges, source = parameter_ranges(cfg)
+    if not ranges:
+        raise UserError("config/mike.yaml has none of the EST parameters this study varies")
+    names = list(ranges)
+    problem = {"num_vars": len(names), "names": names, "bounds": [list(ranges[k]) for k in names]}
+    X = latin.sample(problem, int(n_samples), seed=int(seed))
+    ctx = {"config": cfg, "names": names, "X": X, "p_nominal": p_nominal, "p_step": p_step, "p_tol": p_tol,
+           "h_hi": h_hi, "h_tol": h_tol}
+    spec = {"model": "mike", "config_name": config_name, "config": cfg, "ranges": {k: list(v) for k, v in ranges.items()},
+            "n_samples": int(n_samples), "lhs_seed": int(seed), "p_nominal": p_nominal, "p_step": p_step,
+            "p_tol": p_tol, "h_hi": h_hi, "h_tol": h_tol}
+    study = Study(name="mike-uncertainty", n_trials=int(n_samples), batch_size=batch_size, trial_batch=trial_batch,
+                  context=ctx, spec=spec, seed=int(seed), cost_s=10.0)
+    return study, {"problem": problem, "ranges_source": source, "nominal": {k: _get(cfg, k) for k in names}}
+
+
+def analyse(table, study, meta):
+    """Distributions (5/50/95 %) of each output and the sensitivity ranking."""
+    from scipy.stats import spearmanr
+
+    ctx = study.context
+    X = np.asarray(ctx["X"])
+    status = table.column("status").to_numpy()
+    problem = meta["problem"]
+    out = {"samples": int(X.shape[0]), "valid": int((status == 0).sum()),
+           "invalid_parameters": int((status == 1).sum()), "no_gait_at_nominal": int((status == 2).sum()),
+           "outputs": {}}
+    for name in OUTPUTS:
+        y = table.column(name).to_numpy()
+        ok = np.isfinite(y)
+        entry = {"n": int(ok.sum())}
+        if ok.sum() >= 1:
+            q = np.percentile(y[ok], [5, 50, 95])
+            entry.update({"p5": float(q[0]), "p50": float(q[1]), "p95": float(q[2]), "min": float(y[ok].min()),
+                          "max": float(y[ok].max())})
+        sens = []
+        if ok.sum() >= 3:
+            for j, pname in enumerate(problem["names"]):
+                xj = X[ok, j]
+                rho = spearmanr(xj, y[ok]).statistic if np.ptp(y[ok]) > 0 else float("nan")
+                sens.append({"parameter": pname, "spearman": float(rho) if np.isfinite(rho) else None})
+            if ok.sum() >= 2 * RBD_M + 1 and np.ptp(y[ok]) > 0:
+                from SALib.analyze import rbd_fast
+
+                sub = {**problem}
+                r = rbd_fast.analyze(sub, X[ok], y[ok], M=RBD_M, seed=study.seed, print_to_console=False)
+                for j, s in enumerate(sens):
+                    s["rbd_fast_S1"] = float(r["S1"][j])
+                    s["rbd_fast_S1_conf"] = float(r["S1_conf"][j])
+                sens.sort(key=lambda s: -abs(s["rbd_fast_S1"]))
+                entry["ranked_by"] = "RBD-FAST S1 (SALib)"
+            else:
+                sens.sort(key=lambda s: -abs(s["spearman"] or 0.0))
+                entry["ranked_by"] = "|Spearman rho| (too few samples for RBD-FAST)"
+        entry["sensitivity"] = sens
+        out["outputs"][name] = entry
+    return out

@@ -11,6 +11,9 @@ from mike_ros.commands import _simplest_args as sa
 from mike_ros.errors import UserError
 
 
+TILED_ABOVE_GRID = 2000  # larger grids go to the study engine in tiles by default
+
+
 def _model_in(argv):
     for i, a in enumerate(argv):
         if a == "--model" and i + 1 < len(argv):
@@ -39,13 +42,17 @@ def main(argv, prog="mike-ros basin"):
                    metavar=("TH_MIN", "TH_MAX", "THD_MIN", "THD_MAX"), help="cell window (default: feasible box)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE", help="write the labelled cells as PNG (Fig. 4 colors)")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    from mike_ros.studies import engine
+
+    engine.add_engine_args(p)  # --executor/--scheduler/--workers/--out/--resume/--quiet: tiles on Dask
+    p.set_defaults(executor=None)
     args = p.parse_args(argv)
     from mike_ros.analysis import cellmap
 
     cellmap.make_grid(args.grid, args.window)  # validates grid size before any work
     prog_fn = None if args.quiet else (lambda m: sa.progress(f"{prog}: {m}"))
     fp = None
+    tiled = False
     if args.model == "rimless":
         from mike_ros.models import rimless
 
@@ -59,7 +66,17 @@ def main(argv, prog="mike-ros basin"):
         title = f"rimless wheel, 2 alpha = {2 * args.alpha:g}, gamma = {args.gamma:g}"
     else:
         params = sa.params_from(args)
-        res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn)
+        tiled = (args.executor is not None or args.scheduler or args.out or args.resume
+                 or args.grid > TILED_ABOVE_GRID)
+        if tiled:  # the cell images in tiles on the study engine, the labelling global (same labels)
+            from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
+
+            kw = engine.engine_kwargs(args)
+            kw["executor"] = kw["executor"] or "auto"
+            out_dir = args.out or f"runs/studies/simplest-cellmap-{args.grid}"
+            res, run = simplest_basin_tiled(args.grid, params, out_dir, args.window, progress=prog_fn, **kw)
+        else:
+            res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn)
         try:
             from mike_ros.analysis.fixed_point import find_fixed_point
 
@@ -70,6 +87,8 @@ def main(argv, prog="mike-ros basin"):
         title = f"simplest walker, gamma = {params.gamma:g}, k = {params.k:g}"
     out = res.summary()
     out["fixed_point"] = list(fp) if fp else None
+    if args.model == "simplest" and tiled:
+        out["engine"] = run.summary()
     if args.plot:
         from mike_ros.analysis.plots import plot_basin
 

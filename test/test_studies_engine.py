@@ -1,0 +1,114 @@
+"""The study engine in-process: store, resume, batch-split independence, the tiled cell mapping.
+
+The distributed executors (a real scheduler and workers, SIGKILLs) are in test_studies_dask.py."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+from mike_ros.errors import UserError
+from mike_ros.studies import engine, store
+
+
+@pytest.fixture(scope="module")
+def mike_fp(params):
+    from mike_ros.analysis.mike_gait import fixed_point
+
+    return [float(v) for v in fixed_point(params, 0.55)["x"]]
+
+
+def _mike_study(params, fp, grid=4, batch_size=3):
+    from mike_ros.studies import mike_basin as mb
+
+    return mb.make_study(params, [0.55], grid, batch_size=batch_size, fixed_points=[fp], max_steps=40)[0]
+
+
+def test_trial_seeds_are_per_trial_and_independent_of_the_split():
+    ids = np.arange(100)
+    s = engine.trial_seeds(7, ids)
+    assert len(set(s.tolist())) == 100
+    assert np.array_equal(engine.trial_seeds(7, ids[40:60]), s[40:60])
+    assert not np.array_equal(engine.trial_seeds(8, ids), s)
+
+
+def test_mike_basin_cells_do_not_depend_on_the_batch_split(params, mike_fp, tmp_path):
+    """A batch reuses one model for its cells: every cell must still be a pure function of its own input."""
+    a = engine.run_study(_mike_study(params, mike_fp, batch_size=1), str(tmp_path / "a"), executor="inprocess", quiet=True)
+    b = engine.run_study(_mike_study(params, mike_fp, batch_size=5), str(tmp_path / "b"), executor="inprocess", quiet=True)
+    assert engine.tables_identical(a.table, b.table, ignore=("_run",))
+    out = a.table.column("outcome").to_numpy()
+    assert out.shape == (16,) and set(out.tolist()) <= set(range(10))
+
+
+class Crash(Exception):
+    pass
+
+
+def test_resume_after_a_crash_recomputes_no_stored_batch(params, mike_fp, tmp_path):
+    st = _mike_study(params, mike_fp, grid=4, batch_size=2)  # 8 batches
+    out = str(tmp_path / "s")
+    seen = []
+
+    def crash_after_three(b, info):
+        seen.append(b)
+        if len(seen) == 3:
+            raise Crash()
+
+    with pytest.raises(Crash):
+        engine.run_study(st, out, executor="inprocess", quiet=True, on_batch=crash_after_three)
+    files_before = {f: open(os.path.join(out, f), "rb").read() for f in os.listdir(out) if f.startswith("part-")}
+    assert len(files_before) == 3
+    # the manifest may lag the files (it is rewritten at most once a second): drop it, the files are the truth
+    os.remove(os.path.join(out, store.MANIFEST))
+    computed = []
+    res = engine.run_study(st, out, executor="inprocess", quiet=True, resume=True,
+                           on_batch=lambda b, info: computed.append(b))
+    assert sorted(computed) == sorted(set(range(8)) - set(seen))
+    for f, data in files_before.items():
+        assert open(os.path.join(out, f), "rb").read() == data  # untouched
+    ids = res.table.column("trial_id").to_numpy()
+    assert np.array_equal(ids, np.arange(16))
+    runs = res.table.column("_run").to_numpy()
+    assert set(runs[np.isin(ids // 2, seen)].tolist()) == {1}
+    assert set(runs[~np.isin(ids // 2, seen)].tolist()) == {2}
+    ref = engine.run_study(st, str(tmp_path / "ref"), executor="inprocess", quiet=True)
+    assert engine.tables_identical(res.table, ref.table)
+    m = json.load(open(os.path.join(out, store.MANIFEST)))
+    assert m["complete"] and m["runs"][-1]["batches_before"] == 3 and m["runs"][-1]["submitted"] == 5
+
+
+def test_resume_refuses_another_study(params, mike_fp, tmp_path):
+    out = str(tmp_path / "s")
+    engine.run_study(_mike_study(params, mike_fp, grid=2, batch_size=2), out, executor="inprocess", quiet=True)
+    with pytest.raises(UserError, match="another study"):
+        engine.run_study(_mike_study(params, mike_fp, grid=3, batch_size=2), out, executor="inprocess", quiet=True,
+                         resume=True)
+
+
+def test_parquet_store_reads_with_plain_pyarrow(params, mike_fp, tmp_path):
+    import pyarrow.parquet as pq
+
+    out = str(tmp_path / "s")
+    res = engine.run_study(_mike_study(params, mike_fp, grid=2, batch_size=1), out, executor="inprocess", quiet=True)
+    t = pq.read_table(out).sort_by("trial_id")  # the manifest (_manifest.json) is skipped by Arrow
+    assert t.num_rows == 4 and engine.tables_identical(t, res.table, ignore=())
+
+
+@pytest.mark.parametrize("grid", [300, 1000])
+def test_tiled_cell_mapping_labels_equal_the_single_process_result(grid, tmp_path):
+    from mike_ros.analysis import cellmap
+    from mike_ros.models.simplest import SimplestParams
+    from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
+
+    p = SimplestParams(gamma=0.004, k=25.0)
+    single = cellmap.simplest_basin(grid, p)
+    tiled, run = simplest_basin_tiled(grid, p, str(tmp_path / "t"), executor="inprocess", quiet=True,
+                                      tile_cells=grid * grid // 7 + 13)  # tiles that cut rows
+    assert run.computed_batches == 7
+    assert np.array_equal(single.group, tiled.group)
+    s1, s2 = single.summary(), tiled.summary()
+    s1.pop("seconds"), s2.pop("seconds")
+    assert s1 == s2
+    assert s1["basin_cells"] > 0

@@ -33,13 +33,24 @@ def test_trial_seeds_are_per_trial_and_independent_of_the_split():
     assert not np.array_equal(engine.trial_seeds(8, ids), s)
 
 
-def test_mike_basin_cells_do_not_depend_on_the_batch_split(params, mike_fp, tmp_path):
-    """A batch reuses one model for its cells: every cell must still be a pure function of its own input."""
-    a = engine.run_study(_mike_study(params, mike_fp, batch_size=1), str(tmp_path / "a"), executor="inprocess", quiet=True)
-    b = engine.run_study(_mike_study(params, mike_fp, batch_size=5), str(tmp_path / "b"), executor="inprocess", quiet=True)
-    assert engine.tables_identical(a.table, b.table, ignore=("_run",))
-    out = a.table.column("outcome").to_numpy()
+def test_mike_basin_cells_do_not_depend_on_the_batch_split_or_model_reuse(params, mike_fp, tmp_path):
+    """A process reuses one model for all its cells: every cell must still be a pure function of its own
+    input, equal to the same cell run on a freshly built model."""
+    from mike_ros.studies import mike_basin as mb
+
+    st = _mike_study(params, mike_fp, batch_size=5)
+    b = engine.run_study(st, str(tmp_path / "b"), executor="inprocess", quiet=True)
+    fresh = []
+    for i in range(st.n_trials):
+        mb._MODELS.clear()
+        ids = np.array([i], dtype=np.int64)
+        fresh.append(mb.trial_batch(st.context, ids, engine.trial_seeds(st.seed, ids)))
+    for col in ("outcome", "steps", "distance"):
+        x = np.concatenate([f[col] for f in fresh])
+        assert x.tobytes() == b.table.column(col).to_numpy().tobytes(), col
+    out = b.table.column("outcome").to_numpy()
     assert out.shape == (16,) and set(out.tolist()) <= set(range(10))
+    assert (out == mb.WALKS).any() and (out != mb.WALKS).any()  # the slice holds both walking and falling cells
 
 
 class Crash(Exception):
@@ -96,7 +107,9 @@ def test_parquet_store_reads_with_plain_pyarrow(params, mike_fp, tmp_path):
     assert t.num_rows == 4 and engine.tables_identical(t, res.table, ignore=())
 
 
-@pytest.mark.parametrize("grid", [300, 1000])
+@pytest.mark.parametrize("grid", [300, pytest.param(1000, marks=pytest.mark.skipif(
+    not os.environ.get("MIKE_ROS_LONG_TESTS"), reason="10^6 cells twice: minutes on a loaded 2-core machine; "
+    "MIKE_ROS_LONG_TESTS=1 runs it"))])
 def test_tiled_cell_mapping_labels_equal_the_single_process_result(grid, tmp_path):
     from mike_ros.analysis import cellmap
     from mike_ros.models.simplest import SimplestParams

@@ -111,6 +111,21 @@ def centres(window, n):
     return a, b
 
 
+_MODELS = {}  # (model key, pressure index) -> MikeModel: building one costs ~20 ms, as much as 4 steps
+
+
+def _model(ctx, pressure_mpa, cls):
+    """The process's model for this study and pressure. Reusing it is pure: every trial starts with
+    start_closed_loop -> MikeModel.reset, which sets the whole state (tests: batch-split independence)."""
+    key = (ctx["model_key"], float(pressure_mpa))
+    m = _MODELS.get(key)
+    if m is None:
+        if len(_MODELS) > 16:
+            _MODELS.clear()
+        m = _MODELS[key] = cls(ctx["params"], pressure_mpa=pressure_mpa)
+    return m
+
+
 def trial_batch(ctx, ids, seeds):
     """Study trials: follow the closed loop from each cell centre (see the module docstring)."""
     from mike_ros.analysis.mike_gait import ic_from_section, run_closed_loop, start_closed_loop
@@ -122,14 +137,11 @@ def trial_batch(ctx, ids, seeds):
     out_code = np.empty(ids.size, dtype=np.int8)
     out_steps = np.empty(ids.size, dtype=np.int16)
     out_dist = np.empty(ids.size, dtype=np.float64)
-    models = {}
     for k, tid in enumerate(ids):
         ip, cell = divmod(int(tid), n * n)
         pr = ctx["pressures_mpa"][ip]
         x_fp = np.asarray(ctx["fixed_points"][ip], dtype=float)
-        m = models.get(ip)
-        if m is None:
-            m = models[ip] = MikeModel(ctx["params"], pressure_mpa=pr)
+        m = _model(ctx, pr, MikeModel)
         sc = scales(m.pressure)
         x = x_fp.copy()
         x[ia] = a_c[cell % n]
@@ -193,9 +205,14 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
         raise UserError(f"--window {window}: give LO1 HI1 LO2 HI2, increasing and finite")
     n_trials = len(pressures_mpa) * grid * grid
     if batch_size is None:
-        # ~1-3 s of work per batch: small against Dask's per-task cost (~1 ms), enough batches to balance
-        batch_size = int(max(1, min(64, n_trials // 64 or 1)))
-    ctx = {"params": params, "pressures_mpa": list(pressures_mpa), "fixed_points": fps, "grid": grid,
+        # 8-64 cells (~0.3-2 s of work) per batch: large against the per-batch cost (a Dask task, a Parquet
+        # file: a few ms), and enough batches to balance the workers
+        batch_size = int(min(64, max(8, n_trials // 128)))
+    import hashlib
+    import json
+
+    model_key = hashlib.sha256(json.dumps(asdict(params), sort_keys=True).encode()).hexdigest()
+    ctx = {"model_key": model_key, "params": params, "pressures_mpa": list(pressures_mpa), "fixed_points": fps, "grid": grid,
            "window": window, "slice_index": idx, "max_steps": int(max_steps), "tol": float(tol)}
     spec = {"model": "mike", "config": config_name, "params": asdict(params), "pressures_mpa": list(pressures_mpa),
             "fixed_points": fps, "grid": grid, "slice": names, "window": window, "max_steps": int(max_steps),

@@ -1,0 +1,128 @@
+"""Benchmark of the study engine (issue 11). Prints one JSON line on stdout.
+
+    PYTHONPATH=. nice -n 10 .venv/bin/python bench/studies.py [--grid 10] [--basin-grid 20]
+
+- trials/s of one Mike basin study (grid x grid cells at 0.55 MPa, the same trials every time):
+  in-process, and on a LocalCluster with 1 and with 2 single-threaded workers (the cluster is started and
+  its workers warmed up first -- numba loads the compiled model once per process -- and the study then
+  runs on it through the engine's scheduler path; the start-up is reported separately);
+- scaling efficiency 1 -> 2 workers = (rate_2 / rate_1) / 2;
+- engine overhead = in-process engine time / plain loop over the same trials - 1 (the plain loop calls
+  the trial function directly on all ids: no batches, no Parquet, no manifest);
+- wall time of a Mike basin slice on the LocalCluster of 2 workers: a basin_grid x basin_grid slice,
+  extrapolated linearly in the number of cells to 100 x 100 when basin_grid < 100 (stated in the output).
+
+Wall-clock figures depend on the machine's load: the load average before and after is part of the
+output, with the CPU seconds the batches report.
+"""
+
+import argparse
+import json
+import logging
+import os
+import shutil
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def _warm():
+    """Load the compiled Mike model in a worker (numba cache) and run a step."""
+    from mike_ros.analysis import mike_gait as mg
+    from mike_ros.models.mike import load_params
+
+    p = load_params()
+    S = mg.StepMap(p, 0.55)
+    S(mg.default_section_guess(S.pressure))
+    return os.getpid()
+
+
+def _cpu(res):
+    return sum(b.get("cpu_seconds", 0.0) for b in res.manifest["batches"].values())
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, default=10, help="cells per axis of the rate study (default 10: 100 trials)")
+    ap.add_argument("--batch-size", type=int, default=None, help="cells per batch (default: the engine's choice)")
+    ap.add_argument("--basin-grid", type=int, default=20, help="slice measured for the 100 x 100 estimate")
+    args = ap.parse_args()
+    import numpy as np
+    from distributed import Client, LocalCluster
+
+    from mike_ros.analysis.mike_gait import fixed_point
+    from mike_ros.models.mike import load_params
+    from mike_ros.studies import engine
+    from mike_ros.studies import mike_basin as mb
+
+    load0 = list(os.getloadavg())
+    tmp = tempfile.mkdtemp(prefix="bench-studies-")
+    try:
+        params = load_params()
+        _warm()
+        fp = [float(v) for v in fixed_point(params, 0.55)["x"]]
+        study = mb.make_study(params, [0.55], args.grid, batch_size=args.batch_size, fixed_points=[fp])[0]
+        n = study.n_trials
+        out = {"trials": n, "batch_size": study.batch_size, "trial": f"Mike basin cell, {args.grid}x{args.grid} slice at 0.55 MPa",
+               "machine": {"cpus": os.cpu_count(), "load_average_start": load0}}
+
+        # plain loop: the trial function on every id, nothing else
+        ids = np.arange(n, dtype=np.int64)
+        t = time.perf_counter()
+        plain = mb.trial_batch(study.context, ids, engine.trial_seeds(study.seed, ids))
+        t_plain = time.perf_counter() - t
+        t = time.perf_counter()
+        r_in = engine.run_study(study, os.path.join(tmp, "in"), executor="inprocess", quiet=True)
+        t_in = time.perf_counter() - t
+        assert np.array_equal(r_in.column("outcome"), plain["outcome"])
+        out["plain_loop_seconds"] = t_plain
+        out["inprocess_seconds"] = t_in
+        out["trials_per_s_inprocess"] = n / t_in
+        out["engine_overhead"] = t_in / t_plain - 1.0
+
+        rates = {}
+        for w in (1, 2):
+            t = time.perf_counter()
+            cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.CRITICAL)
+            client = Client(cluster)
+            client.run(_warm)
+            startup = time.perf_counter() - t
+            try:
+                t = time.perf_counter()
+                r = engine.run_study(study, os.path.join(tmp, f"w{w}"), scheduler=cluster.scheduler_address, quiet=True)
+                dt = time.perf_counter() - t
+                assert engine.tables_identical(r.table, r_in.table)
+                rates[w] = n / dt
+                out[f"trials_per_s_local_{w}_worker{'s' if w > 1 else ''}"] = n / dt
+                out[f"local_{w}_startup_seconds"] = startup
+                out[f"local_{w}_batch_cpu_seconds"] = _cpu(r)
+                if w == 2:
+                    bg = args.basin_grid
+                    sb = mb.make_study(params, [0.55], bg, fixed_points=[fp])[0]
+                    t = time.perf_counter()
+                    rb = engine.run_study(sb, os.path.join(tmp, "basin"), scheduler=cluster.scheduler_address, quiet=True)
+                    tb = time.perf_counter() - t
+                    est = tb * (100 * 100) / (bg * bg)
+                    walks = float((rb.column("outcome") == mb.WALKS).mean())
+                    out["basin_slice"] = {"grid": bg, "seconds": tb, "walk_fraction": walks,
+                                          "batch_cpu_seconds": _cpu(rb),
+                                          "seconds_100x100": est if bg < 100 else tb,
+                                          "how": ("measured" if bg >= 100 else
+                                                  f"extrapolated from {bg}x{bg} (x{(100 * 100) / (bg * bg):g} cells)")
+                                          + " on a warmed LocalCluster of 2 workers, excluding start-up"}
+            finally:
+                client.close()
+                cluster.close()
+        out["scaling_efficiency_1_to_2"] = rates[2] / rates[1] / 2.0
+        out["targets"] = {"scaling_efficiency_1_to_2": ">= 0.8", "engine_overhead": "<= 0.10"}
+        out["machine"]["load_average_end"] = list(os.getloadavg())
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()

@@ -55,10 +55,11 @@ class MikePlant:
     model_name = "mike"
     joint_names = ["hip", "knee_inner", "knee_outer"]
 
-    def __init__(self, config="mike.yaml", pressure_mpa=0.55):
+    def __init__(self, config="mike.yaml", pressure_mpa=0.55, params=None):
         from mike_ros.models.mike import MikeModel, load_params
 
-        self.params = load_params(config)
+        # params: ready MikeParams (a study's parameter sample) instead of the config file
+        self.params = load_params(config) if params is None else params
         self.model = MikeModel(self.params, pressure_mpa=pressure_mpa)
         self._step_downs = []
         self._last_heel_t = None

@@ -24,7 +24,7 @@ def main(argv, prog="mike-ros basin"):
     p.add_argument("--grid", type=int, default=40, help="cells per axis (default 40)")
     p.add_argument("--slice", default="theta,theta_dot", help="the two section coordinates varied (default theta,theta_dot)")
     p.add_argument("--window", type=float, nargs=4, metavar=("LO1", "HI1", "LO2", "HI2"),
-                   help="slice window in SI units (default theta 0.01-0.30 rad, theta_dot -1.5-0 rad/s)")
+                   help="slice window in SI units (default theta 0.01-0.40 rad, theta_dot -1.6-0 rad/s)")
     p.add_argument("--max-steps", type=int, default=60, help="heel strikes followed per cell before 'not converged'")
     p.add_argument("--tol", type=float, default=0.2,
                    help="converged: scaled distance to the fixed point below this (scales 0.01 rad, 0.05 rad/s, 1%% p)")

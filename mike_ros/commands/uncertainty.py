@@ -45,7 +45,9 @@ def main(argv, prog="mike-ros uncertainty"):
     out = {"model": "mike", "parameters": {k: {"nominal": meta["nominal"][k], "range": b}
                                            for k, b in zip(meta["problem"]["names"], meta["problem"]["bounds"])},
            "ranges_source": meta["ranges_source"], "sampling": f"Latin hypercube (SALib), seed {args.seed}",
-           "protocols": "mike_ros.analysis.mike_gait: fixed_point, pressure_threshold, max_step_down",
+           "protocols": {"fixed_point": "mike_ros.analysis.mike_gait.fixed_point",
+                         "threshold": "mike_ros.analysis.mike_gait.pressure_threshold",
+                         "step_down": study.spec["step_down_protocol"]},
            **ana, "engine": res.summary(),
            "units": {"threshold_mpa": "MPa", "max_step_down_m": "m", "theta": "rad", "theta_dot": "rad/s",
                      "step_time": "s", "max_abs_eigenvalue": "1"}}

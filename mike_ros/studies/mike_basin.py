@@ -34,8 +34,9 @@ OUTCOMES = ("walks", "walking, not converged", "fell forward", "fell backward", 
             "stance knee buckled", "scuff (stumble)", "bent-knee landing", "swing knee over-flexed",
             "invalid start")
 WALKS, NOT_CONVERGED, INVALID = 0, 1, 9
-OUTCOME_COLORS = ("#1a1a1a", "#7f7f7f", "#f4a582", "#92c5de", "#4393c3", "#b2182b", "#fddbc7", "#d6604d",
-                  "#fee090", "#ffffff")
+# walks black (Fig. 4's basin A), forward falls warm, backward falls blue, knee failures red/orange/purple
+OUTCOME_COLORS = ("#1a1a1a", "#8c8c8c", "#f4a582", "#92c5de", "#2166ac", "#b2182b", "#fee090", "#e08214",
+                  "#8073ac", "#ffffff")
 SCALE_NAMES = ("theta", "theta_dot", "swing_rate", "p_swing_fwd", "p_stance_fwd", "p_knee_swing", "p_knee_stance")
 
 
@@ -64,9 +65,10 @@ def scales(pressure_pa):
 
 
 def default_window(names, x_fp):
-    """Slice window around the fixed point: theta 0.01-0.30 rad, theta_dot -1.5..0 rad/s, swing_rate
-    -1.5..+0.5 rad/s, pressures 0..1.2 x their fixed-point value (at least 0..0.1 MPa)."""
-    spans = {"theta": (0.01, 0.30), "theta_dot": (-1.5, 0.0), "swing_rate": (-1.5, 0.5)}
+    """Slice window around the fixed point: theta 0.01-0.40 rad, theta_dot -1.6..0 rad/s, swing_rate
+    -1.6..+0.4 rad/s, pressures 0..1.2 x their fixed-point value (at least 0..0.1 MPa). At 0.35-0.55 MPa
+    the walking band runs diagonally through the theta x theta_dot window and ends inside it."""
+    spans = {"theta": (0.01, 0.40), "theta_dot": (-1.6, 0.0), "swing_rate": (-1.6, 0.4)}
     out = []
     for n in names:
         if n in spans:

@@ -7,6 +7,7 @@ from mike_ros.errors import UserError
 AXIS_LABELS = {"theta": r"$\theta$ (rad)", "theta_dot": r"$\dot\theta$ (rad/s)", "swing_rate": "swing rate (rad/s)",
                "p_swing_fwd": "p swing fwd (MPa)", "p_stance_fwd": "p stance fwd (MPa)",
                "p_knee_swing": "p knee swing (MPa)", "p_knee_stance": "p knee stance (MPa)"}
+LINESTYLES = ("solid", "dashed", "dotted", "dashdot")
 PRESSURE_COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 
 
@@ -74,14 +75,15 @@ def plot_mike_basin(table, study, per_p, arrows, path):
         for i, pr in enumerate(ctx["pressures_mpa"]):
             col = PRESSURE_COLORS[i % len(PRESSURE_COLORS)]
             walk = (mb.outcome_image(table, study, i) == mb.WALKS).astype(float)
-            if walk.any():
-                ax.contourf(A, B, walk, levels=[0.5, 1.5], colors=[col], alpha=0.35)
-                ax.contour(A, B, walk, levels=[0.5], colors=[col], linewidths=1.3)
+            if walk.any():  # fills overlap: the outlines (own line style per pressure) keep each visible
+                ax.contourf(A, B, walk, levels=[0.5, 1.5], colors=[col], alpha=0.2)
+                ax.contour(A, B, walk, levels=[0.5], colors=[col], linewidths=1.6,
+                           linestyles=LINESTYLES[i % len(LINESTYLES)])
             fp = ctx["fixed_points"][i]
             ax.plot([_unit(names[0], fp[ia])], [_unit(names[1], fp[ib])], "+", color=col, ms=12, mew=2.2, zorder=5)
             _arrow(ax, names, fp, ia, ib, arrows[i] if arrows else None, col)
-            handles.append(Patch(facecolor=col, alpha=0.5, edgecolor=col,
-                                 label=f"{pr:g} MPa ({100 * per_p[i]['walk_fraction']:.1f} %)"))
+            handles.append(plt.Line2D([], [], color=col, lw=1.6, ls=LINESTYLES[i % len(LINESTYLES)],
+                                      label=f"{pr:g} MPa ({100 * per_p[i]['walk_fraction']:.1f} %)"))
         ax.legend(handles=handles, fontsize=8, loc="best", title="walks (converges)", title_fontsize=8)
         ax.set_title("overlay of the walking regions (cf. Fig. 7)", fontsize=10)
         ax.set_xlabel(AXIS_LABELS[names[0]])
@@ -94,11 +96,11 @@ def plot_mike_basin(table, study, per_p, arrows, path):
         legend.append(plt.Line2D([], [], marker="o", mfc="white", mec="k", color="k", ls="-", label="after step-down: walks on"))
         legend.append(plt.Line2D([], [], marker="X", mfc="white", mec="k", color="k", ls="", label="after step-down: falls"))
     fig.legend(handles=legend, loc="lower center", ncol=min(6, len(legend)), fontsize=8, frameon=False)
-    fig.suptitle(f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells; other section coordinates at "
-                 "each pressure's fixed point; heights of the step-down states: "
-                 + (", ".join(f"{1e3 * s['height_m']:g}" for s in arrows[0]) + " mm" if arrows else "none"),
-                 fontsize=9)
-    fig.tight_layout(rect=(0, 0.09, 1, 0.95))
+    fig.suptitle(f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells; the other section coordinates at "
+                 "each pressure's fixed point.\nArrow: state at the first heel strike after a step-down of "
+                 + (", ".join(f"{1e3 * s['height_m']:g}" for s in arrows[0]) + " mm" if arrows else "-")
+                 + " (its other coordinates differ from the slice's)", fontsize=9)
+    fig.tight_layout(rect=(0, 0.09, 1, 0.93))
     _save(fig, path)
 
 

@@ -8,11 +8,11 @@ EST parameter; one trial per sample. A trial rebuilds the model from the config 
   :func:`mike_ros.analysis.mike_gait.fixed_point`;
 - the low-pressure limit: the lowest regulator pressure with a stable gait,
   :func:`mike_ros.analysis.mike_gait.pressure_threshold` (continuation from 0.55 MPa, then bisection);
-- the largest survivable step-down at 0.55 MPa, :func:`mike_ros.analysis.mike_gait.max_step_down`
-  (bisection on the height of :func:`~mike_ros.analysis.mike_gait.survives_step_down`).
-
-These are the protocols of the pure analysis code (the experiment protocols of ``mike_ros/experiments``
-were not on this branch when the study was written); they are called in :func:`trial_batch` only.
+- the largest survivable step-down at 0.55 MPa: the experiment protocol
+  ``mike_ros.experiments.protocols.step_down_sweep`` on the in-process rig (the code the ROS experiment node
+  runs: hand launch, bisection on the height) when that package is present, else
+  :func:`mike_ros.analysis.mike_gait.max_step_down` (bisection from the fixed point). :func:`step_down_protocol`
+  says which, and the output records it. The threshold has no experiment protocol: mike_gait's is used.
 
 Ranges: a ``<key>_range: [lo, hi]`` next to an EST value in the config is used when present. Otherwise
 the table :data:`FALLBACK_RANGES` below (our estimates, stated as such in the output). Sensitivity: SALib's
@@ -133,12 +133,39 @@ def trial_batch(ctx, ids, seeds):
         th = mg.pressure_threshold(params, p_hi=p0, step=ctx["p_step"], tol=ctx["p_tol"])
         if th["threshold_mpa"] is not None:
             cols["threshold_mpa"][k] = th["threshold_mpa"]
-        cols["max_step_down_m"][k] = mg.max_step_down(params, p0, x_fp=fp["x"], h_hi=ctx["h_hi"], tol=ctx["h_tol"])
+        cols["max_step_down_m"][k] = _max_step_down(params, p0, fp["x"], ctx)
     cols["status"] = status
     return cols
 
 
-def make_study(cfg, n_samples, seed=1, p_nominal=0.55, p_step=0.05, p_tol=0.005, h_hi=0.02, h_tol=1e-4,
+def step_down_protocol():
+    """Which step-down protocol the study uses: the pure experiment protocol when present."""
+    try:
+        import mike_ros.experiments.protocols  # noqa: F401
+    except ImportError:
+        return "mike_ros.analysis.mike_gait.max_step_down (bisection from the fixed point)"
+    return ("mike_ros.experiments.protocols.step_down_sweep on the InProcessRig (hand launch, step-down met in "
+            "step 13, 10 steps after it; the experiment node's protocol)")
+
+
+def _max_step_down(params, p0, x_fp, ctx):
+    """Largest survivable step-down [m] at ``p0``: the experiment protocol (the same code the ROS
+    experiment node runs) on the in-process rig, else mike_gait's bisection from the fixed point."""
+    from mike_ros.analysis import mike_gait as mg
+
+    try:
+        from mike_ros.experiments.protocols import step_down_sweep
+        from mike_ros.experiments.rigs import InProcessRig
+    except ImportError:
+        return mg.max_step_down(params, p0, x_fp=x_fp, h_hi=ctx["h_hi"], tol=ctx["h_tol"])
+    from mike_ros.simulation import MikePlant
+
+    rig = InProcessRig(plant=MikePlant(pressure_mpa=p0, params=params))
+    row = step_down_sweep(rig, p0, max_height_m=ctx["h_hi"], resolution_m=ctx["h_tol"])
+    return float("nan") if row["max_step_down_m"] is None else float(row["max_step_down_m"])
+
+
+def make_study(cfg, n_samples, seed=1, p_nominal=0.55, p_step=0.05, p_tol=0.005, h_hi=0.008, h_tol=5e-5,
                batch_size=1, config_name="mike.yaml"):
     from SALib.sample import latin
 
@@ -152,7 +179,7 @@ def make_study(cfg, n_samples, seed=1, p_nominal=0.55, p_step=0.05, p_tol=0.005,
     X = latin.sample(problem, int(n_samples), seed=int(seed))
     ctx = {"config": cfg, "names": names, "X": X, "p_nominal": p_nominal, "p_step": p_step, "p_tol": p_tol,
            "h_hi": h_hi, "h_tol": h_tol}
-    spec = {"model": "mike", "config_name": config_name, "config": cfg, "ranges": {k: list(v) for k, v in ranges.items()},
+    spec = {"model": "mike", "step_down_protocol": step_down_protocol(), "config_name": config_name, "config": cfg, "ranges": {k: list(v) for k, v in ranges.items()},
             "n_samples": int(n_samples), "lhs_seed": int(seed), "p_nominal": p_nominal, "p_step": p_step,
             "p_tol": p_tol, "h_hi": h_hi, "h_tol": h_tol}
     study = Study(name="mike-uncertainty", n_trials=int(n_samples), batch_size=batch_size, trial_batch=trial_batch,

@@ -48,6 +48,7 @@ def main():
     ap.add_argument("--grid", type=int, default=10, help="cells per axis of the rate study (default 10: 100 trials)")
     ap.add_argument("--batch-size", type=int, default=None, help="cells per batch (default: the engine's choice)")
     ap.add_argument("--basin-grid", type=int, default=20, help="slice measured for the 100 x 100 estimate")
+    ap.add_argument("--repeat", type=int, default=2, help="best of N for the in-process figures")
     args = ap.parse_args()
     import numpy as np
     from distributed import Client, LocalCluster
@@ -68,24 +69,31 @@ def main():
         out = {"trials": n, "batch_size": study.batch_size, "trial": f"Mike basin cell, {args.grid}x{args.grid} slice at 0.55 MPa",
                "machine": {"cpus": os.cpu_count(), "load_average_start": load0}}
 
-        # plain loop: the trial function on every id, nothing else
+        # plain loop: the trial function on every id, nothing else; alternated with the engine in-process,
+        # best of `repeat`. CPU time (process_time) as well as wall time: on a shared machine the wall
+        # time mostly measures the other processes.
         ids = np.arange(n, dtype=np.int64)
-        t = time.perf_counter()
-        plain = mb.trial_batch(study.context, ids, engine.trial_seeds(study.seed, ids))
-        t_plain = time.perf_counter() - t
-        t = time.perf_counter()
-        r_in = engine.run_study(study, os.path.join(tmp, "in"), executor="inprocess", quiet=True)
-        t_in = time.perf_counter() - t
-        assert np.array_equal(r_in.column("outcome"), plain["outcome"])
-        out["plain_loop_seconds"] = t_plain
-        out["inprocess_seconds"] = t_in
-        out["trials_per_s_inprocess"] = n / t_in
-        out["engine_overhead"] = t_in / t_plain - 1.0
+        best = {"plain": (1e9, 1e9), "engine": (1e9, 1e9)}
+        for rep in range(args.repeat):
+            w, c = time.perf_counter(), time.process_time()
+            plain = mb.trial_batch(study.context, ids, engine.trial_seeds(study.seed, ids))
+            best["plain"] = tuple(min(a, b) for a, b in zip(best["plain"], (time.perf_counter() - w, time.process_time() - c)))
+            w, c = time.perf_counter(), time.process_time()
+            r_in = engine.run_study(study, os.path.join(tmp, f"in{rep}"), executor="inprocess", quiet=True)
+            best["engine"] = tuple(min(a, b) for a, b in zip(best["engine"], (time.perf_counter() - w, time.process_time() - c)))
+            assert np.array_equal(r_in.column("outcome"), plain["outcome"])
+        out["plain_loop_seconds"], out["plain_loop_cpu_seconds"] = best["plain"]
+        out["inprocess_seconds"], out["inprocess_cpu_seconds"] = best["engine"]
+        out["trials_per_s_inprocess"] = n / best["engine"][0]
+        out["trials_per_cpu_s_inprocess"] = n / best["engine"][1]
+        out["engine_overhead"] = best["engine"][1] / best["plain"][1] - 1.0
+        out["engine_overhead_wall"] = best["engine"][0] / best["plain"][0] - 1.0
+        out["engine_overhead_how"] = "CPU time of the in-process engine run / plain loop - 1 (best of repeat)"
 
         rates = {}
         for w in (1, 2):
             t = time.perf_counter()
-            cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=None,
+            cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True, dashboard_address=":0",
                                    silence_logs=logging.CRITICAL)
             client = Client(cluster)
             client.run(_warm)
@@ -99,6 +107,7 @@ def main():
                 out[f"trials_per_s_local_{w}_worker{'s' if w > 1 else ''}"] = n / dt
                 out[f"local_{w}_startup_seconds"] = startup
                 out[f"local_{w}_batch_cpu_seconds"] = _cpu(r)
+                out[f"local_{w}_seconds"] = dt
                 if w == 2:
                     bg = args.basin_grid
                     sb = mb.make_study(params, [0.55], bg, fixed_points=[fp])[0]

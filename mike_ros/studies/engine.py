@@ -226,7 +226,7 @@ def _run_dask(study, store, todo, kind, scheduler, workers, bar, on_batch):
             raise UserError(f"--workers {workers}: need at least 1")
         # one thread per worker process: the trials are CPU-bound Python/numba code (the GIL); Dask's nanny
         # already pins OMP/MKL/OpenBLAS to one thread per worker
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=logging.CRITICAL)
         client = Client(cluster)
         label = f"local ({n} workers)"

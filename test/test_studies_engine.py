@@ -125,3 +125,20 @@ def test_tiled_cell_mapping_labels_equal_the_single_process_result(grid, tmp_pat
     s1.pop("seconds"), s2.pop("seconds")
     assert s1 == s2
     assert s1["basin_cells"] > 0
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["basin", "--model", "mike", "--hip-pressure", "0.7"], "outside the regulator range"),
+    (["basin", "--model", "mike", "--hip-pressure", "0.35,x"], "--hip-pressure"),
+    (["basin", "--model", "mike", "--slice", "theta,foo"], "--slice"),
+    (["basin", "--model", "mike", "--step-downs", "500"], "--step-downs"),
+    (["basin", "--model", "mike", "--workers", "0"], "--workers"),
+    (["basin", "--model", "mike", "--executor", "scheduler"], "--scheduler"),
+    (["uncertainty", "--samples", "1"], "--samples"),
+])
+def test_study_commands_refuse_bad_input_in_one_line(argv, needle, capsys):
+    from mike_ros.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"mike-ros {argv[0]}: error:") and needle in err[0], err

@@ -36,6 +36,7 @@ def main(argv, prog="mike-ros basin"):
     p.add_argument("--plot", metavar="FILE", help="write the slices (outcome colours) and their overlay as PNG")
     engine.add_engine_args(p)
     args = p.parse_args(argv)
+    engine_kw = engine.engine_kwargs(args)
     from mike_ros.models.mike import load_params
     from mike_ros.studies import mike_basin as mb
 
@@ -58,7 +59,7 @@ def main(argv, prog="mike-ros basin"):
     study, meta = mb.make_study(params, pressures, args.grid, names, args.window, args.max_steps, args.tol,
                                 args.batch_size, config_name=args.config)
     out_dir = args.out or engine.default_out("mike-basin", study)
-    res = engine.run_study(study, out_dir, desc="mike basin", **engine.engine_kwargs(args))
+    res = engine.run_study(study, out_dir, desc="mike basin", **engine_kw)
     per_p = mb.summarise(res.table, study, meta)
     ia, ib = study.context["slice_index"]
     arrows = []

@@ -30,6 +30,7 @@ def main(argv, prog="mike-ros uncertainty"):
     p.add_argument("--plot", metavar="FILE", help="write the distributions and sensitivities as PNG")
     engine.add_engine_args(p)
     args = p.parse_args(argv)
+    engine_kw = engine.engine_kwargs(args)
     if not (0.005 <= args.pressure_step <= 0.2):
         raise UserError(f"--pressure-step {args.pressure_step}: give 0.005..0.2 MPa")
     from mike_ros.config import load_yaml
@@ -40,7 +41,7 @@ def main(argv, prog="mike-ros uncertainty"):
     params_from_config(cfg)  # the nominal config must be valid before any sampling
     study, meta = un.make_study(cfg, args.samples, seed=args.seed, p_step=args.pressure_step, config_name=args.config)
     out_dir = args.out or engine.default_out("mike-uncertainty", study)
-    res = engine.run_study(study, out_dir, desc="uncertainty", **engine.engine_kwargs(args))
+    res = engine.run_study(study, out_dir, desc="uncertainty", **engine_kw)
     ana = un.analyse(res.table, study, meta)
     out = {"model": "mike", "parameters": {k: {"nominal": meta["nominal"][k], "range": b}
                                            for k, b in zip(meta["problem"]["names"], meta["problem"]["bounds"])},

@@ -282,8 +282,13 @@ def add_engine_args(p, default_out=None):
 
 
 def engine_kwargs(args):
+    """The run_study keywords of the parsed engine options, checked (call it before any work)."""
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers {args.workers}: need at least 1")
+    if args.executor == "scheduler" and not args.scheduler:
+        raise UserError("--executor scheduler needs --scheduler tcp://HOST:PORT")
+    if args.scheduler and args.executor not in (None, "auto", "scheduler"):
+        raise UserError(f"--scheduler {args.scheduler} and --executor {args.executor} contradict; drop one")
     return dict(executor=args.executor, scheduler=args.scheduler, workers=args.workers, resume=args.resume,
                 quiet=args.quiet)
 

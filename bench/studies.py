@@ -45,9 +45,9 @@ def _cpu(res):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grid", type=int, default=10, help="cells per axis of the rate study (default 10: 100 trials)")
-    ap.add_argument("--batch-size", type=int, default=None, help="cells per batch (default: the engine's choice)")
-    ap.add_argument("--basin-grid", type=int, default=20, help="slice measured for the 100 x 100 estimate")
+    ap.add_argument("--grid", type=int, default=30, help="cells per axis of the rate study (default 30: 900 trials)")
+    ap.add_argument("--batch-size", type=int, default=32, help="cells per batch (default 32: 29 batches)")
+    ap.add_argument("--basin-grid", type=int, default=40, help="slice measured for the 100 x 100 estimate")
     ap.add_argument("--repeat", type=int, default=2, help="best of N for the in-process figures")
     args = ap.parse_args()
     import numpy as np

@@ -142,3 +142,28 @@ def test_study_commands_refuse_bad_input_in_one_line(argv, needle, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"mike-ros {argv[0]}: error:") and needle in err[0], err
+
+
+def test_uncertainty_study_reports_bands_and_a_ranking(tmp_path):
+    """Three Latin-hypercube samples, in-process: every output has its 5/50/95 % and a ranking of all the
+    varied parameters; the LHS plan is reproducible from its seed."""
+    from mike_ros.config import load_yaml
+    from mike_ros.studies import uncertainty as un
+
+    cfg = load_yaml("mike.yaml")
+    st, meta = un.make_study(cfg, 3, seed=3, p_step=0.1)
+    st2, _ = un.make_study(cfg, 3, seed=3, p_step=0.1)
+    assert st.spec_hash == st2.spec_hash and np.array_equal(st.context["X"], st2.context["X"])
+    X = st.context["X"]
+    for j, (lo, hi) in enumerate(meta["problem"]["bounds"]):
+        assert np.all((X[:, j] >= lo) & (X[:, j] <= hi))
+        assert len(set(np.floor((X[:, j] - lo) / (hi - lo) * 3).astype(int).tolist())) == 3  # one per stratum
+    res = engine.run_study(st, str(tmp_path / "u"), executor="inprocess", quiet=True)
+    ana = un.analyse(res.table, st, meta)
+    assert ana["samples"] == 3
+    for k in ("threshold_mpa", "max_step_down_m", "theta", "theta_dot"):
+        o = ana["outputs"][k]
+        assert o["n"] >= 1 and o["p5"] <= o["p50"] <= o["p95"], (k, o)
+    th = ana["outputs"]["threshold_mpa"]
+    assert 0.1 <= th["p5"] <= th["p95"] <= 0.55
+    assert {s["parameter"] for s in ana["outputs"]["theta"]["sensitivity"]} == set(meta["problem"]["names"])

@@ -207,9 +207,9 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
         raise UserError(f"--window {window}: give LO1 HI1 LO2 HI2, increasing and finite")
     n_trials = len(pressures_mpa) * grid * grid
     if batch_size is None:
-        # 8-64 cells (~0.3-2 s of work) per batch: large against the per-batch cost (a Dask task, a Parquet
+        # 16-64 cells (~0.05-1 CPU-s: ~2-15 ms a cell) per batch: large against the per-batch cost (a Dask task, a Parquet
         # file: a few ms), and enough batches to balance the workers
-        batch_size = int(min(64, max(8, n_trials // 128)))
+        batch_size = int(min(64, max(16, n_trials // 128)))
     import hashlib
     import json
 

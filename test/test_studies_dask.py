@@ -20,7 +20,7 @@ from mike_ros.studies import engine, store
 
 pytest.importorskip("distributed")
 DASK = os.path.join(os.path.dirname(PYTHON), "dask")
-GRID = 6  # Mike basin cells per axis in these tests (36 trials)
+GRID = 10  # Mike basin cells per axis in these tests (100 trials: batches of 1 cell keep the kills mid-study)
 
 
 class Cluster:
@@ -104,7 +104,7 @@ def test_scheduler_and_two_workers_equal_inprocess_bit_for_bit(procs, tmp_path, 
 def test_sigkill_of_a_worker_mid_study_gives_the_same_result(procs, tmp_path, params, study_parts, reference):
     cl = Cluster(procs, tmp_path)
     victim = cl.workers[0]
-    st = _study(params, study_parts, batch_size=1)  # 36 batches
+    st = _study(params, study_parts, batch_size=1)  # 100 batches
     state = {"killed_at": None}
 
     def kill_first_worker(b, info):

@@ -75,7 +75,9 @@ def _plot(table, ana, path):
 
     plt = _plt()
     keys = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot")
-    fig, axes = plt.subplots(2, 4, figsize=(16, 7.5))
+    from matplotlib.ticker import MaxNLocator
+
+    fig, axes = plt.subplots(2, 4, figsize=(18, 8))
     for j, k in enumerate(keys):
         y = table.column(k).to_numpy()
         scale = 1e3 if k == "max_step_down_m" else 1.0
@@ -88,12 +90,13 @@ def _plot(table, ana, path):
                 ax.axvline(o[q] * scale, color="k", ls=ls, lw=1.2)
         ax.set_xlabel(LABELS[k])
         ax.set_ylabel("samples")
-        ax.set_title(f"5/50/95 %: " + (" / ".join(f"{o[q] * scale:.3g}" for q in ("p5", "p50", "p95")) if y.size
-                                       else "no valid sample") + f" (n={o['n']})", fontsize=9)
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_title(f"{o['n']} valid samples\n5 / 50 / 95 %: " + (" / ".join(f"{o[q] * scale:.3g}" for q in ("p5", "p50", "p95"))
+                                                                 if y.size else "none"), fontsize=9)
         ax = axes[1, j]
         sens = o.get("sensitivity", [])
         if sens:
-            use_s1 = "rbd_fast_S1" in sens[0]
+            use_s1 = o["ranked_by"].startswith("RBD-FAST")
             vals = [s["rbd_fast_S1"] if use_s1 else (s["spearman"] or 0.0) for s in sens][::-1]
             names = [s["parameter"] for s in sens][::-1]
             ax.barh(range(len(vals)), vals, color=["#b2182b" if v < 0 else "#2166ac" for v in vals])
@@ -101,10 +104,10 @@ def _plot(table, ana, path):
             ax.set_yticklabels(names, fontsize=7)
             ax.axvline(0, color="k", lw=0.8)
             ax.set_xlabel("RBD-FAST first-order index S1" if use_s1 else "Spearman rank correlation")
-        ax.set_title("sensitivity (largest at the top)", fontsize=9)
+        ax.set_title("sensitivity, largest at the top", fontsize=9)
     fig.suptitle(f"Mike: uncertainty over the EST parameters, {ana['samples']} Latin-hypercube samples "
                  f"({ana['valid']} walk at 0.55 MPa)", fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.tight_layout(rect=(0, 0, 1, 0.94), w_pad=1.5)
     _save(fig, path)
 
 

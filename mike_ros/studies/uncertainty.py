@@ -17,7 +17,7 @@ EST parameter; one trial per sample. A trial rebuilds the model from the config 
 Ranges: a ``<key>_range: [lo, hi]`` next to an EST value in the config is used when present. Otherwise
 the table :data:`FALLBACK_RANGES` below (our estimates, stated as such in the output). Sensitivity: SALib's
 RBD-FAST first-order index S1 (valid on LHS samples) and Spearman rank correlations (scipy); the ranking
-is by |S1| when there are enough samples for RBD-FAST (N >= 2 M + 1 with M = 4), else by |rho|.
+is by S1 when there are at least 10 valid samples per parameter, else by |rho| (S1 is still reported).
 """
 
 import copy
@@ -45,6 +45,7 @@ FALLBACK_RANGES = {
 }
 OUTPUTS = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "step_time", "max_abs_eigenvalue")
 RBD_M = 4
+RBD_MIN_PER_PARAMETER = 10  # RBD-FAST's S1 estimates are biased and noisy below ~10 samples per parameter
 
 
 def _get(cfg, path):
@@ -220,11 +221,13 @@ def analyse(table, study, meta):
                 for j, s in enumerate(sens):
                     s["rbd_fast_S1"] = float(r["S1"][j])
                     s["rbd_fast_S1_conf"] = float(r["S1_conf"][j])
-                sens.sort(key=lambda s: -abs(s["rbd_fast_S1"]))
+            if ok.sum() >= RBD_MIN_PER_PARAMETER * X.shape[1] and "rbd_fast_S1" in (sens[0] if sens else {}):
+                sens.sort(key=lambda s: -s["rbd_fast_S1"])
                 entry["ranked_by"] = "RBD-FAST S1 (SALib)"
             else:
                 sens.sort(key=lambda s: -abs(s["spearman"] or 0.0))
-                entry["ranked_by"] = "|Spearman rho| (too few samples for RBD-FAST)"
+                entry["ranked_by"] = (f"|Spearman rho|: {int(ok.sum())} valid samples, fewer than the "
+                                      f"{RBD_MIN_PER_PARAMETER} per parameter RBD-FAST needs (its S1 are noise there)")
         entry["sensitivity"] = sens
         out["outputs"][name] = entry
     return out

@@ -45,7 +45,9 @@ def trial_batch(ctx, ids, seeds):
     params = SimplestParams(**ctx["params"])
     th, thd = tile_centres(grid, ids)
     code, th1, thd1, _ = stepmap.step_map_batch(th, thd, params, ctx["rtol"], ctx["atol"])
-    img = cellmap.images(grid, code, th1, thd1, params.gamma)
+    R = float(getattr(params, "foot_radius", 0.0))  # circular feet (when the model has them)
+    img = cellmap.images(grid, code, th1, thd1, params.gamma, R) if R else cellmap.images(grid, code, th1, thd1,
+                                                                                         params.gamma)
     return {"image": img.astype(np.int64), "code": code.astype(np.int8)}
 
 
@@ -68,7 +70,8 @@ def make_study(n, params, window=None, rtol=None, atol=None, tile_cells=None):
 
     from mike_ros.analysis import cellmap, stepmap
 
-    grid = cellmap.make_grid(n, window)
+    R = float(getattr(params, "foot_radius", 0.0))
+    grid = cellmap.make_grid(n, window, R) if R else cellmap.make_grid(n, window)
     rt = stepmap.BASIN_RTOL if rtol is None else rtol
     at = stepmap.BASIN_ATOL if atol is None else atol
     n_cells = grid.n
@@ -100,7 +103,8 @@ def simplest_basin_tiled(n, params, out, window=None, rtol=None, atol=None, tile
         progress("following sequences (global)")
     group, cyc_start, cyc_cells = cellmap.hsu_label(img, cellmap.N_SINKS)
     th_c, thd_c = grid.centres()
-    feas = fz.feasible(th_c, thd_c)
+    R = float(getattr(params, "foot_radius", 0.0))
+    feas = fz.feasible(th_c, thd_c, R) if R else fz.feasible(th_c, thd_c)
     raw = cellmap._attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=10 ** 9)
     rt, at = study.context["rtol"], study.context["atol"]
 
@@ -112,6 +116,8 @@ def simplest_basin_tiled(n, params, out, window=None, rtol=None, atol=None, tile
 
     atts = cellmap.refine_attractors(raw, fn, iterate_fn=it)[:20]
     meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
+    if R:
+        meta["foot_radius"] = R
     res = cellmap.BasinResult(grid, group, feas, atts, time.perf_counter() - t0, "simplest", meta, first_code=code)
     res.n_cell_cycles = len(raw)
     return res, run

@@ -25,8 +25,16 @@ def main(argv, prog="mike-ros basin"):
                    metavar=("TH_MIN", "TH_MAX", "THD_MIN", "THD_MAX"), help="cell window (default: feasible box)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE", help="write the labelled cells as PNG (Fig. 4 colors)")
+    p.add_argument("--method", choices=["hsu", "direct"], default="hsu",
+                   help="hsu: simple cell mapping (Section II-D); direct: follow the true step map from every "
+                        "cell centre to convergence or failure (simplest walker only)")
+    p.add_argument("--no-check", action="store_true",
+                   help="skip the resolution check (Hsu at grid/2 and direct simulation of the cell centres)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     args = p.parse_args(argv)
+    if args.method == "direct" and args.model != "simplest":
+        raise UserError("--method direct is implemented for --model simplest only (the rimless wheel's map "
+                        "is exact and one-dimensional: Hsu's method resolves it)")
     from mike_ros.analysis import cellmap
 
     cellmap.make_grid(args.grid, args.window)  # validates grid size before any work
@@ -45,7 +53,12 @@ def main(argv, prog="mike-ros basin"):
         title = f"rimless wheel, 2 alpha = {2 * args.alpha:g}, gamma = {args.gamma:g}"
     else:
         params = sa.params_from(args)
-        res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn)
+        if args.method == "direct":
+            from mike_ros.analysis import direct
+
+            res = direct.direct_basin(args.grid, params, args.window, progress=prog_fn)
+        else:
+            res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn)
         try:
             from mike_ros.analysis.fixed_point import find_fixed_point
 
@@ -56,17 +69,35 @@ def main(argv, prog="mike-ros basin"):
         title = f"simplest walker, gamma = {params.gamma:g}, k = {params.k:g}"
     out = res.summary()
     out["fixed_point"] = list(fp) if fp else None
+    out["method"] = args.method
+    if args.method == "direct":
+        out["unresolved_cells"] = res.unresolved
+    if args.model == "simplest" and not args.no_check:
+        from mike_ros.analysis import direct
+
+        if prog_fn:
+            prog_fn("resolution check (Hsu at grid/2, direct simulation of the cell centres)")
+        if args.method == "direct":
+            chk = direct.resolution_check(args.grid, params, args.window, direct_result=res)
+        else:
+            chk = direct.resolution_check(args.grid, params, args.window, hsu_fraction=out["fraction_of_feasible"])
+        out["resolution_check"] = chk
     if args.plot:
         from mike_ros.analysis.plots import plot_basin
 
         plot_basin(res, args.plot, fixed_point=fp, regions=True, lines=True,
-                   title=f"{title}: basin {100 * out['fraction_of_feasible']:.2f} % of feasible")
+                   title=f"{title}: basin {100 * out['fraction_of_feasible']:.2f} % of feasible ({args.method})")
     if args.json:
         sa.emit_json(out)
     else:
         print(f"{title}: grid {out['grid']}x{out['grid']}, basin {out['basin_cells']} of {out['feasible_cells']} "
               f"feasible cells = {100 * out['fraction_of_feasible']:.3f} %, {len(out['attractors'])} attractor(s), "
-              f"sinks {out['sink_counts']}, {out['seconds']:.1f} s")
+              f"sinks {out['sink_counts']}, {out['seconds']:.1f} s ({args.method})")
+        if "resolution_check" in out:
+            c = out["resolution_check"]
+            print(f"resolution check: Hsu {100 * c['hsu_fraction']:.3f} % (grid {args.grid}), "
+                  f"{100 * c['hsu_fraction_half_grid']:.3f} % (grid {c['half_grid']}), direct "
+                  f"{100 * c['direct_fraction']:.3f} %: {c['verdict']}")
     return 0
 
 

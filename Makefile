@@ -3,13 +3,14 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo bench clean distclean help
+.PHONY: setup test demo bench bench-peers clean distclean help
 
 help:
 	@echo "make setup   create .venv (ROS 2 Jazzy wheels + deps) and build mike_ros into it (idempotent)"
 	@echo "make demo    the main job: launch protocol + step-down sweep, results in runs/latest/"
 	@echo "make test    set up if needed, then run the whole test suite (pytest over test/)"
 	@echo "make bench   run the benchmarks in bench/ (JSON on stdout)"
+	@echo "make bench-peers  install Drake (requirements/peers.txt) into .venv and compare with its compass gait"
 	@echo "make clean   remove build/ (the next setup rebuilds the package); distclean also removes .venv/"
 
 setup:
@@ -22,7 +23,11 @@ demo: setup
 	$(VENV)/bin/mike-ros demo
 
 bench: setup
-	@for b in bench/*.py; do echo "== $$b" >&2; $(PY) $$b || exit 1; done
+	@for b in bench/*.py; do [ $$b = bench/peers.py ] && continue; echo "== $$b" >&2; $(PY) $$b || exit 1; done
+
+bench-peers: setup
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements/peers.txt -c requirements/constraints.txt
+	$(PY) bench/peers.py
 
 clean:
 	rm -rf build log install

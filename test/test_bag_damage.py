@@ -132,8 +132,12 @@ def test_corrupt_chunk_in_complete_file_is_skipped_with_warning(tmp_path):
         f.write(data)
     msgs, (count, warns, damaged, _) = read_all(path)
     assert msgs == [f"m{i}" for i in range(100) if not 40 <= i < 50]
-    assert len(warns) == 1 and "damaged chunk" in warns[0] and not damaged
-    assert count == 100  # the summary's statistics still claim 100
+    # found at open (every chunk is decoded and CRC-checked then), and the bag says it is damaged
+    assert len(warns) == 1 and "damaged chunk" in warns[0] and damaged
+    assert count == 90  # readable; the summary's statistics claimed 100
+    with BagReader(path, warn=False) as r:
+        assert r.messages_lost_estimate == 10  # from the message indexes after the lost chunk
+        assert r.complete
 
 
 def test_corrupt_chunk_in_truncated_file_and_garbage_framing(tmp_path):

@@ -1,43 +1,60 @@
 """Tolerant reader for rosbag2 MCAP bags (ours, ``ros2 bag record -s mcap``, or any ``ros2`` MCAP).
 
-A healthy file is read through its summary (``mcap`` parses footer and summary; chunk indexes give
-time ranges, so a time window or topic filter skips chunks). A file without a usable summary -- the
-recorder was killed, the disk filled up, the copy was cut short -- is scanned record by record up to
-the last complete record; a chunk that fails to decompress or whose CRC does not match is skipped.
-Each such loss becomes a warning (:class:`BagWarning`, also listed in :attr:`BagReader.warnings`),
-never an exception. A file that is not MCAP at all, or is empty, is a one-line
-:class:`~mike_ros.errors.UserError`.
+The records are parsed by the ``mcap`` library (``mcap.stream_reader.StreamReader``; chunks are
+decompressed and CRC-checked by its ``breakup_chunk``). What this module adds is recovery around it and
+trust in nothing unchecked. Each file is read once from start to end at open:
+
+- before each record the framing is checked (a known opcode, the record inside the file); a cut file, a
+  garbage stretch or a damaged length field becomes a warning and reading resumes at the next chunk that
+  decodes with a matching CRC;
+- every chunk is decompressed and its CRC checked, so a flipped byte is found when the bag is opened,
+  not half-way through an analysis; a chunk that fails loses its messages (counted from the message
+  indexes after it, when those survive);
+- the summary section is checked against its CRC (Footer ``summary_crc``) and against what the data
+  section holds (message count, chunk index, channel definitions); the data section against
+  ``DataEnd.data_section_crc`` when the writer set one;
+- a second MCAP file after the first one's footer (two bags concatenated) is read as a further
+  *segment* (``BagReader(..., segment=k)`` selects one).
+
+Each loss is a warning (:class:`BagWarning`, also in :attr:`BagReader.warnings`) that also sets
+:attr:`BagReader.damaged`; :attr:`BagReader.messages_lost_estimate` says how many messages were lost as
+far as the file tells (a lower bound when its end is missing), :attr:`BagReader.complete` whether every
+segment ended with a footer. A file that is not MCAP, is empty, or is not a regular file (a FIFO would
+block) is a one-line :class:`~mike_ros.errors.UserError`.
 
 Messages come out in log-time order (ties: file order), across all files of a split bag.
 """
 
 import glob
 import heapq
+import io
 import mmap
 import os
 import re
+import stat
 import struct
 import warnings
 import zlib
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
-from typing import List, NamedTuple, Optional
+from typing import NamedTuple, Optional
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.opcode import Opcode
+from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, MessageIndex, \
+    Metadata, Schema, Statistics
+from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 
 from mike_ros.bag.qos import parse_offered_qos_profiles
 from mike_ros.errors import UserError
 
 MAGIC = b"\x89MCAP0\r\n"
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
-OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_DATA_END = 7, 8, 0x0B, 0x0F
-MAX_OPCODE = 0x0F
-_U16 = struct.Struct("<H")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
 _PREFIX = struct.Struct("<BQ")
-_MSG_HEAD = struct.Struct("<HIQQ")
-_CHUNK_HEAD = struct.Struct("<QQQI")
-_FOOTER = struct.Struct("<BQQQI")
-FOOTER_SIZE = _FOOTER.size
+_KNOWN = frozenset(int(o) for o in Opcode)
+_DATA_END_SIZE = 9 + 4
+_FOOTER_SIZE = 9 + 8 + 8 + 4
+_PARSE_ERRORS = (McapError, struct.error, UnicodeDecodeError, ValueError, EOFError)
 
 
 class BagWarning(UserWarning):
@@ -66,116 +83,15 @@ class TopicInfo:
     type_hash: str = ""
 
 
-class _ChunkError(Exception):
-    pass
-
-
-def _string(buf, pos):
-    (n,) = _U32.unpack_from(buf, pos)
-    pos += 4
-    if pos + n > len(buf):
-        raise _ChunkError("string runs past the end of its record")
-    return bytes(buf[pos:pos + n]).decode("utf-8"), pos + n
-
-
-def _parse_schema(body):
-    (sid,) = _U16.unpack_from(body, 0)
-    name, p = _string(body, 2)
-    enc, p = _string(body, p)
-    (n,) = _U32.unpack_from(body, p)
-    data = bytes(body[p + 4:p + 4 + n])
-    return sid, name, enc, data
-
-
-def _parse_channel(body):
-    cid, sid = struct.unpack_from("<HH", body, 0)
-    topic, p = _string(body, 4)
-    enc, p = _string(body, p)
-    (n,) = _U32.unpack_from(body, p)
-    p += 4
-    end = p + n
-    meta = {}
-    while p < end:
-        k, p = _string(body, p)
-        v, p = _string(body, p)
-        meta[k] = v
-    return cid, sid, topic, enc, meta
-
-
-def _decompress(compression, data, size):
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-        return lz4.frame.decompress(data)
-    raise _ChunkError(f"unsupported chunk compression {compression!r}")
-
-
-def _chunk_header(body):
-    """(start, end, uncompressed_size, crc, compression, records_offset, records_length)."""
-    start, end, usize, crc = _CHUNK_HEAD.unpack_from(body, 0)
-    comp, p = _string(body, _CHUNK_HEAD.size)
-    (rlen,) = _U64.unpack_from(body, p)
-    p += 8
-    if p + rlen > len(body):
-        raise _ChunkError("chunk data runs past the end of the chunk record")
-    return start, end, usize, crc, comp, p, rlen
-
-
-def _decode_chunk(body, on_schema, on_channel):
-    """Decompress, CRC-check and split a chunk record body -> list of message tuples
-    ``(channel_id, sequence, log_time, publish_time, data)``; schema/channel records go to the
-    callbacks. Raises _ChunkError on any inconsistency."""
-    try:
-        start, end, usize, crc, comp, p, rlen = _chunk_header(body)
-        raw = bytes(body[p:p + rlen])
-        try:
-            data = _decompress(comp, raw, usize)
-        except _ChunkError:
-            raise
-        except Exception as e:  # zstd/lz4 errors have library-specific types
-            raise _ChunkError(f"{comp} decompression failed ({e})") from None
-        if len(data) != usize:
-            raise _ChunkError(f"decompressed to {len(data)} bytes, expected {usize}")
-        if crc and zlib.crc32(data) != crc:
-            raise _ChunkError("CRC mismatch")
-        out = []
-        view = memoryview(data)
-        pos, n = 0, len(data)
-        while pos < n:
-            if pos + 9 > n:
-                raise _ChunkError("truncated record inside chunk")
-            op, length = _PREFIX.unpack_from(data, pos)
-            pos += 9
-            if pos + length > n:
-                raise _ChunkError("record inside chunk runs past its end")
-            if op == OP_MESSAGE:
-                cid, seq, log, pub = _MSG_HEAD.unpack_from(data, pos)
-                out.append((cid, seq, log, pub, bytes(view[pos + 22:pos + length])))
-            elif op == OP_SCHEMA:
-                on_schema(*_parse_schema(view[pos:pos + length]))
-            elif op == OP_CHANNEL:
-                on_channel(*_parse_channel(view[pos:pos + length]))
-            pos += length
-        return out
-    except _ChunkError:
-        raise
-    except (struct.error, UnicodeDecodeError, ValueError, IndexError) as e:
-        raise _ChunkError(f"malformed chunk ({e})") from None
-
-
 @dataclass
 class _Unit:
-    """A chunk, or a message outside chunks, located in the file."""
+    """A readable chunk, or a message outside chunks, located in the file."""
     offset: int  # of the record's opcode byte
     length: int  # whole record incl. 9-byte prefix
     start: int
     end: int
-    channels: Optional[frozenset] = None  # channel ids inside (from chunk index), if known
-    loose: Optional[tuple] = None  # decoded message tuple for a message outside chunks
+    channels: Optional[frozenset] = None
+    loose: Optional[Message] = None
 
 
 def _fmt_time(ns):
@@ -185,235 +101,227 @@ def _fmt_time(ns):
     return f"{dt.strftime('%b %d %Y %H:%M:%S')}.{ns % 10**9:09d} ({ns / 1e9:.9f})"
 
 
-class _McapFile:
-    """One MCAP file: its channels, schemas, chunk list and counts; iterates its messages."""
+def _chunk_error(e):
+    if isinstance(e, CRCValidationError):
+        return "CRC mismatch"
+    return f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
 
-    def __init__(self, path, warn):
-        self.path = path
-        self._warn_cb = warn
-        self.warning_count = 0
-        self.schemas = {}   # id -> (name, encoding, data)
-        self.channels = {}  # id -> (topic, encoding, schema_id, metadata)
-        self.counts = {}    # channel id -> count
-        self.units: List[_Unit] = []
-        self.start = None
-        self.end = None
-        self.profile = ""
-        self.library = ""
-        self.damaged = False
+
+def open_regular(path):
+    """Open ``path`` for reading if it is a regular file (a FIFO or device would block or never end)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError as e:
+        raise UserError(f"cannot open bag {path}: {e.strerror or e}") from None
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode):
+        os.close(fd)
+        raise UserError(f"bag {path} is not a regular file (a FIFO, device or socket): give a .mcap file")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb"), st.st_size
+
+
+class _Segment:
+    """One MCAP file (or one of several concatenated in a file), read and checked at open."""
+
+    def __init__(self, path, m, base, warn):
+        self.path, self._m, self.base, self._warn_cb = path, m, base, warn
+        self.schemas, self.channels, self.counts = {}, {}, {}  # id -> Schema / Channel; channel id -> n
+        self.units, self.metadata = [], {}
+        self.start = self.end = None
+        self.profile = self.library = ""
         self.chunk_count = 0
-        try:
-            self.size = os.path.getsize(path)
-            self._f = open(path, "rb")
-        except OSError as e:
-            raise UserError(f"cannot open bag {path}: {e.strerror or e}") from None
-        if self.size == 0:
-            self._f.close()
-            raise UserError(f"bag {path} is empty (0 bytes): not an MCAP file")
-        self._m = mmap.mmap(self._f.fileno(), 0, access=mmap.ACCESS_READ)
-        if self._m[:8] != MAGIC:
-            self.close()
-            raise UserError(f"{path} is not an MCAP file (bad magic bytes); "
-                            f"give a .mcap bag written by rosbag2 or mike_ros")
-        self._read_header()
-        status = self._read_summary()
-        if status != "ok":
-            self._scan(status)
+        self.lost = 0  # messages lost, as far as the file tells
+        self.complete = False  # the data section ended and a footer followed
+        self.next_segment = None  # offset of a further MCAP file after this one
+        self.end_offset = len(m)
+        self.damaged = False
+        self._scan()
+
+    @property
+    def size(self):
+        return self.end_offset - self.base
 
     def _warn(self, text):
-        self.warning_count += 1
+        self.damaged = True
         self._warn_cb(text)
 
-    def close(self):
-        try:
-            self._m.close()
-        except Exception:
-            pass
-        self._f.close()
+    def _where(self, pos):
+        return f"{self.path}" + (f" (recording at offset {self.base})" if self.base else "")
 
-    # -- opening --------------------------------------------------------------------------
-    def _read_header(self):
-        m = self._m
-        if self.size >= 17:
-            op, length = _PREFIX.unpack_from(m, 8)
-            if op == OP_HEADER and 17 + length <= self.size:
-                try:
-                    self.profile, p = _string(m[17:17 + length], 0)
-                    self.library, _ = _string(m[17:17 + length], p)
-                except (_ChunkError, struct.error, UnicodeDecodeError):
-                    pass
-
-    def _read_summary(self):
-        """Use footer + summary if intact -> "ok"; else "no_footer", "bad_summary" or "unindexed"
-        (a complete file without chunk indexes or statistics): the file is then scanned."""
-        m, size = self._m, self.size
-        if size < 8 + FOOTER_SIZE + 8 or m[size - 8:] != MAGIC:
-            return "no_footer"
-        op, length, summary_start, _, _ = _FOOTER.unpack_from(m, size - 8 - FOOTER_SIZE)
-        if op != OP_FOOTER or length != 20:
-            return "no_footer"
-        if summary_start == 0:
-            return "unindexed"
-        if not 8 <= summary_start <= size - 8 - FOOTER_SIZE:
-            return "bad_summary"
-        schemas, channels, chunk_idx, stats = {}, {}, [], None
-        pos, end = summary_start, size - 8 - FOOTER_SIZE
-        try:
-            while pos < end:
-                op, length = _PREFIX.unpack_from(m, pos)
-                if pos + 9 + length > end:
-                    return "bad_summary"
-                body = m[pos + 9:pos + 9 + length]
-                if op == OP_SCHEMA:
-                    sid, name, enc, data = _parse_schema(body)
-                    schemas[sid] = (name, enc, data)
-                elif op == OP_CHANNEL:
-                    cid, sid, topic, enc, meta = _parse_channel(body)
-                    channels[cid] = (topic, enc, sid, meta)
-                elif op == OP_STATISTICS:
-                    stats = self._parse_statistics(body)
-                elif op == OP_CHUNK_INDEX:
-                    chunk_idx.append(self._parse_chunk_index(body))
-                pos += 9 + length
-        except (struct.error, _ChunkError, UnicodeDecodeError, ValueError):
-            return "bad_summary"
-        if stats is None:
-            return "unindexed"
-        msg_count, start, end_t, counts = stats
-        if msg_count and not chunk_idx:
-            return "unindexed"  # messages outside chunks: scan
-        units = []
-        for start_c, end_c, off, clen, chans in chunk_idx:
-            if off + clen > size or clen < 9 or off < 8:
-                return "bad_summary"
-            units.append(_Unit(off, clen, start_c, end_c, chans))
-        self.schemas, self.channels, self.counts = schemas, channels, counts
-        self.units = sorted(units, key=lambda u: (u.start, u.offset))
-        self.chunk_count = len(units)
-        if msg_count:
-            self.start, self.end = start, end_t
-        return "ok"
-
-    @staticmethod
-    def _parse_statistics(body):
-        msg_count, _schemas, _chans, _att, _meta, _chunks, start, end = struct.unpack_from(
-            "<QHIIIIQQ", body, 0)
-        p = struct.calcsize("<QHIIIIQQ")
-        (n,) = _U32.unpack_from(body, p)
-        p += 4
-        counts = {}
-        for q in range(p, p + n, 10):
-            cid, c = struct.unpack_from("<HQ", body, q)
-            counts[cid] = c
-        return msg_count, start, end, counts
-
-    @staticmethod
-    def _parse_chunk_index(body):
-        start, end, off, clen = struct.unpack_from("<QQQQ", body, 0)
-        (n,) = _U32.unpack_from(body, 32)
-        chans = frozenset(_U16.unpack_from(body, 36 + i)[0] for i in range(0, n, 10))
-        return start, end, off, clen, (chans if chans else None)
-
-    def _scan(self, reason):
-        """Walk the data section record by record; keep what is complete and valid."""
-        self.damaged = reason != "unindexed"
-        m, size = self._m, self.size
-        pos = 8
-        lost_chunks = 0
-        ended = False
+    # -- one pass over the file ---------------------------------------------------------------
+    def _scan(self):
+        m, size = self._m, len(self._m)
+        pos, in_summary, footer, data_end = self.base + 8, False, None, None
+        summary = dict(schemas={}, channels={}, stats=None, chunks=[])
+        lost_chunks, last_lost = [], False
+        where = self._where(pos)
         while pos < size:
             if size - pos < 9:
-                self._warn(f"{self.path}: file ends inside a record header ({size - pos} bytes "
-                           f"after offset {pos} dropped; the writer did not finish the file)")
+                self._warn(f"{where}: file ends inside a record header ({size - pos} bytes after offset "
+                           f"{pos} dropped; the writer did not finish the file)")
                 break
             op, length = _PREFIX.unpack_from(m, pos)
-            if op == 0 or op > MAX_OPCODE or pos + 9 + length > size:
-                nxt = self._resync(pos + 1)
-                if nxt is None and 0 < op <= MAX_OPCODE:
-                    what = {OP_CHUNK: "chunk", OP_MESSAGE: "message"}.get(op, "index record")
-                    lost = {OP_CHUNK: "the messages in it are lost",
-                            OP_MESSAGE: "that message is lost"}.get(op, "no messages lost")
-                    self._warn(f"{self.path}: file is truncated: the last {what} at offset {pos} "
-                               f"is incomplete ({size - pos} of {9 + length} bytes); {lost}")
+            if op not in _KNOWN or pos + 9 + length > size:
+                if op in _KNOWN and op != Opcode.HEADER and self._resync(pos + 1) is None:
+                    what = {Opcode.CHUNK: "chunk", Opcode.MESSAGE: "message"}.get(op, "record")
+                    self._estimate_truncated(op, length)
+                    self._warn(f"{where}: file is truncated: the last {what} at offset {pos} is incomplete "
+                               f"({size - pos} of {9 + length} bytes)")
                     break
-                if nxt is None:
-                    self._warn(f"{self.path}: unreadable data from offset {pos} to the end "
-                               f"({size - pos} bytes) skipped")
+                pos = self._skip_garbage(pos, where)
+                if pos is None:
                     break
-                self._warn(f"{self.path}: unreadable bytes {pos}..{nxt} skipped (damaged record "
-                           f"framing); reading resumes at the next intact chunk")
-                pos = nxt
+                last_lost = False
                 continue
-            body = memoryview(m)[pos + 9:pos + 9 + length]
             try:
-                if op == OP_CHUNK:
-                    if self._scan_chunk(pos, 9 + length, body):
-                        self.chunk_count += 1
-                    else:
-                        lost_chunks += 1
-                elif op == OP_MESSAGE:
-                    cid, seq, log, pub = _MSG_HEAD.unpack_from(body, 0)
-                    msg = (cid, seq, log, pub, bytes(body[22:]))
-                    self.units.append(_Unit(pos, 9 + length, log, log, None, msg))
-                    self._count(cid, log, log)
-                elif op == OP_SCHEMA:
-                    sid, name, enc, data = _parse_schema(body)
-                    self.schemas[sid] = (name, enc, data)
-                elif op == OP_CHANNEL:
-                    cid, sid, topic, enc, meta = _parse_channel(body)
-                    self.channels[cid] = (topic, enc, sid, meta)
-                elif op in (OP_DATA_END, OP_FOOTER):
-                    ended = True
-            except (struct.error, _ChunkError, UnicodeDecodeError, ValueError) as e:
-                self._warn(f"{self.path}: malformed record (opcode {op}) at offset {pos} "
-                           f"skipped ({e})")
-            finally:
-                body.release()
-            pos += 9 + length
-            if ended:
+                rec = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
+                                        emit_chunks=True, record_size_limit=None).records)
+            except StopIteration:
+                rec = None
+            except _PARSE_ERRORS as e:
+                self._warn(f"{where}: malformed record (opcode {op}) at offset {pos} skipped ({e})")
+                pos += 9 + length
+                continue
+            if isinstance(rec, Chunk):
+                last_lost = not self._chunk(pos, 9 + length, rec)
+                if last_lost:
+                    lost_chunks.append(pos)
+            elif isinstance(rec, MessageIndex):
+                if last_lost:
+                    self.lost += len(rec.records)
+            elif isinstance(rec, (Schema, Channel)):
+                if in_summary:
+                    summary["schemas" if isinstance(rec, Schema) else "channels"][rec.id] = rec
+                else:
+                    self._define(rec, where)
+            elif isinstance(rec, Message):
+                self.units.append(_Unit(pos, 9 + length, rec.log_time, rec.log_time, None, rec))
+                self._count(rec.channel_id, rec.log_time, rec.log_time)
+            elif isinstance(rec, Header):
+                self.profile, self.library = rec.profile, rec.library
+            elif isinstance(rec, Metadata):
+                self.metadata[rec.name] = dict(rec.metadata)
+            elif isinstance(rec, Statistics):
+                summary["stats"] = rec
+            elif isinstance(rec, ChunkIndex):
+                summary["chunks"].append(rec)
+            elif isinstance(rec, DataEnd):
+                in_summary, data_end = True, (pos, rec)
+            elif isinstance(rec, Footer):
+                footer = (pos, rec)
+                pos += 9 + length
+                if m[pos:pos + 8] == MAGIC:
+                    pos += 8
+                else:
+                    self._warn(f"{where}: the closing magic bytes after the footer are missing or damaged")
+                    pos = size
                 break
-        if lost_chunks or self.warning_count:
-            self.damaged = True
-        if not ended:
-            self.damaged = True
-            self._warn(f"{self.path}: no summary or footer (the writer did not finish the file: "
-                       f"killed, crashed or out of disk space); read {self.chunk_count} complete "
-                       f"chunks" + (f", skipped {lost_chunks} damaged" if lost_chunks else ""))
-        elif reason != "unindexed":
-            self._warn(f"{self.path}: summary section missing or damaged; recovered the data by a "
-                       f"full scan ({self.chunk_count} chunks"
-                       + (f", skipped {lost_chunks} damaged)" if lost_chunks else ")"))
+            pos += 9 + length
+        self.complete = footer is not None and data_end is not None
+        if footer is None:
+            self.end_offset = self.next_segment or size
+            self._warn(f"{where}: no summary or footer (the writer did not finish the file: killed, "
+                       f"crashed or out of disk space); read {self.chunk_count} complete chunks"
+                       + (f", skipped {len(lost_chunks)} damaged" if lost_chunks else ""))
+        else:
+            self.end_offset = min(pos, size)
+            self._check_summary(footer, data_end, summary, lost_chunks, where)
+        if footer is not None and pos < size:
+            nxt = m.find(MAGIC, pos)
+            if nxt == pos:
+                self.next_segment = pos
+            else:
+                self._warn(f"{where}: {size - pos} bytes after the end of the MCAP data (offset {pos}) "
+                           f"are not an MCAP file and were ignored")
+                if nxt > 0:
+                    self.next_segment = nxt
         self.units.sort(key=lambda u: (u.start, u.offset))
-        unknown = {cid for cid in self.counts if cid not in self.channels}
+        unknown = [cid for cid in self.counts if cid not in self.channels]
         if unknown:
-            lost = sum(self.counts.pop(cid) for cid in unknown)
-            self._warn(f"{self.path}: {lost} messages on channels whose definition was lost "
+            n = sum(self.counts.pop(cid) for cid in unknown)
+            self.lost += n
+            self._warn(f"{where}: {n} messages on channels whose definition was lost skipped")
+
+    def _skip_garbage(self, pos, where):
+        """Bad framing at ``pos``: the next intact chunk or MCAP start, or None (warned either way)."""
+        nxt = self._resync(pos + 1)
+        if nxt is None:
+            self._warn(f"{where}: unreadable data from offset {pos} to the end ({len(self._m) - pos} bytes) "
                        f"skipped")
+            return None
+        kind, at = nxt
+        if kind == "magic":
+            self._warn(f"{where}: unreadable bytes {pos}..{at} skipped; a further MCAP file starts at {at}")
+            self.next_segment = at
+            return None
+        self._warn(f"{where}: unreadable bytes {pos}..{at} skipped (damaged record framing); reading resumes "
+                   f"at the next intact chunk")
+        return at
 
-    def _scan_chunk(self, pos, length, body):
-        def on_schema(sid, name, enc, data):
-            self.schemas[sid] = (name, enc, data)
+    def _resync(self, pos):
+        """``("chunk", offset)`` of the next record at or after ``pos`` that is a chunk decoding with a
+        matching CRC, or ``("magic", offset)`` of a further MCAP file if that comes first; else None."""
+        m, size = self._m, len(self._m)
+        magic = m.find(MAGIC + b"\x01", pos)
+        while True:
+            pos = m.find(b"\x06", pos, magic if magic >= 0 else size)
+            if pos < 0 or pos + 9 > size:
+                return ("magic", magic) if magic >= 0 else None
+            _, length = _PREFIX.unpack_from(m, pos)
+            if 28 <= length <= size - pos - 9:
+                try:
+                    chunk = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
+                                              emit_chunks=True, record_size_limit=None).records)
+                    if isinstance(chunk, Chunk) and chunk.uncompressed_crc:
+                        breakup_chunk(chunk, validate_crc=True)
+                        return ("chunk", pos)
+                except Exception:  # any decoding failure: not a chunk start
+                    pass
+            pos += 1
 
-        def on_channel(cid, sid, topic, enc, meta):
-            self.channels[cid] = (topic, enc, sid, meta)
+    def _estimate_truncated(self, op, length):
+        """Messages in the cut-off last chunk, at the density of the chunks that were read."""
+        chunks = [u for u in self.units if u.loose is None]
+        if op == Opcode.MESSAGE:
+            self.lost += 1
+        elif op == Opcode.CHUNK and chunks:
+            n = sum(self.counts.values())
+            self.lost += max(1, round(n * (9 + length) / sum(u.length for u in chunks)))
+        elif op == Opcode.CHUNK:
+            self.lost += 1
 
+    def _chunk(self, pos, length, chunk):
         try:
-            msgs = _decode_chunk(body, on_schema, on_channel)
-        except _ChunkError as e:
-            start, end = _CHUNK_HEAD.unpack_from(body, 0)[:2] if len(body) >= 28 else (0, 0)
-            self._warn(f"{self.path}: damaged chunk at offset {pos} ({e}); its messages "
-                       f"(log time {start / 1e9:.3f}..{end / 1e9:.3f} s) are lost")
+            records = breakup_chunk(chunk, validate_crc=True)
+        except Exception as e:  # zstd/lz4/mcap errors have library-specific types
+            self._warn(f"{self._where(pos)}: damaged chunk at offset {pos} ({_chunk_error(e)}); its messages "
+                       f"(log time {chunk.message_start_time / 1e9:.3f}..{chunk.message_end_time / 1e9:.3f} s) "
+                       f"are lost")
             return False
-        if not msgs:
-            return True
-        lo = min(x[2] for x in msgs)
-        hi = max(x[2] for x in msgs)
-        chans = frozenset(x[0] for x in msgs)
-        for x in msgs:
-            self.counts[x[0]] = self.counts.get(x[0], 0) + 1
-        self._span(lo, hi)
-        self.units.append(_Unit(pos, length, lo, hi, chans))
+        self.chunk_count += 1
+        times, chans = [], set()
+        for r in records:
+            if isinstance(r, Message):
+                times.append(r.log_time)
+                chans.add(r.channel_id)
+                self.counts[r.channel_id] = self.counts.get(r.channel_id, 0) + 1
+            else:
+                self._define(r, self._where(pos))
+        if times:
+            self._span(min(times), max(times))
+            self.units.append(_Unit(pos, length, min(times), max(times), frozenset(chans)))
         return True
+
+    def _define(self, rec, where):
+        table = self.schemas if isinstance(rec, Schema) else self.channels
+        old = table.get(rec.id)
+        if old is None:
+            table[rec.id] = rec
+        elif old != rec:
+            kind = type(rec).__name__.lower()
+            self._warn(f"{where}: {kind} {rec.id} is defined differently in two places in the file "
+                       f"(damaged record); the first definition is used")
 
     def _count(self, cid, lo, hi):
         self.counts[cid] = self.counts.get(cid, 0) + 1
@@ -423,73 +331,81 @@ class _McapFile:
         self.start = lo if self.start is None else min(self.start, lo)
         self.end = hi if self.end is None else max(self.end, hi)
 
-    def _resync(self, pos):
-        """Next offset >= pos where a chunk record starts that decodes cleanly, or None."""
-        m, size = self._m, self.size
-        while True:
-            pos = m.find(b"\x06", pos)
-            if pos < 0 or pos + 9 > size:
-                return None
-            _, length = _PREFIX.unpack_from(m, pos)
-            if 28 <= length <= size - pos - 9:
-                body = memoryview(m)[pos + 9:pos + 9 + length]
-                try:
-                    _decode_chunk(body, lambda *a: None, lambda *a: None)
-                    return pos
-                except _ChunkError:
-                    pass
-                finally:
-                    body.release()
-            pos += 1
+    def _check_summary(self, footer, data_end, summary, lost_chunks, where):
+        """The summary must match its CRC and what the data section holds."""
+        m = self._m
+        fpos, f = footer
+        if data_end is None:
+            self._warn(f"{where}: footer without a data end record")
+            return
+        dpos, d = data_end
+        if d.data_section_crc and zlib.crc32(m[self.base:dpos]) != d.data_section_crc:
+            self._warn(f"{where}: data section CRC mismatch (some record outside the chunks is damaged)")
+        if f.summary_start == 0:
+            return
+        start = self.base + f.summary_start
+        if start != dpos + _DATA_END_SIZE:
+            self._warn(f"{where}: the footer points at offset {start} for the summary, which starts at "
+                       f"{dpos + _DATA_END_SIZE} (damaged footer); the data was read without it")
+            return
+        if f.summary_crc and zlib.crc32(m[start:fpos + _FOOTER_SIZE - 4]) != f.summary_crc:
+            self._warn(f"{where}: summary section CRC mismatch (damaged index or statistics); the data was "
+                       f"read without it")
+            return
+        got = sum(self.counts.values())
+        st = summary["stats"]
+        if st is not None and st.message_count != got + self.lost:
+            if st.message_count > got:
+                self.lost = max(self.lost, st.message_count - got)
+                self._warn(f"{where}: the summary counts {st.message_count} messages, {got} were readable")
+            else:
+                self._warn(f"{where}: the summary counts {st.message_count} messages, but {got} were read")
+        index = {(self.base + c.chunk_start_offset, c.chunk_length) for c in summary["chunks"]}
+        found = {(u.offset, u.length) for u in self.units if u.loose is None} | {(p, None) for p in lost_chunks}
+        if summary["chunks"] and {o for o, _ in index} != {o for o, _ in found}:
+            self._warn(f"{where}: the summary's chunk index lists {len(index)} chunks, the file holds "
+                       f"{len(found)} at other offsets")
+        for cid, ch in summary["channels"].items():
+            if cid in self.channels and self.channels[cid] != ch:
+                self._warn(f"{where}: channel {cid} differs between the data section and the summary; "
+                           f"the summary's (CRC-checked) definition is used")
+                self.channels[cid] = ch
+            self.channels.setdefault(cid, ch)
+        for sid, s in summary["schemas"].items():
+            self.schemas.setdefault(sid, s)
 
-    # -- reading messages -----------------------------------------------------------------
+    # -- reading messages ---------------------------------------------------------------------
     def _unit_messages(self, unit):
         if unit.loose is not None:
             return [unit.loose]
-        body = memoryview(self._m)[unit.offset + 9:unit.offset + unit.length]
+        m = self._m
         try:
-            if self._m[unit.offset] != OP_CHUNK:
-                raise _ChunkError("chunk index points at a record that is not a chunk")
-            return _decode_chunk(body, self._late_schema, self._late_channel)
-        except _ChunkError as e:
-            self._warn(f"{self.path}: damaged chunk at offset {unit.offset} ({e}); its messages "
-                       f"(log time {unit.start / 1e9:.3f}..{unit.end / 1e9:.3f} s) are lost")
+            chunk = next(StreamReader(io.BytesIO(m[unit.offset:unit.offset + unit.length]), skip_magic=True,
+                                      emit_chunks=True, record_size_limit=None).records)
+            return [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
+        except Exception as e:  # the file changed after it was opened
+            self._warn(f"{self.path}: chunk at offset {unit.offset} became unreadable ({_chunk_error(e)}); "
+                       f"its messages are lost")
             return []
-        finally:
-            body.release()
-
-    def _late_schema(self, sid, name, enc, data):
-        self.schemas.setdefault(sid, (name, enc, data))
-
-    def _late_channel(self, cid, sid, topic, enc, meta):
-        self.channels.setdefault(cid, (topic, enc, sid, meta))
 
     def messages(self, channel_ids, start_ns, end_ns, file_index):
         """Yield ``(log_time, file_index, order, BagMessage)`` in log-time order."""
         units = [u for u in self.units
-                 if (start_ns is None or u.end >= start_ns)
-                 and (end_ns is None or u.start < end_ns)
+                 if (start_ns is None or u.end >= start_ns) and (end_ns is None or u.start < end_ns)
                  and (channel_ids is None or u.channels is None or u.channels & channel_ids)]
-        heap = []
-        i = 0
-        order = 0
-        type_of = {}
+        type_of = {cid: (self.schemas[ch.schema_id].name if ch.schema_id in self.schemas else "")
+                   for cid, ch in self.channels.items()}
+        heap, i, order = [], 0, 0
         while True:
             while i < len(units) and (not heap or units[i].start <= heap[0][0]):
-                for cid, seq, log, pub, data in self._unit_messages(units[i]):
-                    if channel_ids is not None and cid not in channel_ids:
+                for r in self._unit_messages(units[i]):
+                    cid, log = r.channel_id, r.log_time
+                    if (channel_ids is not None and cid not in channel_ids) or cid not in self.channels \
+                            or (start_ns is not None and log < start_ns) or (end_ns is not None and log >= end_ns):
                         continue
-                    if (start_ns is not None and log < start_ns) or \
-                            (end_ns is not None and log >= end_ns):
-                        continue
-                    ch = self.channels.get(cid)
-                    if ch is None:
-                        continue
-                    if cid not in type_of:
-                        s = self.schemas.get(ch[2])
-                        type_of[cid] = s[0] if s else ""
                     order += 1
-                    heap.append((log, order, BagMessage(ch[0], type_of[cid], data, log, pub, seq)))
+                    heap.append((log, order, BagMessage(self.channels[cid].topic, type_of[cid], r.data, log,
+                                                        r.publish_time, r.sequence)))
                 i += 1
                 heapq.heapify(heap)
             if not heap:
@@ -499,27 +415,39 @@ class _McapFile:
 
 
 def resolve_paths(path):
-    """A bag path -> its MCAP files: a file; a directory (its ``*.mcap`` in split order); a list; or
-    a split bag's base name ``run.mcap`` when only ``run_0.mcap``, ``run_1.mcap``, ... exist."""
+    """A bag path -> its MCAP files: a file; a directory (its ``*.mcap`` in split order, or the files its
+    rosbag2 ``metadata.yaml`` lists); a list; or a split bag's base name ``run.mcap`` when only
+    ``run_0.mcap``, ``run_1.mcap``, ... exist."""
     if isinstance(path, (list, tuple)):
-        out = []
-        for p in path:
-            out.extend(resolve_paths(p))
-        return out
+        return [f for p in path for f in resolve_paths(p)]
     path = os.fspath(path)
     if os.path.isdir(path):
+        listed = _metadata_files(path)
+        if listed:
+            return listed
         files = glob.glob(os.path.join(glob.escape(path), "*.mcap"))
         if not files:
             raise UserError(f"no .mcap files in directory {path}")
         return sorted(files, key=_split_key)
-    if os.path.exists(path):
+    if os.path.lexists(path):
         return [path]
     base = path[:-5] if path.endswith(".mcap") else path
-    files = glob.glob(glob.escape(base) + "_*.mcap")
-    files = [f for f in files if re.fullmatch(r"_\d+\.mcap", f[len(base):])]
+    files = [f for f in glob.glob(glob.escape(base) + "_*.mcap") if re.fullmatch(r"_\d+\.mcap", f[len(base):])]
     if files:
         return sorted(files, key=_split_key)
     raise UserError(f"bag {path} does not exist")
+
+
+def _metadata_files(directory):
+    """The existing files a rosbag2 ``metadata.yaml`` in ``directory`` lists, in its order ([] if none)."""
+    try:
+        with open(os.path.join(directory, "metadata.yaml"), encoding="utf-8") as f:
+            info = yaml.safe_load(f)["rosbag2_bagfile_information"]
+        names = [str(p) for p in info["relative_file_paths"]]
+    except (OSError, ValueError, KeyError, TypeError, yaml.YAMLError):
+        return []
+    files = [os.path.join(directory, n) for n in names]
+    return files if files and all(os.path.isfile(f) for f in files) else []
 
 
 def _split_key(p):
@@ -528,45 +456,55 @@ def _split_key(p):
 
 
 class BagReader:
-    """Read a bag: ``path`` = .mcap file, directory of them, list, or split base name.
+    """Read a bag: ``path`` = .mcap file, directory of them (rosbag2 layout), list, or split base name.
 
-    Attributes: ``paths``, ``topics`` (``{name: TopicInfo}``), ``message_count``, ``start_ns``,
-    ``end_ns`` (log times of the first/last message, None if empty), ``warnings`` (list of str),
-    ``damaged`` (some file had no usable summary). ``warn=True`` also issues each warning through
-    :mod:`warnings` as :class:`BagWarning` when it is found.
+    Attributes: ``paths``, ``topics`` (``{name: TopicInfo}``), ``message_count`` (readable messages),
+    ``start_ns``, ``end_ns`` (log times of the first/last message, None if empty), ``warnings`` (list of
+    str), ``damaged`` (anything was unreadable, inconsistent or lost, also while iterating),
+    ``messages_lost_estimate``, ``complete`` (every file ended with a footer), ``segment_count``
+    (MCAP recordings found; > number of files when bags were concatenated), ``ros_distro``.
+    ``segment``: read only that recording (0-based) of a single file. ``warn=True`` also issues each
+    warning through :mod:`warnings` as :class:`BagWarning` when it is found.
     """
 
-    def __init__(self, path, warn=True):
+    def __init__(self, path, warn=True, segment=None):
         self.warnings = []
+        self.damaged = False
         self._emit = warn
         self.paths = resolve_paths(path)
-        self.files = []
+        self.files, self._handles = [], []
         try:
             for p in self.paths:
-                self.files.append(_McapFile(p, self._warn))
+                self._open(p)
         except BaseException:
             self.close()
             raise
-        self.damaged = any(f.damaged for f in self.files)
+        self.segment_count = len(self.files)
+        if segment is not None:
+            if not 0 <= segment < len(self.files):
+                self.close()
+                raise UserError(f"bag {path} holds {len(self.files)} recording(s); there is no number {segment}")
+            self.files = [self.files[segment]]
+            self.damaged = self.files[0].damaged
         self.topics = {}
         for f in self.files:
-            for cid, (topic, enc, sid, meta) in sorted(f.channels.items()):
-                schema = f.schemas.get(sid, ("", "", b""))
-                info = self.topics.get(topic)
+            for cid, ch in sorted(f.channels.items()):
+                schema = f.schemas.get(ch.schema_id)
+                name, enc, text = (schema.name, schema.encoding, schema.data) if schema else ("", "", b"")
+                info = self.topics.get(ch.topic)
                 if info is None:
-                    qos_yaml = meta.get("offered_qos_profiles", "")
+                    qos_yaml = ch.metadata.get("offered_qos_profiles", "")
                     try:
                         qos = parse_offered_qos_profiles(qos_yaml)
                     except UserError as e:
-                        self._warn(f"{f.path}: topic {topic}: {e}")
+                        self._warn(f"{f.path}: topic {ch.topic}: {e}")
                         qos = []
-                    info = TopicInfo(topic, schema[0], 0, enc, schema[1],
-                                     schema[2].decode("utf-8", "replace"), qos, qos_yaml,
-                                     meta.get("topic_type_hash", ""))
-                    self.topics[topic] = info
-                elif schema[0] and info.type != schema[0]:
-                    self._warn(f"{f.path}: topic {topic} has type {schema[0]} here but "
-                               f"{info.type} elsewhere; messages keep their file's type")
+                    info = TopicInfo(ch.topic, name, 0, ch.message_encoding, enc, text.decode("utf-8", "replace"),
+                                     qos, qos_yaml, ch.metadata.get("topic_type_hash", ""))
+                    self.topics[ch.topic] = info
+                elif name and info.type != name:
+                    self._warn(f"{f.path}: topic {ch.topic} has type {name} here but {info.type} elsewhere; "
+                               f"messages keep their file's type")
                 info.count += f.counts.get(cid, 0)
         self.message_count = sum(t.count for t in self.topics.values())
         starts = [f.start for f in self.files if f.start is not None]
@@ -574,12 +512,53 @@ class BagReader:
         self.start_ns = min(starts) if starts else None
         self.end_ns = max(ends) if ends else None
 
+    def _open(self, p):
+        fh, size = open_regular(p)
+        self._handles.append(fh)
+        if size == 0:
+            raise UserError(f"bag {p} is empty (0 bytes): not an MCAP file")
+        m = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+        self._handles.append(m)
+        if m[:8] != MAGIC:
+            raise UserError(f"{p} is not an MCAP file (bad magic bytes); give a .mcap bag written by rosbag2 "
+                            f"or mike_ros")
+        base = 0
+        while base is not None:
+            seg = _Segment(p, m, base, self._warn)
+            self.files.append(seg)
+            base = seg.next_segment
+        if len(self.files) > 1 and any(f.path == p and f.base for f in self.files):
+            n = sum(f.path == p for f in self.files)
+            self._warn(f"{p} holds {n} MCAP recordings one after the other (concatenated files); all were "
+                       f"read")
+
     def _warn(self, text):
+        self.damaged = True
         if text in self.warnings:
             return
         self.warnings.append(text)
         if self._emit:
             warnings.warn(text, BagWarning, stacklevel=3)
+
+    @property
+    def messages_lost_estimate(self):
+        return sum(f.lost for f in self.files)
+
+    @property
+    def complete(self):
+        return all(f.complete for f in self.files)
+
+    @property
+    def ros_distro(self):
+        for f in self.files:
+            md = f.metadata.get("rosbag2", {})
+            try:
+                distro = (yaml.safe_load(md.get("serialized_metadata", "")) or {}).get("ros_distro")
+            except (yaml.YAMLError, AttributeError):
+                distro = None
+            if distro or md.get("ROS_DISTRO"):
+                return distro or md["ROS_DISTRO"]
+        return None
 
     @property
     def duration_ns(self):
@@ -599,33 +578,25 @@ class BagReader:
         for i, f in enumerate(self.files):
             ids = None
             if wanted is not None:
-                ids = frozenset(c for c, ch in f.channels.items() if ch[0] in wanted)
+                ids = frozenset(c for c, ch in f.channels.items() if ch.topic in wanted)
                 if not ids:
                     continue
             iters.append(f.messages(ids, start_ns, end_ns, i))
-        if len(iters) == 1:
-            for item in iters[0]:
-                yield item[3]
-        else:
-            for item in heapq.merge(*iters, key=lambda x: (x[0], x[1], x[2])):
-                yield item[3]
+        for item in (iters[0] if len(iters) == 1 else heapq.merge(*iters, key=lambda x: x[:3])):
+            yield item[3]
 
     __iter__ = messages
 
     def summary(self):
         """Plain-data summary (JSON-ready)."""
         return {
-            "paths": list(self.paths),
-            "size_bytes": self.size_bytes,
-            "message_count": self.message_count,
-            "start_ns": self.start_ns,
-            "end_ns": self.end_ns,
-            "duration_s": self.duration_ns / 1e9,
-            "topics": {n: {"type": t.type, "count": t.count,
-                           "qos": [q.to_dict() for q in t.qos]}
+            "paths": list(self.paths), "size_bytes": self.size_bytes, "message_count": self.message_count,
+            "start_ns": self.start_ns, "end_ns": self.end_ns, "duration_s": self.duration_ns / 1e9,
+            "ros_distro": self.ros_distro,
+            "topics": {n: {"type": t.type, "count": t.count, "qos": [q.to_dict() for q in t.qos]}
                        for n, t in sorted(self.topics.items())},
-            "damaged": self.damaged,
-            "warnings": list(self.warnings),
+            "damaged": self.damaged, "complete": self.complete,
+            "messages_lost_estimate": self.messages_lost_estimate, "warnings": list(self.warnings),
         }
 
     def info(self):
@@ -641,6 +612,7 @@ class BagReader:
             *[f"                   {p}" for p in self.paths[1:]],
             f"Bag size:          {size:.1f} {unit}",
             "Storage id:        mcap",
+            f"ROS Distro:        {self.ros_distro or 'unknown'}",
             f"Writer:            {', '.join(comp) if comp else '-'}",
             f"Duration:          {self.duration_ns / 1e9:.9f}s",
             f"Start:             {_fmt_time(self.start_ns)}",
@@ -660,9 +632,12 @@ class BagReader:
         return "\n".join(lines)
 
     def close(self):
-        for f in self.files:
-            f.close()
-        self.files = []
+        for h in reversed(self._handles):
+            try:
+                h.close()
+            except (OSError, BufferError, ValueError):
+                pass
+        self._handles, self.files = [], []
 
     def __enter__(self):
         return self

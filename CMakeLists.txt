@@ -34,15 +34,23 @@ install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
 
 # The `ros2 run` executables and the `mike-ros` console entry, with the shebang of the Python that
 # this build found (the ROS install's python3, or the .venv interpreter without ROS).
+# The generated files must be executable in the build tree itself: `colcon build --symlink-install`
+# installs symlinks to them (install(PROGRAMS) then sets no mode), and configure_file writes 0644.
+# file(COPY ... FILE_PERMISSIONS) gives them their mode (configure_file's own option needs CMake 3.20).
 set(MIKE_ROS_PYTHON "${Python3_EXECUTABLE}")
 set(MIKE_ROS_COMMANDS sim controller experiment record replay analyze fixed-point basin bifurcation walk figures demo)
+set(MIKE_ROS_EXE_MODE OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+function(mike_ros_executable template name destination)
+  configure_file(${template} ${CMAKE_CURRENT_BINARY_DIR}/exe.in/${name} @ONLY)
+  file(COPY ${CMAKE_CURRENT_BINARY_DIR}/exe.in/${name} DESTINATION ${CMAKE_CURRENT_BINARY_DIR}/exe
+       FILE_PERMISSIONS ${MIKE_ROS_EXE_MODE})
+  install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/exe/${name} DESTINATION ${destination})
+endfunction()
 foreach(cmd ${MIKE_ROS_COMMANDS})
   set(MIKE_ROS_COMMAND "${cmd}")
-  configure_file(scripts/command.in ${CMAKE_CURRENT_BINARY_DIR}/exe/${cmd} @ONLY)
-  install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/exe/${cmd} DESTINATION lib/${PROJECT_NAME})
+  mike_ros_executable(scripts/command.in ${cmd} lib/${PROJECT_NAME})
 endforeach()
-configure_file(scripts/mike-ros.in ${CMAKE_CURRENT_BINARY_DIR}/exe/mike-ros @ONLY)
-install(PROGRAMS ${CMAKE_CURRENT_BINARY_DIR}/exe/mike-ros DESTINATION bin)
+mike_ros_executable(scripts/mike-ros.in mike-ros bin)
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

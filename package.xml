@@ -11,21 +11,37 @@
   <buildtool_depend>ament_cmake_python</buildtool_depend>
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
+  <!-- msg/ and srv/ use these; the Python code imports them too -->
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
 
+  <!-- ROS packages the Python code imports (test/test_package_deps.py checks this list against the
+       imports, both ways) -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rosidl_default_runtime</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+
+  <!-- Python libraries: rosdep keys (rosdistro rosdep/python.yaml). numba and the rest are apt
+       packages on Ubuntu 24.04; rosdep has no key for mcap itself: mcap-ros2-support is a pip key whose
+       package requires mcap>=1.6.0, and mcap requires zstandard and lz4 (the chunk compressions). -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- independent rosbag2 reader of the interop tests; also the bag analysis' fallback decoder
+       when rclpy's is missing (pip install . without ROS) -->
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <member_of_group>rosidl_interface_packages</member_of_group>
 

@@ -1,5 +1,7 @@
 """The real-ROS path: `colcon build` of a workspace holding this repository on a ROS 2 Jazzy underlay
-(here the .venv prefix) installs `lib/mike_ros/<exe>` for every command, where `ros2 run` looks."""
+(here the .venv prefix) installs `lib/mike_ros/<exe>` for every command, where `ros2 run` looks; with
+and without `--symlink-install` (which installs symlinks to the build tree's files, so those must be
+executable themselves)."""
 
 import json
 import os
@@ -19,11 +21,11 @@ def _tracked_files():
     return [f for f in out if f and os.path.isfile(os.path.join(REPO, f))]
 
 
-@pytest.fixture(scope="module")
-def workspace(tmp_path_factory):
+@pytest.fixture(scope="module", params=["copy", "symlink"])
+def workspace(tmp_path_factory, request):
     if not os.path.exists(os.path.join(VENV_BIN, "colcon")):
         pytest.fail("colcon is not installed in .venv: run 'make setup'")
-    ws = tmp_path_factory.mktemp("colcon_ws")
+    ws = tmp_path_factory.mktemp(f"colcon_ws_{request.param}")
     src = ws / "src" / "mike_ros"
     for f in _tracked_files():
         dst = src / f
@@ -34,7 +36,8 @@ def workspace(tmp_path_factory):
         "CMAKE_PREFIX_PATH": VENV,
         "PATH": VENV_BIN + os.pathsep + os.environ["PATH"],
     }
-    r = run([os.path.join(VENV_BIN, "colcon"), "build", "--event-handlers", "console_direct-",
+    symlink = ["--symlink-install"] if request.param == "symlink" else []
+    r = run([os.path.join(VENV_BIN, "colcon"), "build", *symlink, "--event-handlers", "console_direct-",
              "--cmake-args", f"-DPython3_EXECUTABLE={VENV_BIN}/python", "-DBUILD_TESTING=OFF"],
             cwd=ws, env=env, timeout=600)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
@@ -55,9 +58,14 @@ def test_every_command_is_a_ros2_run_executable(workspace):
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "mike_ros").exists()
     lib = prefix / "lib" / "mike_ros"
     assert sorted(os.listdir(lib)) == sorted(COMMANDS)
+    # what `ros2 run` / `ros2 pkg executables` / launch_ros accept: a regular file (symlinks followed)
+    # with an execute bit
+    runnable = sorted(n for n in os.listdir(lib) if os.path.isfile(lib / n) and os.access(lib / n, os.X_OK))
+    assert runnable == sorted(COMMANDS), [(n, oct(os.stat(lib / n).st_mode)) for n in os.listdir(lib)]
+    bin_exe = prefix / "bin" / "mike-ros"
+    assert os.path.isfile(bin_exe) and os.access(bin_exe, os.X_OK)
     for name in COMMANDS:
         exe = lib / name
-        assert os.access(exe, os.X_OK), exe
         r = _sourced(workspace, f"{exe} --help")
         assert r.returncode == 0, (name, r.stderr)
         assert "usage:" in r.stdout, (name, r.stdout)

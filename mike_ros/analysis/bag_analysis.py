@@ -116,11 +116,11 @@ def _stamp(msg):
 # ------------------------------------------------------------------------------------------------
 # per bag
 # ------------------------------------------------------------------------------------------------
-_NAME_RE = re.compile(r"(?P<protocol>[a-z-]+)_(?P<p>\d+(?:\.\d+)?)MPa(?:_(?P<h>\d+(?:\.\d+)?)mm)?\.mcap$")
+_NAME_RE = re.compile(r"(?P<protocol>[a-z-]+)_(?P<p>\d+(?:\.\d+)?)MPa(?:_(?P<h>\d+(?:\.\d+)?)mm)?(?:\.mcap)?$")
 
 
 def meta_from_name(path):
-    m = _NAME_RE.search(os.path.basename(path))
+    m = _NAME_RE.search(os.path.basename(os.path.normpath(path)))
     if not m:
         return {}
     out = dict(protocol=m.group("protocol"), pressure_mpa=float(m.group("p")))
@@ -136,56 +136,76 @@ def _find(topics, name):
     return None
 
 
-def read_bag(path, prefer="truth"):
+def read_bag(path, prefer="truth", segment=None):
     """Read what the analysis needs from one bag; returns a dict (see :func:`analyze_bags`).
 
-    ``prefer``: 'truth' uses sim/heel_strike when present; 'hardware' ignores the sim topics."""
+    ``prefer``: 'truth' uses sim/heel_strike when present; 'hardware' ignores the sim topics.
+    ``segment``: which recording of a file holding several (concatenated bags); None reads the first and
+    reports ``segment_count``. What the reader found while iterating counts too: ``damaged``,
+    ``warnings``, ``messages_lost_estimate`` and ``complete`` are taken after every message was read."""
     from mike_ros.bag import BagReader
 
     out = dict(path=os.fspath(path), warnings=[], problems=[])
+    if segment is not None:
+        out["segment"] = segment
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        reader = BagReader(path)
-    try:
-        out["warnings"] = list(reader.warnings)
-        out["damaged"] = reader.damaged
-        topics = reader.topics
-        out["topics"] = {n: dict(type=t.type, count=t.count) for n, t in sorted(topics.items())}
-        names = dict(hs=_find(topics, "sim/heel_strike"), fall=_find(topics, "sim/fall"),
-                     fs=_find(topics, "foot_switches"), js=_find(topics, "joint_states"),
-                     vc=_find(topics, "valve_command"), mus=_find(topics, "sim/muscles"),
-                     trial=_find(topics, "experiment/trial"))
-        if prefer == "hardware":
-            for k in ("hs", "fall", "mus", "trial"):
-                names[k] = None
-        dec = {}
-        for k, n in names.items():
-            if n is None:
-                continue
-            if topics[n].type != EXPECTED[k]:
-                out["problems"].append(f"topic {n} has type {topics[n].type}, not {EXPECTED[k]}; skipped")
-                names[k] = None
-                continue
-            f = decoder(topics[n].type, topics[n].definition)
-            if f is None:
-                out["problems"].append(f"cannot decode topic {n}: unknown message type {topics[n].type} "
-                                       "(install its package or the 'rosbags' package)")
-                names[k] = None
-            else:
-                dec[n] = (k, f)
-        data = dict(hs=[], fall=[], fs=[], js=[], vc=[], mus=[], trial=[])
-        bad = 0
-        for m in reader.messages(topics=list(dec)):
-            k, f = dec[m.topic]
-            try:
-                data[k].append(f(m.data))
-            except Exception:
-                bad += 1
-        if bad:
-            out["problems"].append(f"{bad} message(s) could not be decoded and were skipped")
-    finally:
-        reader.close()
+        reader = BagReader(path, segment=segment if segment is not None else 0)
+        try:
+            data, names, topics = _read_topics(reader, out, prefer)
+        finally:
+            out["warnings"] = list(reader.warnings)
+            out["damaged"] = reader.damaged
+            out["complete"] = reader.complete
+            out["messages_lost_estimate"] = reader.messages_lost_estimate
+            out["segment_count"] = reader.segment_count
+            out["content_sha256"] = reader.content_digest()
+            reader.close()
     out["warnings"] += [str(w.message) for w in caught if str(w.message) not in out["warnings"]]
+    _interpret(out, path, data, names, topics)
+    return out
+
+
+def _read_topics(reader, out, prefer):
+    """Decode the topics the analysis needs -> (data by kind, topic names by kind, reader topics)."""
+    topics = reader.topics
+    out["topics"] = {n: dict(type=t.type, count=t.count) for n, t in sorted(topics.items())}
+    names = dict(hs=_find(topics, "sim/heel_strike"), fall=_find(topics, "sim/fall"),
+                 fs=_find(topics, "foot_switches"), js=_find(topics, "joint_states"),
+                 vc=_find(topics, "valve_command"), mus=_find(topics, "sim/muscles"),
+                 trial=_find(topics, "experiment/trial"))
+    if prefer == "hardware":
+        for k in ("hs", "fall", "mus", "trial"):
+            names[k] = None
+    dec = {}
+    for k, n in names.items():
+        if n is None:
+            continue
+        if topics[n].type != EXPECTED[k]:
+            out["problems"].append(f"topic {n} has type {topics[n].type}, not {EXPECTED[k]}; skipped")
+            names[k] = None
+            continue
+        f = decoder(topics[n].type, topics[n].definition)
+        if f is None:
+            out["problems"].append(f"cannot decode topic {n}: unknown message type {topics[n].type} "
+                                   "(install its package or the 'rosbags' package)")
+            names[k] = None
+        else:
+            dec[n] = (k, f)
+    data = dict(hs=[], fall=[], fs=[], js=[], vc=[], mus=[], trial=[])
+    bad = 0
+    for m in reader.messages(topics=list(dec)):
+        k, f = dec[m.topic]
+        try:
+            data[k].append(f(m.data))
+        except Exception:
+            bad += 1
+    if bad:
+        out["problems"].append(f"{bad} message(s) could not be decoded and were skipped")
+    return data, names, topics
+
+
+def _interpret(out, path, data, names, topics):
     # --- trial metadata
     meta = meta_from_name(path)
     for m in data["trial"]:
@@ -199,7 +219,7 @@ def read_bag(path, prefer="truth"):
     out["pressure_mpa"] = meta.get("pressure_mpa")
     out["step_down_m"] = float(meta.get("step_down_m") or 0.0)
     # --- section states
-    if names["hs"] is not None:
+    if names["hs"] is not None and (data["hs"] or data["fall"]):
         out["source"] = "truth"
         names0 = [n.split(" ")[0] for n in data["hs"][0].section_names] if data["hs"] else list(TRUTH_COORDS)
         out["section_names"] = names0
@@ -217,10 +237,14 @@ def read_bag(path, prefer="truth"):
         out.update(hw)
         out["source"] = "hardware"
     else:
-        need = "sim/heel_strike or foot_switches"
         out["source"] = None
-        out["problems"].append(f"nothing to analyse: the bag has neither {need} "
-                               f"(topics: {', '.join(sorted(topics)) or 'none'})")
+        if names["hs"] is not None or names["fs"] is not None:
+            n = sum(t.count for t in topics.values())
+            out["problems"].append(f"nothing to analyse: no heel strikes or foot-switch samples recorded "
+                                   f"({n} readable messages in all)")
+        else:
+            out["problems"].append(f"nothing to analyse: the bag has neither sim/heel_strike nor foot_switches "
+                                   f"(topics: {', '.join(sorted(topics)) or 'none'})")
         out["theta"] = []
     # --- outcome
     if data["fall"]:
@@ -231,8 +255,21 @@ def read_bag(path, prefer="truth"):
         ends = [json.loads(m.data) for m in data["trial"] if '"end"' in m.data]
         if ends and not ends[-1].get("walked", True):
             out["fall"] = ends[-1].get("fall") or dict(mode="fall")
+    ended = [m for m in data["trial"] if '"end"' in m.data]
     out["walked"] = out["fall"] is None if (data["fall"] or data["trial"] or out["source"] == "truth") else None
-    return out
+    # "walks" means no fall was recorded; from a bag that lost messages or its end that is no evidence
+    # (the fall may be among the lost messages). A fall that was read, or the experiment's own end
+    # record, still decides.
+    out["verdict_refused"] = None
+    if out["walked"] and not data["fall"] and not ended and out["damaged"]:
+        out["walked"] = None
+        if not out["complete"]:
+            why = "the end of the recording is missing (cut off or not finished)"
+        else:
+            lost = out["messages_lost_estimate"]
+            why = (f"{lost} message(s) were lost" if lost else "the bag is damaged") + \
+                " and a fall may be among them"
+        out["verdict_refused"] = f"no verdict: {why}"
 
 
 def reconstruct_hardware(fs_msgs, js_msgs, vc_msgs):
@@ -385,14 +422,28 @@ def steps_to_recover(bag, theta_star, rel_tol=CONVERGE_REL_TOL):
 
 def analyze_bags(paths, prefer="truth"):
     """Analyse bags; returns (result dict, list of one-line errors of bags that could not be read)."""
-    bags, errors = [], []
+    bags, errors, notes = [], [], []
+    seen = {}
     for p in paths:
         try:
-            b = read_bag(p, prefer=prefer)
+            found = [read_bag(p, prefer=prefer)]
+            for k in range(1, found[0]["segment_count"]):
+                found.append(read_bag(p, prefer=prefer, segment=k))
         except UserError as exc:
             errors.append(f"{p}: {exc}")
             continue
-        bags.append(b)
+        if len(found) > 1:
+            found[0]["segment"] = 0
+            notes.append(f"{p} holds {len(found)} concatenated recordings; each was analysed as its own bag "
+                         f"({', '.join(bag_name(b) for b in found)})")
+        for b in found:
+            first = seen.get(b["content_sha256"])
+            if first is not None:
+                notes.append(f"{bag_name(b)} is the same recording as {bag_name(first)} (identical content); "
+                             f"analysed once")
+                continue
+            seen[b["content_sha256"]] = b
+            bags.append(b)
     groups = {}
     for b in bags:
         if b.get("source") and b.get("sections"):
@@ -410,7 +461,8 @@ def analyze_bags(paths, prefer="truth"):
         pairs = [pr for b in bs for pr in _pairs(b, idx)]
         f = fit_affine(pairs)
         row = dict(source=source, pressure_mpa=pressure, coordinates=[names[i] for i in idx],
-                   bags=[os.path.basename(b["path"]) for b in bs], n_pairs=len(pairs))
+                   bags=[bag_name(b) for b in bs], n_pairs=len(pairs),
+                   damaged_bags=[bag_name(b) for b in bs if b["damaged"]])
         if f is None:
             row["error"] = f"too few usable steps ({len(pairs)} pairs; need >= {max(MIN_PAIRS, len(idx) + 2)})"
         else:
@@ -431,7 +483,16 @@ def analyze_bags(paths, prefer="truth"):
         else:
             b["steps_to_recover"] = steps_to_recover(b, th)
     table = step_down_table(bags)
-    return dict(bags=bags, fits=fits, step_down_table=table), errors
+    warns = notes + [f"{bag_name(b)}: {w}" for b in bags for w in b["warnings"]]
+    return dict(bags=bags, fits=fits, step_down_table=table, damaged=any(b["damaged"] for b in bags),
+                warnings=warns, notes=notes,
+                messages_lost_estimate=sum(b["messages_lost_estimate"] for b in bags)), errors
+
+
+def bag_name(b):
+    """File name of a bag, with ``#k`` (1-based) for the k-th of several concatenated recordings."""
+    name = os.path.basename(os.path.normpath(b["path"]))
+    return name + (f"#{b['segment'] + 1}" if b.get("segment") is not None else "")
 
 
 def step_down_table(bags):

@@ -26,6 +26,7 @@ Messages come out in log-time order (ties: file order), across all files of a sp
 """
 
 import glob
+import hashlib
 import heapq
 import io
 import mmap
@@ -107,6 +108,23 @@ def _chunk_error(e):
     return f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
 
 
+def _content_size(chunk):
+    """Uncompressed size a chunk's data says it has (zstd/lz4 frame header), None if it does not say."""
+    try:
+        if chunk.compression == "zstd":
+            import zstandard
+
+            n = zstandard.frame_content_size(chunk.data)
+            return n if n >= 0 else None
+        if chunk.compression == "lz4":
+            import lz4.frame
+
+            return lz4.frame.get_frame_info(chunk.data).get("content_size") or None
+        return len(chunk.data) if chunk.compression == "" else None
+    except Exception:  # undecodable frame header: the decode step already failed for it
+        return None
+
+
 def open_regular(path):
     """Open ``path`` for reading if it is a regular file (a FIFO or device would block or never end)."""
     try:
@@ -154,7 +172,7 @@ class _Segment:
         m, size = self._m, len(self._m)
         pos, in_summary, footer, data_end = self.base + 8, False, None, None
         summary = dict(schemas={}, channels={}, stats=None, chunks=[])
-        lost_chunks, last_lost = [], False
+        lost_chunks, last_lost, last_times, last_chunk = [], False, None, None
         where = self._where(pos)
         while pos < size:
             if size - pos < 9:
@@ -172,7 +190,7 @@ class _Segment:
                 pos = self._skip_garbage(pos, where)
                 if pos is None:
                     break
-                last_lost = False
+                last_lost, last_times = False, None
                 continue
             try:
                 rec = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
@@ -180,16 +198,26 @@ class _Segment:
             except StopIteration:
                 rec = None
             except _PARSE_ERRORS as e:
+                if self._cut_by_next_file(pos, length, where):
+                    break
                 self._warn(f"{where}: malformed record (opcode {op}) at offset {pos} skipped ({e})")
                 pos += 9 + length
                 continue
             if isinstance(rec, Chunk):
-                last_lost = not self._chunk(pos, 9 + length, rec)
+                last_times = self._chunk(pos, 9 + length, rec)
+                last_lost, last_chunk = last_times is None, pos
                 if last_lost:
                     lost_chunks.append(pos)
+                    if self._cut_by_next_file(pos, length, where):
+                        self._estimate_truncated(op, self.next_segment - pos - 9)
+                        break
             elif isinstance(rec, MessageIndex):
                 if last_lost:
                     self.lost += len(rec.records)
+                elif last_times is not None and sorted(t for t, _ in rec.records) != \
+                        last_times.get(rec.channel_id, []):
+                    self._warn(f"{where}: the message index of channel {rec.channel_id} after the chunk at "
+                               f"offset {last_chunk} does not match the chunk (damaged index record)")
             elif isinstance(rec, (Schema, Channel)):
                 if in_summary:
                     summary["schemas" if isinstance(rec, Schema) else "channels"][rec.id] = rec
@@ -243,6 +271,17 @@ class _Segment:
             self.lost += n
             self._warn(f"{where}: {n} messages on channels whose definition was lost skipped")
 
+    def _cut_by_next_file(self, pos, length, where):
+        """A record that failed to decode and has the start of another MCAP file inside it was cut off
+        there (a truncated bag with another appended): the segment ends, the next one starts."""
+        inner = self._m.find(MAGIC + b"\x01", pos + 9, pos + 9 + length)
+        if inner < 0:
+            return False
+        self._warn(f"{where}: the record at offset {pos} is cut off: a further MCAP file starts inside it at "
+                   f"offset {inner} (a truncated bag with another one appended)")
+        self.next_segment = inner
+        return True
+
     def _skip_garbage(self, pos, where):
         """Bad framing at ``pos``: the next intact chunk or MCAP start, or None (warned either way)."""
         nxt = self._resync(pos + 1)
@@ -292,26 +331,36 @@ class _Segment:
             self.lost += 1
 
     def _chunk(self, pos, length, chunk):
+        """Decode and check a chunk; None if it is lost, else ``{channel id: sorted log times}``."""
         try:
             records = breakup_chunk(chunk, validate_crc=True)
         except Exception as e:  # zstd/lz4/mcap errors have library-specific types
             self._warn(f"{self._where(pos)}: damaged chunk at offset {pos} ({_chunk_error(e)}); its messages "
                        f"(log time {chunk.message_start_time / 1e9:.3f}..{chunk.message_end_time / 1e9:.3f} s) "
                        f"are lost")
-            return False
+            return None
         self.chunk_count += 1
-        times, chans = [], set()
+        times = {}
         for r in records:
             if isinstance(r, Message):
-                times.append(r.log_time)
-                chans.add(r.channel_id)
+                times.setdefault(r.channel_id, []).append(r.log_time)
                 self.counts[r.channel_id] = self.counts.get(r.channel_id, 0) + 1
             else:
                 self._define(r, self._where(pos))
-        if times:
-            self._span(min(times), max(times))
-            self.units.append(_Unit(pos, length, min(times), max(times), frozenset(chans)))
-        return True
+        for t in times.values():
+            t.sort()
+        lo = min((t[0] for t in times.values()), default=None)
+        hi = max((t[-1] for t in times.values()), default=None)
+        # the header fields outside the CRC: time range and uncompressed size must match the contents
+        size = _content_size(chunk)
+        if (lo is not None and (chunk.message_start_time, chunk.message_end_time) != (lo, hi)) or \
+                (size is not None and size != chunk.uncompressed_size):
+            self._warn(f"{self._where(pos)}: the header of the chunk at offset {pos} does not match its "
+                       f"contents (damaged time range or size field); its messages were read")
+        if lo is not None:
+            self._span(lo, hi)
+            self.units.append(_Unit(pos, length, lo, hi, frozenset(times)))
+        return times
 
     def _define(self, rec, where):
         table = self.schemas if isinstance(rec, Schema) else self.channels
@@ -559,6 +608,13 @@ class BagReader:
             if distro or md.get("ROS_DISTRO"):
                 return distro or md["ROS_DISTRO"]
         return None
+
+    def content_digest(self):
+        """SHA-256 of the bytes of the recordings read (the same bag under two names has the same one)."""
+        h = hashlib.sha256()
+        for f in self.files:
+            h.update(f._m[f.base:f.end_offset])
+        return h.hexdigest()
 
     @property
     def duration_ns(self):

@@ -7,9 +7,14 @@ the hardware-contract topics (``foot_switches``, ``joint_states``, ``valve_comma
 those; the output says which quantities were reconstructed and which could not be. See
 :mod:`mike_ros.analysis.bag_analysis`.
 
-A BAG may be a directory (all its ``*.mcap``). Damaged bags are analysed as far as they are readable
-(one warning line each); a bag that is not MCAP, or has nothing to analyse, is one line on stderr; the
-exit status is 2 only when no bag could be analysed.
+A BAG may be a rosbag2 bag directory (with ``metadata.yaml``: one bag, its split files together) or a
+directory of bags (each ``*.mcap`` analysed on its own). Damaged bags are analysed as far as they are
+readable, and say so: a warning line per problem on stderr, a ``DAMAGED`` line in the report, and in the
+JSON ``damaged``, ``warnings`` and ``messages_lost_estimate`` (per bag and in all). A trial whose bag lost
+messages or its end gets no "walks" verdict (the fall may be among the lost messages); a fall that was
+read still counts. Two recordings concatenated in one file are analysed as two bags (``FILE#1``,
+``FILE#2``); the same recording given twice is analysed once. A bag that is not MCAP, or has nothing to
+analyse, is one line on stderr; the exit status is 2 when no bag could be analysed.
 """
 
 import argparse
@@ -24,7 +29,9 @@ from mike_ros.errors import UserError
 def expand(paths):
     out = []
     for p in paths:
-        if os.path.isdir(p):
+        if os.path.isdir(p) and os.path.isfile(os.path.join(p, "metadata.yaml")):
+            out.append(p)  # one rosbag2 bag (its split files read together)
+        elif os.path.isdir(p):
             files = sorted(glob.glob(os.path.join(glob.escape(p), "*.mcap")))
             if not files:
                 raise UserError(f"no .mcap files in directory {p}")
@@ -35,15 +42,17 @@ def expand(paths):
 
 
 def text_report(res):
+    from mike_ros.analysis.bag_analysis import bag_name
+
     lines = []
     for b in res["bags"]:
-        name = os.path.basename(b["path"])
+        name = bag_name(b)
         if not b.get("source"):
             continue
         p = b.get("pressure_mpa")
         h = b["step_down_m"]
         outcome = ("walks" if b.get("walked") else f"falls ({(b.get('fall') or {}).get('mode', '?')})") \
-            if b.get("walked") is not None else "outcome unknown"
+            if b.get("walked") is not None else (b.get("verdict_refused") or "outcome unknown")
         extra = ""
         if b.get("steps_to_converge") is not None:
             extra = f", converged (1%) from step {b['steps_to_converge']}"
@@ -52,6 +61,12 @@ def text_report(res):
         lines.append(f"{name}: {b['source']}, {len(b.get('theta') or [])} heel strikes"
                      + (f", {p:.3f} MPa" if p is not None else "") + (f", step-down {h * 1e3:.3f} mm" if h else "")
                      + f": {outcome}{extra}")
+        if b["damaged"]:
+            lost = b["messages_lost_estimate"]
+            lines.append(f"  DAMAGED: {len(b['warnings'])} problem(s) reading the bag"
+                         + (f", at least {lost} message(s) lost" if lost else "")
+                         + ("" if b["complete"] else ", its end is missing")
+                         + "; the numbers above are from what was readable")
         if b["source"] == "hardware":
             lines.append("  reconstructed: " + "; ".join(b["reconstructed"]))
             lines.append("  not reconstructed: " + "; ".join(b["not_reconstructed"]))
@@ -65,7 +80,8 @@ def text_report(res):
                                                                      f["tolerance"]))
         eig = ", ".join(f"{re:.4f}" + (f"{im:+.4f}i" if abs(im) > 1e-12 else "") for re, im in f["eigenvalues"])
         lines.append(f"{head}: {f['n_pairs']} step pairs; fixed point {fp}; eigenvalues {eig} "
-                     f"(max |lambda| {f['max_abs_eig']:.4f})")
+                     f"(max |lambda| {f['max_abs_eig']:.4f})"
+                     + (f"; from damaged bag(s) {', '.join(f['damaged_bags'])}" if f.get("damaged_bags") else ""))
     if res["step_down_table"]:
         lines.append("step-down table: pressure [MPa], walks, largest survived [mm], smallest fall [mm]")
         for r in res["step_down_table"]:
@@ -91,12 +107,15 @@ def main(argv, prog="mike-ros analyze"):
     for e in errors:
         print(f"{prog}: error: {e}", file=sys.stderr)
     useful = [b for b in res["bags"] if b.get("source")]
+    from mike_ros.analysis.bag_analysis import bag_name
+
+    for n in res["notes"]:
+        print(f"{prog}: warning: {n}", file=sys.stderr)
     for b in res["bags"]:
         for w in b["warnings"]:
-            print(f"{prog}: warning: {os.path.basename(b['path'])}: {w}", file=sys.stderr)
+            print(f"{prog}: warning: {bag_name(b)}: {w}", file=sys.stderr)
         for pr in b["problems"]:
-            print(f"{prog}: {'warning' if b.get('source') else 'error'}: {os.path.basename(b['path'])}: {pr}",
-                  file=sys.stderr)
+            print(f"{prog}: {'warning' if b.get('source') else 'error'}: {bag_name(b)}: {pr}", file=sys.stderr)
     if not useful:
         if not errors and not any(b["problems"] for b in res["bags"]):
             print(f"{prog}: error: nothing to analyse in the given bags", file=sys.stderr)

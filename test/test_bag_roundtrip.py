@@ -186,16 +186,17 @@ def test_topic_filter_and_time_window(tmp_path):
 def test_split_by_size_and_duration(tmp_path):
     path = str(tmp_path / "s.mcap")
     written = write_demo(path, split_size_bytes=8 * 1024, chunk_size=2048)
-    files = sorted(os.listdir(tmp_path))
-    assert len(files) >= 3 and files[0] == "s_0.mcap" and "s.mcap" not in files
+    assert os.listdir(tmp_path) == ["s"]  # rosbag2 layout: the bag is the directory s/
+    files = sorted((f for f in os.listdir(tmp_path / "s") if f.endswith(".mcap")), key=lambda f: int(f[2:-5]))
+    assert len(files) >= 3 and files[0] == "s_0.mcap" and os.path.isfile(tmp_path / "s" / "metadata.yaml")
     per_file = []
     for f in files:
-        with BagReader(str(tmp_path / f)) as r:  # each file complete in itself
+        with BagReader(str(tmp_path / "s" / f)) as r:  # each file complete in itself
             assert not r.warnings
             assert set(r.topics) == set(TYPES)
             per_file.append(r.message_count)
     assert sum(per_file) == len(written)
-    for source in (path, str(tmp_path)):  # base name, or the directory
+    for source in (path, str(tmp_path / "s")):  # the name given to the writer, or the bag directory
         with BagReader(source) as r:
             assert len(r.paths) == len(files)
             assert r.message_count == len(written)
@@ -203,8 +204,8 @@ def test_split_by_size_and_duration(tmp_path):
                 (x[0], x[2]) for x in written]
     d = tmp_path / "dur"
     write_demo(str(d / "t.mcap"), split_duration_s=0.5)
-    assert sorted(os.listdir(d)) == ["t_0.mcap", "t_1.mcap", "t_2.mcap", "t_3.mcap"]
-    with BagReader(str(d)) as r:
+    assert sorted(os.listdir(d / "t")) == ["metadata.yaml", "t_0.mcap", "t_1.mcap", "t_2.mcap", "t_3.mcap"]
+    with BagReader(str(d / "t")) as r:
         assert r.message_count == len(written)
 
 

@@ -464,9 +464,9 @@ class _Segment:
 
 
 def resolve_paths(path):
-    """A bag path -> its MCAP files: a file; a directory (its ``*.mcap`` in split order, or the files its
-    rosbag2 ``metadata.yaml`` lists); a list; or a split bag's base name ``run.mcap`` when only
-    ``run_0.mcap``, ``run_1.mcap``, ... exist."""
+    """A bag path -> its MCAP files: a file; a directory (the files its rosbag2 ``metadata.yaml`` lists,
+    else its ``*.mcap`` in split order); a list; or a split bag's name ``run.mcap`` when the rosbag2
+    directory ``run/`` or the files ``run_0.mcap``, ``run_1.mcap``, ... exist."""
     if isinstance(path, (list, tuple)):
         return [f for p in path for f in resolve_paths(p)]
     path = os.fspath(path)
@@ -481,6 +481,8 @@ def resolve_paths(path):
     if os.path.lexists(path):
         return [path]
     base = path[:-5] if path.endswith(".mcap") else path
+    if os.path.isdir(base) and _metadata_files(base):  # a split bag written as a rosbag2 directory
+        return _metadata_files(base)
     files = [f for f in glob.glob(glob.escape(base) + "_*.mcap") if re.fullmatch(r"_\d+\.mcap", f[len(base):])]
     if files:
         return sorted(files, key=_split_key)

@@ -4,7 +4,9 @@ What a file holds (see ``ROS_NOTES.md``): header profile ``ros2``; one Schema pe
 full definition); one Channel per topic (``cdr``, ``offered_qos_profiles`` YAML, ``topic_type_hash``);
 Messages whose data is the raw CDR (with its 4-byte encapsulation header), ``log_time`` = receive
 time, ``publish_time`` = send time; chunks with message indexes; summary with statistics and chunk
-indexes. No ``rosbag2`` metadata record is written (it is optional and ``ros2 bag`` reads bare files).
+indexes; and, as rosbag2_storage_mcap does at close, a Metadata record ``rosbag2`` whose
+``serialized_metadata`` is the bag's rosbag2 metadata (the ``metadata.yaml`` map below, with
+``ros_distro``), so ``ros2 bag info FILE.mcap`` shows the distro.
 
 Crash safety: the file is written through an unbuffered descriptor and a chunk is closed (compressed
 and handed to the kernel) when it reaches ``chunk_size`` bytes, ``chunk_max_messages`` messages, or
@@ -14,8 +16,14 @@ are also written outside chunks when a topic is added, so a damaged chunk never 
 definition from the chunks after it. Any ``OSError`` (disk full, file size limit, ...) becomes a one-line
 :class:`~mike_ros.errors.UserError`; everything before the failed chunk stays readable.
 
-Splitting (``split_size_bytes`` / ``split_duration_s``): files ``<base>_0.mcap``, ``<base>_1.mcap``, ...
-(``<base>`` = ``path`` without ``.mcap``), each complete in itself with all schemas and channels.
+Splitting (``split_size_bytes`` / ``split_duration_s``) uses rosbag2's directory layout: the bag is the
+directory ``<base>/`` (``<base>`` = ``path`` without ``.mcap``) holding ``<name>_0.mcap``,
+``<name>_1.mcap``, ... (``<name>`` = the last part of ``<base>``), each complete in itself with all schemas
+and channels, and ``metadata.yaml`` (rosbag2 Jazzy, version 9: see rosbag2_storage's ``yaml.hpp``),
+rewritten after every closed file so a crash leaves it listing the files finished so far. ``ros2 bag
+info <base>`` and ``rosbags`` read the directory.
+
+The ROS distro recorded is ``$ROS_DISTRO``, else ``jazzy`` (the distro these interfaces are built for).
 """
 
 import errno
@@ -23,6 +31,8 @@ import functools
 import os
 import threading
 import time
+
+import yaml
 
 import mcap
 from mcap.data_stream import RecordBuilder
@@ -103,10 +113,34 @@ def _locked(method):
     return wrapper
 
 
+ROS_DISTRO = os.environ.get("ROS_DISTRO") or "jazzy"
+METADATA_VERSION = 9  # rosbag2 Jazzy (rosbag2_storage/bag_metadata.hpp)
+
+
+def bag_directory(path):
+    """The rosbag2 bag directory of a split bag ``path``: ``path`` without ``.mcap``."""
+    return path[:-5] if path.endswith(".mcap") else path
+
+
 def split_path(path, index):
-    """Path of split file ``index`` for the bag ``path``: ``<base>_<index>.mcap``."""
-    base = path[:-5] if path.endswith(".mcap") else path
-    return f"{base}_{index}.mcap"
+    """Path of split file ``index`` of the bag ``path``: ``<base>/<name>_<index>.mcap``."""
+    base = bag_directory(path)
+    return os.path.join(base, f"{os.path.basename(base)}_{index}.mcap")
+
+
+def existing_output(path, split):
+    """What already exists where a bag ``path`` would be written (None if nothing): the file, or for a
+    split bag its directory (rosbag2 refuses an existing bag directory too)."""
+    target = bag_directory(path) if split else path
+    return target if os.path.lexists(target) else None
+
+
+def _ns(value):
+    return {"nanoseconds": int(value)}
+
+
+def _since_epoch(value):
+    return {"nanoseconds_since_epoch": int(value)}
 
 
 class BagWriter:
@@ -142,6 +176,8 @@ class BagWriter:
         self.library = library or DefinitionLibrary()
         self.fsync = fsync
         self.paths = []
+        self.directory = bag_directory(path) if self._splitting() else None
+        self._files = []  # per closed or open file: [path, first log ns, last log ns, messages]
         self._lock = threading.RLock()
         self._topics = {}
         self._sink = None
@@ -218,6 +254,10 @@ class BagWriter:
         self._file_messages += 1
         if self._file_first_ns is None:
             self._file_first_ns = log_time_ns
+        f = self._files[-1]
+        f[1] = log_time_ns if f[1] is None else min(f[1], log_time_ns)
+        f[2] = log_time_ns if f[2] is None else max(f[2], log_time_ns)
+        f[3] += 1
         if self._chunk_messages == 0:
             self._chunk_first_ns = log_time_ns
             self._chunk_wall = time.monotonic()
@@ -276,7 +316,54 @@ class BagWriter:
         except Exception:
             pass
 
+    def metadata(self):
+        """The bag's rosbag2 metadata (the map under ``rosbag2_bagfile_information`` in
+        ``metadata.yaml``, Jazzy version 9), for the files written so far."""
+        files = [dict(path=os.path.basename(p), starting_time=_since_epoch(lo or 0),
+                      duration=_ns((hi or 0) - (lo or 0)), message_count=n) for p, lo, hi, n in self._files]
+        firsts = [f[1] for f in self._files if f[1] is not None]
+        lasts = [f[2] for f in self._files if f[2] is not None]
+        start = min(firsts) if firsts else 0
+        topics = [dict(topic_metadata=dict(
+                           name=t.name, type=t.type, serialization_format="cdr",
+                           offered_qos_profiles=yaml.safe_load(t.metadata["offered_qos_profiles"]) or [],
+                           type_description_hash=t.metadata["topic_type_hash"]),
+                       message_count=t.count) for t in self._topics.values()]
+        return dict(version=METADATA_VERSION, storage_identifier="mcap", duration=_ns(max(lasts) - start if lasts else 0),
+                    starting_time=_since_epoch(start), message_count=self.message_count,
+                    topics_with_message_count=topics,
+                    # chunk compression is the MCAP storage's own; rosbag2_compression is not used
+                    compression_format="", compression_mode="",
+                    relative_file_paths=[f["path"] for f in files], files=files, custom_data={},
+                    ros_distro=ROS_DISTRO)
+
+    def _write_metadata_yaml(self):
+        if self.directory is None:
+            return
+        target = os.path.join(self.directory, "metadata.yaml")
+        tmp = target + ".tmp"
+        with open(tmp, "w", encoding="utf-8") as f:
+            yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, f, sort_keys=False)
+        os.replace(tmp, target)
+
+    def remove_files(self):
+        """Delete what this (closed) bag wrote: its files, ``metadata.yaml``, an emptied bag directory."""
+        extra = [os.path.join(self.directory, "metadata.yaml")] if self.directory else []
+        for p in self.paths + extra:
+            try:
+                os.remove(p)
+            except OSError:
+                pass
+        if self.directory:
+            try:
+                os.rmdir(self.directory)
+            except OSError:
+                pass
+
     # -- internals --------------------------------------------------------------------------
+    def _splitting(self):
+        return self.split_size_bytes is not None or self.split_duration_ns is not None
+
     def _check_usable(self):
         if self._closed:
             raise UserError(f"bag {self.path} is already closed")
@@ -301,10 +388,7 @@ class BagWriter:
 
     def _open_next(self):
         index = len(self.paths)
-        if self.split_size_bytes is None and self.split_duration_ns is None:
-            path = self.path
-        else:
-            path = split_path(self.path, index)
+        path = split_path(self.path, index) if self._splitting() else self.path
         directory = os.path.dirname(os.path.abspath(path))
         try:
             os.makedirs(directory, exist_ok=True)
@@ -312,6 +396,7 @@ class BagWriter:
         except OSError as e:
             raise UserError(f"cannot create bag file {path}: {e.strerror or e}") from None
         self.paths.append(path)
+        self._files.append([path, None, None, 0])
         self._writer = Writer(self._sink, chunk_size=2**62,
                               compression=_COMPRESSION[self.compression])
         self._schema_ids = {}
@@ -370,12 +455,15 @@ class BagWriter:
             self.chunks_written += 1
             self._chunk_messages = 0
             self._chunk_bytes = 0
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self.metadata(),
+                                                                                      sort_keys=False)})
         self._writer.finish()
         if self.fsync:
             try:
                 self._sink.fsync()
             except OSError:
                 pass
+        self._write_metadata_yaml()
 
     def _rotate(self):
         self._finish_file()

@@ -30,7 +30,8 @@ record: one error line, exit 2.
 
 Output: default ``runs/bags/<YYYYmmdd-HHMMSS>.mcap`` (local time, relative to the working directory).
 An existing file is never overwritten (one error line). ``--max-bag-size`` / ``--max-bag-duration``
-split into ``<base>_0.mcap``, ``<base>_1.mcap``, ...; each file is complete in itself. Default
+split into rosbag2's directory layout, ``<base>/<base>_0.mcap``, ``<base>_1.mcap``, ... with
+``<base>/metadata.yaml`` (``ros2 bag info <base>``); each file is complete in itself. Default
 compression zstd (chunks; ``ros2 bag play`` and Foxglove read it).
 
 Stopping: SIGINT or SIGTERM finalises the file (last chunk, indexes, summary) and prints one summary
@@ -103,9 +104,9 @@ def _add_arguments(p):
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
                    help="chunk compression (default zstd)")
     p.add_argument("--max-bag-size", type=int, metavar="BYTES", default=None,
-                   help="split into <base>_N.mcap files of about this size")
+                   help="split into <base>/<base>_N.mcap files of about this size (rosbag2 layout, with metadata.yaml)")
     p.add_argument("--max-bag-duration", type=float, metavar="S", default=None,
-                   help="split into <base>_N.mcap files spanning about this much log time")
+                   help="split into <base>/<base>_N.mcap files spanning about this much log time (rosbag2 layout)")
     p.add_argument("--queue-depth", type=int, default=QUEUE_DEPTH, metavar="N",
                    help=f"subscription queue per topic (keep-last, default {QUEUE_DEPTH}): how many messages "
                         f"the middleware holds while the recorder is busy; raise it for high-rate small "
@@ -128,11 +129,11 @@ def check_args(args):
     if not out.endswith(".mcap"):
         out += ".mcap"
     split = args.max_bag_size is not None or args.max_bag_duration is not None
-    from mike_ros.bag import split_path
+    from mike_ros.bag.writer import existing_output
 
-    first = split_path(out, 0) if split else out
-    if os.path.exists(first):
-        raise UserError(f"bag {first} already exists; choose another -o OUT.mcap (recordings are never "
+    taken = existing_output(out, split)  # a split bag is a rosbag2 directory: OUT/OUT_N.mcap + metadata.yaml
+    if taken:
+        raise UserError(f"bag {taken} already exists; choose another -o OUT.mcap (recordings are never "
                         f"overwritten)")
     parent = os.path.dirname(os.path.abspath(out))
     if os.path.exists(parent) and not os.path.isdir(parent):
@@ -391,10 +392,6 @@ def main(argv, prog="mike-ros record"):
             raise UserError(holder[0].close_error)
     except UserError:
         if holder and holder[0].writer.message_count == 0:  # nothing recorded: leave no empty bag behind
-            for path in holder[0].writer.paths:
-                try:
-                    os.remove(path)
-                except OSError:
-                    pass
+            holder[0].writer.remove_files()
         raise
     return 0

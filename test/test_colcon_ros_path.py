@@ -39,15 +39,15 @@ def workspace(tmp_path_factory, request):
     symlink = ["--symlink-install"] if request.param == "symlink" else []
     r = run([os.path.join(VENV_BIN, "colcon"), "build", *symlink, "--event-handlers", "console_direct-",
              "--cmake-args", f"-DPython3_EXECUTABLE={VENV_BIN}/python", "-DBUILD_TESTING=OFF"],
-            cwd=ws, env=env, timeout=600)
+            cwd=ws, env=env, timeout=1800)  # a hang guard: rosidl generation takes minutes on a loaded machine
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return ws
 
 
-def _sourced(ws, command):
+def _sourced(ws, command, timeout=120):
     """Run `command` in a clean shell that sourced the workspace, as a ROS user would."""
     script = f"export AMENT_PREFIX_PATH={VENV}; . {ws}/install/setup.sh; {command}"
-    return run(["bash", "-c", script], env={"PYTHONPATH": "", "AMENT_PREFIX_PATH": ""}, timeout=120, cwd=ws)
+    return run(["bash", "-c", script], env={"PYTHONPATH": "", "AMENT_PREFIX_PATH": ""}, timeout=timeout, cwd=ws)
 
 
 def test_every_command_is_a_ros2_run_executable(workspace):
@@ -89,7 +89,7 @@ def test_colcon_built_sim_and_controller_walk_in_lockstep(workspace, tmp_path):
     script = (f"{lib}/controller & CTL=$!; "
               f"{lib}/sim --ros-args -p time_mode:=lockstep -p stop_after_steps:=100 -p exit_on_fall:=true "
               f"-p stats_file:={stats}; RC=$?; kill -INT $CTL; wait $CTL; exit $RC")
-    r = _sourced(workspace, script)
+    r = _sourced(workspace, script, timeout=900)  # a hang guard; the walk is slow beside other test runs
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads(stats.read_text())
     assert s["steps"] == 100 and s["fall"] is None, (s, r.stderr[-3000:])

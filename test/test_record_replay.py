@@ -218,8 +218,14 @@ def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs
     warned = [ln for ln in err.splitlines() if ODD in ln and "warning" in ln]
     assert len(warned) == 1 and "unknown message type" in warned[0] and "std_srvs/srv/SetBool_Event" in warned[0]
     assert "files)" in err.strip().splitlines()[-1]
-    with BagReader(bag) as r:  # the split files all_0.mcap, all_1.mcap, ... read as one bag
+    # split: rosbag2's layout, the directory all/ with all_0.mcap, all_1.mcap, ... and metadata.yaml
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "all") as rb:
+        assert rb.ros_distro == "jazzy" and {c.topic for c in rb.connections} >= set(CORE)
+    with BagReader(bag) as r:  # the split files read as one bag
         assert len(r.paths) >= 2 and not r.warnings
+        assert all(os.path.dirname(p) == str(tmp_path / "all") for p in r.paths)
         assert set(CORE) | {BE} <= set(r.topics)
         assert ODD not in r.topics and not any("/_" in t for t in r.topics)
         assert r.topics[FS].count == 30 and r.topics[VC].count == 6

@@ -1,15 +1,17 @@
 """Tolerant reader for rosbag2 MCAP bags (ours, ``ros2 bag record -s mcap``, or any ``ros2`` MCAP).
 
-The records are parsed by the ``mcap`` library (``mcap.stream_reader.StreamReader``; chunks are
-decompressed and CRC-checked by its ``breakup_chunk``). What this module adds is recovery around it and
-trust in nothing unchecked. Each file is read once from start to end at open:
+The records are parsed by the ``mcap`` library (``mcap.stream_reader.StreamReader`` and its record
+classes; chunks are decompressed and CRC-checked by its ``get_chunk_data_stream``; only the Message records
+inside a chunk are split here, for speed: :func:`chunk_records`). What this module adds is recovery
+around it and trust in nothing unchecked. Each file is read once from start to end at open:
 
 - before each record the framing is checked (a known opcode, the record inside the file); a cut file, a
   garbage stretch or a damaged length field becomes a warning and reading resumes at the next chunk that
   decodes with a matching CRC;
-- every chunk is decompressed and its CRC checked, so a flipped byte is found when the bag is opened,
-  not half-way through an analysis; a chunk that fails loses its messages (counted from the message
-  indexes after it, when those survive);
+- every chunk is decompressed and its CRC checked (``get_chunk_data_stream``), so a flipped byte is
+  found when the bag is opened, not half-way through an analysis; messages are counted from the message
+  indexes after each chunk (checked against the chunk header, and against the messages when they are
+  read); a chunk that fails loses its messages (counted from those indexes, when they survive);
 - the summary section is checked against its CRC (Footer ``summary_crc``) and against what the data
   section holds (message count, chunk index, channel definitions); the data section against
   ``DataEnd.data_section_crc`` when the writer set one;
@@ -45,13 +47,15 @@ from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, MessageIndex, \
     Metadata, Schema, Statistics
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.data_stream import ReadDataStream
+from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_stream
 
 from mike_ros.bag.qos import parse_offered_qos_profiles
 from mike_ros.errors import UserError
 
 MAGIC = b"\x89MCAP0\r\n"
 _PREFIX = struct.Struct("<BQ")
+_MSG_HEAD = struct.Struct("<HIQQ")  # Message record: channel id, sequence, log time, publish time
 _KNOWN = frozenset(int(o) for o in Opcode)
 _DATA_END_SIZE = 9 + 4
 _FOOTER_SIZE = 9 + 8 + 8 + 4
@@ -93,6 +97,7 @@ class _Unit:
     end: int
     channels: Optional[frozenset] = None
     loose: Optional[Message] = None
+    index: Optional[dict] = None  # channel id -> sorted log times, from the message indexes after it
 
 
 def _fmt_time(ns):
@@ -108,21 +113,27 @@ def _chunk_error(e):
     return f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
 
 
-def _content_size(chunk):
-    """Uncompressed size a chunk's data says it has (zstd/lz4 frame header), None if it does not say."""
-    try:
-        if chunk.compression == "zstd":
-            import zstandard
-
-            n = zstandard.frame_content_size(chunk.data)
-            return n if n >= 0 else None
-        if chunk.compression == "lz4":
-            import lz4.frame
-
-            return lz4.frame.get_frame_info(chunk.data).get("content_size") or None
-        return len(chunk.data) if chunk.compression == "" else None
-    except Exception:  # undecodable frame header: the decode step already failed for it
-        return None
+def chunk_records(chunk, validate_crc=True):
+    """The Message, Schema and Channel records of a chunk. mcap decompresses it and checks its CRC and
+    parses Schema and Channel records; Message records, the hot loop, are split here with one struct:
+    mcap's ``breakup_chunk`` (``Message.read``, five stream reads per message) made reading a bag 3.4x
+    slower (100k JointState messages: 19 s against 5.7 s on this machine)."""
+    stream, n = get_chunk_data_stream(chunk, validate_crc=validate_crc)
+    data = stream.read(n)
+    view, pos, out = memoryview(data), 0, []
+    while pos < n:
+        op, length = _PREFIX.unpack_from(data, pos)
+        pos += 9
+        end = pos + length
+        if end > n:
+            raise ValueError("a record inside the chunk runs past its end")
+        if op == Opcode.MESSAGE:
+            cid, seq, log, pub = _MSG_HEAD.unpack_from(data, pos)
+            out.append(Message(cid, log, bytes(view[pos + 22:end]), pub, seq))
+        elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            out.append((Schema if op == Opcode.SCHEMA else Channel).read(ReadDataStream(io.BytesIO(data[pos:end]))))
+        pos = end
+    return out
 
 
 def open_regular(path):
@@ -172,7 +183,7 @@ class _Segment:
         m, size = self._m, len(self._m)
         pos, in_summary, footer, data_end = self.base + 8, False, None, None
         summary = dict(schemas={}, channels={}, stats=None, chunks=[])
-        lost_chunks, last_lost, last_times, last_chunk = [], False, None, None
+        lost_chunks, last_lost, pending = [], False, None  # pending: (unit, chunk) awaiting its indexes
         where = self._where(pos)
         while pos < size:
             if size - pos < 9:
@@ -190,7 +201,7 @@ class _Segment:
                 pos = self._skip_garbage(pos, where)
                 if pos is None:
                     break
-                last_lost, last_times = False, None
+                last_lost, pending = False, self._settle(pending)
                 continue
             try:
                 rec = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
@@ -203,9 +214,11 @@ class _Segment:
                 self._warn(f"{where}: malformed record (opcode {op}) at offset {pos} skipped ({e})")
                 pos += 9 + length
                 continue
+            if not isinstance(rec, MessageIndex):
+                pending = self._settle(pending)
             if isinstance(rec, Chunk):
-                last_times = self._chunk(pos, 9 + length, rec)
-                last_lost, last_chunk = last_times is None, pos
+                unit = self._chunk(pos, 9 + length, rec)
+                last_lost, pending = unit is None, (unit, rec) if unit else None
                 if last_lost:
                     lost_chunks.append(pos)
                     if self._cut_by_next_file(pos, length, where):
@@ -214,10 +227,8 @@ class _Segment:
             elif isinstance(rec, MessageIndex):
                 if last_lost:
                     self.lost += len(rec.records)
-                elif last_times is not None and sorted(t for t, _ in rec.records) != \
-                        last_times.get(rec.channel_id, []):
-                    self._warn(f"{where}: the message index of channel {rec.channel_id} after the chunk at "
-                               f"offset {last_chunk} does not match the chunk (damaged index record)")
+                elif pending is not None and rec.records:
+                    pending[0].index[rec.channel_id] = sorted(t for t, _ in rec.records)
             elif isinstance(rec, (Schema, Channel)):
                 if in_summary:
                     summary["schemas" if isinstance(rec, Schema) else "channels"][rec.id] = rec
@@ -246,6 +257,7 @@ class _Segment:
                     pos = size
                 break
             pos += 9 + length
+        self._settle(pending)
         self.complete = footer is not None and data_end is not None
         if footer is None:
             self.end_offset = self.next_segment or size
@@ -265,6 +277,10 @@ class _Segment:
                 if nxt > 0:
                     self.next_segment = nxt
         self.units.sort(key=lambda u: (u.start, u.offset))
+        if any(cid not in self.channels for cid in self.counts):  # definitions only inside chunks
+            for u in self.units:
+                if u.index:
+                    self._decode(u, self._read_chunk(u), count=False)
         unknown = [cid for cid in self.counts if cid not in self.channels]
         if unknown:
             n = sum(self.counts.pop(cid) for cid in unknown)
@@ -313,7 +329,7 @@ class _Segment:
                     chunk = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
                                               emit_chunks=True, record_size_limit=None).records)
                     if isinstance(chunk, Chunk) and chunk.uncompressed_crc:
-                        breakup_chunk(chunk, validate_crc=True)
+                        chunk_records(chunk)
                         return ("chunk", pos)
                 except Exception:  # any decoding failure: not a chunk start
                     pass
@@ -331,36 +347,69 @@ class _Segment:
             self.lost += 1
 
     def _chunk(self, pos, length, chunk):
-        """Decode and check a chunk; None if it is lost, else ``{channel id: sorted log times}``."""
+        """Decompress and CRC-check a chunk (the mcap library); its unit, or None if it is lost. Its
+        messages are counted from the message indexes after it (see :meth:`_settle`)."""
         try:
-            records = breakup_chunk(chunk, validate_crc=True)
+            _, n = get_chunk_data_stream(chunk, validate_crc=True)
+            if n != chunk.uncompressed_size:
+                raise ValueError(f"decompressed to {n} bytes, the header says {chunk.uncompressed_size}")
         except Exception as e:  # zstd/lz4/mcap errors have library-specific types
             self._warn(f"{self._where(pos)}: damaged chunk at offset {pos} ({_chunk_error(e)}); its messages "
                        f"(log time {chunk.message_start_time / 1e9:.3f}..{chunk.message_end_time / 1e9:.3f} s) "
                        f"are lost")
             return None
         self.chunk_count += 1
+        unit = _Unit(pos, length, chunk.message_start_time, chunk.message_end_time, index={})
+        self.units.append(unit)
+        return unit
+
+    def _settle(self, pending):
+        """A chunk's message indexes are all read: count its messages from them (checked against the
+        chunk header's time range; against the messages themselves when they are read), or, without
+        indexes, from the decoded chunk. Returns None (the new ``pending``)."""
+        if pending is None:
+            return None
+        unit, chunk = pending
+        if not unit.index:
+            unit.index = None
+            self._decode(unit, chunk)
+            return None
+        lo = min(t[0] for t in unit.index.values())
+        hi = max(t[-1] for t in unit.index.values())
+        if (lo, hi) != (unit.start, unit.end):
+            self._warn(f"{self._where(unit.offset)}: the chunk at offset {unit.offset} and its message indexes "
+                       f"disagree on its time range (a damaged header or index record)")
+        unit.start, unit.end, unit.channels = lo, hi, frozenset(unit.index)
+        for cid, times in unit.index.items():
+            self.counts[cid] = self.counts.get(cid, 0) + len(times)
+        self._span(lo, hi)
+        return None
+
+    def _decode(self, unit, chunk, count=True):
+        """Messages and definitions from the chunk itself (no message indexes to count from)."""
         times = {}
-        for r in records:
+        for r in chunk_records(chunk, validate_crc=False):  # its CRC was checked in _chunk
             if isinstance(r, Message):
                 times.setdefault(r.channel_id, []).append(r.log_time)
-                self.counts[r.channel_id] = self.counts.get(r.channel_id, 0) + 1
             else:
-                self._define(r, self._where(pos))
-        for t in times.values():
-            t.sort()
-        lo = min((t[0] for t in times.values()), default=None)
-        hi = max((t[-1] for t in times.values()), default=None)
-        # the header fields outside the CRC: time range and uncompressed size must match the contents
-        size = _content_size(chunk)
-        if (lo is not None and (chunk.message_start_time, chunk.message_end_time) != (lo, hi)) or \
-                (size is not None and size != chunk.uncompressed_size):
-            self._warn(f"{self._where(pos)}: the header of the chunk at offset {pos} does not match its "
-                       f"contents (damaged time range or size field); its messages were read")
-        if lo is not None:
-            self._span(lo, hi)
-            self.units.append(_Unit(pos, length, lo, hi, frozenset(times)))
-        return times
+                self._define(r, self._where(unit.offset))
+        if not count:
+            return
+        if not times:
+            self.units.remove(unit)
+            return
+        for cid, t in times.items():
+            self.counts[cid] = self.counts.get(cid, 0) + len(t)
+        lo, hi = min(min(t) for t in times.values()), max(max(t) for t in times.values())
+        if (lo, hi) != (unit.start, unit.end):
+            self._warn(f"{self._where(unit.offset)}: the header of the chunk at offset {unit.offset} does not "
+                       f"match its messages' time range (damaged header); its messages were read")
+        unit.start, unit.end, unit.channels = lo, hi, frozenset(times)
+        self._span(lo, hi)
+
+    def _read_chunk(self, unit):
+        return next(StreamReader(io.BytesIO(self._m[unit.offset:unit.offset + unit.length]), skip_magic=True,
+                                 emit_chunks=True, record_size_limit=None).records)
 
     def _define(self, rec, where):
         table = self.schemas if isinstance(rec, Schema) else self.channels
@@ -421,21 +470,31 @@ class _Segment:
                 self.channels[cid] = ch
             self.channels.setdefault(cid, ch)
         for sid, s in summary["schemas"].items():
+            if sid in self.schemas and self.schemas[sid] != s:
+                self._warn(f"{where}: schema {sid} differs between the data section and the summary; the "
+                           f"summary's (CRC-checked) definition is used")
+                self.schemas[sid] = s
             self.schemas.setdefault(sid, s)
 
     # -- reading messages ---------------------------------------------------------------------
     def _unit_messages(self, unit):
         if unit.loose is not None:
             return [unit.loose]
-        m = self._m
         try:
-            chunk = next(StreamReader(io.BytesIO(m[unit.offset:unit.offset + unit.length]), skip_magic=True,
-                                      emit_chunks=True, record_size_limit=None).records)
-            return [r for r in breakup_chunk(chunk, validate_crc=True) if isinstance(r, Message)]
+            msgs = [r for r in chunk_records(self._read_chunk(unit)) if isinstance(r, Message)]
         except Exception as e:  # the file changed after it was opened
             self._warn(f"{self.path}: chunk at offset {unit.offset} became unreadable ({_chunk_error(e)}); "
                        f"its messages are lost")
             return []
+        if unit.index is not None:
+            times = {}
+            for r in msgs:
+                times.setdefault(r.channel_id, []).append(r.log_time)
+            if {c: sorted(t) for c, t in times.items()} != unit.index:
+                self._warn(f"{self.path}: the message indexes after the chunk at offset {unit.offset} do not "
+                           f"match its messages (a damaged index record); the messages were read, the "
+                           f"counts may be off")
+        return msgs
 
     def messages(self, channel_ids, start_ns, end_ns, file_index):
         """Yield ``(log_time, file_index, order, BagMessage)`` in log-time order."""

@@ -190,8 +190,14 @@ class _Segment:
                 self._warn(f"{where}: file ends inside a record header ({size - pos} bytes after offset "
                            f"{pos} dropped; the writer did not finish the file)")
                 break
+            if m[pos:pos + 9] == MAGIC + b"\x01":  # another MCAP file begins where a record should
+                self._warn(f"{where}: a further MCAP file starts at offset {pos}, before this one ended (a "
+                           f"truncated bag with another one appended)")
+                self.next_segment = pos
+                break
             op, length = _PREFIX.unpack_from(m, pos)
             if op not in _KNOWN or pos + 9 + length > size:
+                pending = self._settle(pending)
                 if op in _KNOWN and op != Opcode.HEADER and self._resync(pos + 1) is None:
                     what = {Opcode.CHUNK: "chunk", Opcode.MESSAGE: "message"}.get(op, "record")
                     self._estimate_truncated(op, length)
@@ -201,7 +207,7 @@ class _Segment:
                 pos = self._skip_garbage(pos, where)
                 if pos is None:
                     break
-                last_lost, pending = False, self._settle(pending)
+                last_lost = False
                 continue
             try:
                 rec = next(StreamReader(io.BytesIO(m[pos:pos + 9 + length]), skip_magic=True,
@@ -214,6 +220,8 @@ class _Segment:
                 self._warn(f"{where}: malformed record (opcode {op}) at offset {pos} skipped ({e})")
                 pos += 9 + length
                 continue
+            if not isinstance(rec, (Chunk, Message, Metadata)) and self._cut_by_next_file(pos, length, where):
+                break  # a record with no payload of its own holds another file's start: it was cut there
             if not isinstance(rec, MessageIndex):
                 pending = self._settle(pending)
             if isinstance(rec, Chunk):

@@ -42,7 +42,8 @@ def run_command(name, argv=None):
         module = _load(name)
         return int(module.main(list(argv), prog=prog) or 0)
     except UserError as exc:
-        print(f"{prog}: error: {exc}", file=sys.stderr)
+        # one line, whatever the message holds (a value with a newline, a multi-line library message)
+        print(f"{prog}: error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         return 130

@@ -26,6 +26,8 @@ def config_dirs():
 
 def find_config(name):
     """Return the path of config file ``name`` (e.g. ``"mike.yaml"``); a path is returned as is."""
+    if not isinstance(name, str) or not name:
+        raise UserError(f"config file name {name!r} is empty or not text; give a YAML file name or path")
     if os.path.sep in name or os.path.exists(name):
         if not os.path.exists(name):
             raise UserError(f"config file '{name}' does not exist; give an existing YAML file")
@@ -41,11 +43,23 @@ def load_yaml(name):
     """Load a YAML config file by name or path; a syntax error becomes a one-line UserError."""
     import yaml
 
-    path = find_config(name)
+    from mike_ros.fsutil import require_regular_file
+
+    path = require_regular_file(find_config(name), "config file")
     try:
         with open(path, encoding="utf-8") as f:
-            return yaml.safe_load(f) or {}
+            data = yaml.safe_load(f)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         raise UserError(f"config file '{path}' is not valid YAML{where}; fix the file") from None
+    except UnicodeDecodeError as exc:
+        raise UserError(f"config file '{path}' is not UTF-8 text (byte {exc.start}); give a YAML file") from None
+    except OSError as exc:
+        raise UserError(f"cannot read config file '{path}': {exc.strerror}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise UserError(f"config file '{path}' holds a {type(data).__name__}, not a mapping of keys; "
+                        f"give a YAML file of 'key: value' lines")
+    return data

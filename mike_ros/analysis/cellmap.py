@@ -33,10 +33,31 @@ BYTES_PER_CELL = 200  # centres, step outputs, images, labels, Hsu work arrays a
 
 
 def _available_memory():
+    """Bytes this process may still allocate: free RAM, and below the address-space limit
+    (``ulimit -v`` / ``prlimit --as``) less what the process already maps, whichever is smaller."""
     try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
-        return 4e9
+        avail = 4e9
+    try:
+        import resource
+
+        soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+        unlimited = soft == resource.RLIM_INFINITY or soft < 0
+    except (ImportError, OSError, ValueError):
+        unlimited = True
+    if not unlimited:
+        avail = min(avail, max(0, soft - _mapped_bytes()))
+    return avail
+
+
+def _mapped_bytes():
+    """The process's virtual size (what RLIMIT_AS counts), from /proc/self/statm."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return 0
 
 
 @dataclass
@@ -86,8 +107,9 @@ def make_grid(n, window=None):
     avail = _available_memory()
     if n > MAX_GRID or need > 0.8 * avail:
         fit = int(min(MAX_GRID, math.sqrt(0.8 * avail / BYTES_PER_CELL)))
-        raise UserError(f"grid {n}x{n} needs about {need / 1e9:.1f} GB of memory ({avail / 1e9:.1f} GB available); "
-                        f"use --grid {fit} or less")
+        hint = f"use --grid {fit} or less" if fit >= 4 else "free memory or raise the process's memory limit"
+        raise UserError(f"grid {n}x{n} needs about {need / 1e9:.1f} GB of memory ({avail / 1e9:.2f} GB available "
+                        f"to this process: free RAM and its address-space limit); {hint}")
     w = fz.default_window() if window is None else tuple(float(v) for v in window)
     if len(w) != 4 or not (w[0] < w[1] and w[2] < w[3]) or not all(math.isfinite(v) for v in w):
         raise UserError(f"window must be theta_min theta_max theta_dot_min theta_dot_max, increasing (got {w})")

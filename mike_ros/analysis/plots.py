@@ -70,9 +70,13 @@ def basin_axes(ax, res, fixed_point=None, regions=True, lines=False, title=None)
 
 
 def _save(fig, path):
+    from mike_ros.fsutil import save_png
+
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _plt().close(fig)
+    try:
+        save_png(fig, path, dpi=120)
+    finally:
+        _plt().close(fig)
 
 
 def plot_basin(res, path, fixed_point=None, regions=True, lines=True, title=None):

@@ -25,10 +25,13 @@ def _finish(fig, ax, path, xlabel, ylabel, title, legend_fontsize=None):
     if legend_fontsize:
         ax.legend(fontsize=legend_fontsize)
     ax.grid(alpha=0.3)
+    from mike_ros.fsutil import save_png
+
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    _plt().close(fig)
-    return path
+    try:
+        return save_png(fig, path, dpi=120)
+    finally:
+        _plt().close(fig)
 
 
 def plot_convergence(res, path, title="Theta per step after the hand launch (cf. paper Fig. 9)"):
@@ -101,7 +104,9 @@ def plot_step_down(table, path):
 
 
 def plot_analysis(res, out_dir):
-    os.makedirs(out_dir, exist_ok=True)
+    from mike_ros.fsutil import ensure_dir
+
+    ensure_dir(out_dir, "--plot")
     files = [plot_convergence(res, os.path.join(out_dir, "convergence.png")),
              plot_return_map(res, os.path.join(out_dir, "return_map.png"))]
     if res.get("step_down_table"):

@@ -513,7 +513,9 @@ def resolve_paths(path):
             raise UserError(f"no .mcap files in directory {path}")
         return sorted(files, key=_split_key)
     if os.path.exists(path):
-        return [path]
+        from mike_ros.fsutil import require_regular_file
+
+        return [require_regular_file(path, "bag")]  # a FIFO named x.mcap would block open() for ever
     base = path[:-5] if path.endswith(".mcap") else path
     files = glob.glob(glob.escape(base) + "_*.mcap")
     files = [f for f in files if re.fullmatch(r"_\d+\.mcap", f[len(base):])]

@@ -1,18 +1,13 @@
 """Shared argparse helpers of the simplest-walker commands (fixed-point, basin, bifurcation, figures)."""
 
-import argparse
 import json
 import math
 import sys
 
-from mike_ros.errors import UserError
+from mike_ros.errors import CliParser, UserError
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse whose errors are UserErrors (one line, exit 2, through mike_ros.cli)."""
-
-    def error(self, message):
-        raise UserError(message)
+_Parser = CliParser  # argparse whose errors are UserErrors (one line, exit 2, through mike_ros.cli)
 
 
 def parser(prog, description):

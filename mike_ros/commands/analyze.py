@@ -12,13 +12,12 @@ A BAG may be a directory (all its ``*.mcap``). Damaged bags are analysed as far 
 exit status is 2 only when no bag could be analysed.
 """
 
-import argparse
 import glob
 import json
 import os
 import sys
 
-from mike_ros.errors import UserError
+from mike_ros.errors import CliParser, UserError
 
 
 def expand(paths):
@@ -30,7 +29,9 @@ def expand(paths):
                 raise UserError(f"no .mcap files in directory {p}")
             out.extend(files)
         else:
-            out.append(p)
+            from mike_ros.fsutil import require_regular_file
+
+            out.append(require_regular_file(p, "bag"))  # a FIFO named x.mcap would block open() for ever
     return out
 
 
@@ -77,13 +78,17 @@ def text_report(res):
 
 
 def main(argv, prog="mike-ros analyze"):
-    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
+    ap = CliParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("bags", nargs="+", metavar="BAG", help="MCAP bag files or directories")
     ap.add_argument("--json", action="store_true", help="print the full result as JSON on stdout")
     ap.add_argument("--plot", metavar="DIR", help="write return_map.png, convergence.png (and step_down.png) here")
     ap.add_argument("--hardware-only", action="store_true",
                     help="ignore the simulator's topics (analyse as a bag from the real robot)")
     a = ap.parse_args(argv)
+    if a.plot is not None:
+        from mike_ros.fsutil import ensure_dir
+
+        ensure_dir(a.plot, "--plot")
     from mike_ros.analysis.bag_analysis import analyze_bags, jsonable
 
     paths = expand(a.bags)

@@ -27,6 +27,10 @@ def main(argv, prog="mike-ros basin"):
     p.add_argument("--plot", metavar="FILE", help="write the labelled cells as PNG (Fig. 4 colors)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     args = p.parse_args(argv)
+    if args.plot is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
     from mike_ros.analysis import cellmap
 
     cellmap.make_grid(args.grid, args.window)  # validates grid size before any work

@@ -11,6 +11,9 @@ import numpy as np
 from mike_ros.commands import _simplest_args as sa
 from mike_ros.errors import UserError
 
+# slopes of the orbit diagram: a 7-inch figure at 120 dpi has 840 pixel columns; 2000 is ample
+MAX_ORBIT_POINTS = 2000
+
 
 def main(argv, prog="mike-ros bifurcation"):
     cfg = sa.defaults().get("bifurcation", {})
@@ -23,6 +26,10 @@ def main(argv, prog="mike-ros bifurcation"):
     p.add_argument("--plot", metavar="FILE")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
+    if args.plot is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
     gmin, gmax = sa.finite("gamma-min", args.gamma_min), sa.finite("gamma-max", args.gamma_max)
     if not (0 < gmin < gmax):
         raise UserError(f"need 0 < --gamma-min < --gamma-max (got {gmin}, {gmax})")
@@ -32,6 +39,10 @@ def main(argv, prog="mike-ros bifurcation"):
         raise UserError(f"--gamma-max={gmax} is beyond the last fixed point (~{LAST_GAMMA_PASSIVE}); use a smaller value")
     if args.points < 3 or args.points > 5000:
         raise UserError("--points must be between 3 and 5000")
+    if not 0 <= args.orbit_points <= MAX_ORBIT_POINTS:
+        raise UserError(f"--orbit-points {args.orbit_points} must be between 0 (no diagram) and {MAX_ORBIT_POINTS}: "
+                        f"each slope iterates the map hundreds of times, and more slopes than a figure has pixel "
+                        f"columns add nothing to it")
     say = (lambda m: None) if args.quiet else (lambda m: sa.progress(f"{prog}: {m}"))
     branches = []
     for gait in ("long", "short"):

@@ -8,7 +8,6 @@ graph (also on Ctrl-C), analyses the bags (:mod:`mike_ros.analysis.bag_analysis`
 ``step_down.png``, ``return_map.png``. ``--quick``: three pressures and a coarse bisection (for tests).
 """
 
-import argparse
 import datetime
 import json
 import os
@@ -17,7 +16,7 @@ import subprocess
 import sys
 import time
 
-from mike_ros.errors import UserError
+from mike_ros.errors import CliParser, UserError
 
 PAPER_THRESHOLD_MPA = 0.35
 TOL_FLOOR = 1e-6  # [rad, rad/s]: the fixed point is only known to ~1e-10 (Newton residual); 1e-6 = no false precision
@@ -103,11 +102,18 @@ def simulator_fixed_point(pressure):
 
 
 def main(argv, prog="mike-ros demo"):
-    ap = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
+    ap = CliParser(prog=prog, description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="3 pressures, coarse bisection (about a minute)")
     ap.add_argument("--runs", default="runs", help="parent directory of the run directories (default: runs)")
     ap.add_argument("--pressures", help="override the sweep pressures [MPa], comma-separated")
     a = ap.parse_args(argv)
+    from mike_ros.fsutil import ensure_dir
+
+    ensure_dir(a.runs, "--runs")
+    if a.pressures:
+        from mike_ros.nodes.experiment import parse_pressures
+
+        parse_pressures(a.pressures)
     t0 = time.monotonic()
     stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     run_dir = os.path.abspath(os.path.join(a.runs, stamp))

@@ -32,10 +32,9 @@ def main(argv, prog="mike-ros figures"):
     from mike_ros.models.simplest import SimplestParams
 
     cellmap.make_grid(args.grid)
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        raise UserError(f"cannot create output directory '{args.out}': {exc.strerror}; give a writable --out")
+    from mike_ros.fsutil import ensure_dir, write_error
+
+    ensure_dir(args.out, "--out")
     want = set(args.only or ["3", "4", "5", "6", "7"])
     say = (lambda m: None) if args.quiet else (lambda m: sa.progress(f"{prog}: {m}"))
     m = cfg.get("model", {})
@@ -107,8 +106,12 @@ def main(argv, prog="mike-ros figures"):
         files.append(path)
     summary["files"] = files
     summary["seconds"] = time.perf_counter() - t0
-    with open(os.path.join(args.out, "figures.json"), "w") as f:
-        json.dump(summary, f, indent=1)
+    path = os.path.join(args.out, "figures.json")
+    try:
+        with open(path, "w") as f:
+            json.dump(summary, f, indent=1)
+    except OSError as exc:
+        raise write_error(path, "--out", exc) from None
     for f in files:
         print(f)
     return 0
@@ -124,9 +127,13 @@ def _dashed_alpha(path, res, fpr, alpha, s):
                      title=f"Fig. 6: rimless wheel, 2 alpha = {2 * alpha:g}: basin "
                            f"{100 * s['fraction_of_feasible']:.1f} % of feasible")
     ax.axvline(alpha, color="k", ls="--", lw=1)
+    from mike_ros.fsutil import save_png
+
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    try:
+        save_png(fig, path, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ import json
 import math
 import sys
 
-from mike_ros.errors import UserError
+from mike_ros.errors import CliParser, UserError
 
 PAPER = {"co2_g_per_s": 0.4, "threshold_mpa": 0.35, "max_pressure_mpa": 0.55, "mass_kg": 7.0,
          "source": "Wisse et al. 2005, Sections IV-A..IV-C"}
@@ -53,7 +53,7 @@ def _emit(obj):
 
 def fixed_point_main(argv, prog="mike-ros fixed-point"):
     """``mike-ros fixed-point --model mike [--pressure P] [--json]``."""
-    p = argparse.ArgumentParser(prog=prog, description="Fixed point and eigenvalues of Mike's closed-loop gait "
+    p = CliParser(prog=prog, description="Fixed point and eigenvalues of Mike's closed-loop gait "
                                 "(Poincare section just after heel strike, Newton on the step map).")
     _common(p)
     args = p.parse_args(argv)
@@ -87,6 +87,26 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
     return 0
 
 
+# A swing leg launched faster than this [rad/s] would sweep Mike's whole 0.8 rad interleg range in 80 ms:
+# no hand launch gives that and no hip muscle brakes it; the integrator would only grind through it.
+MAX_SWING_RATE_RAD_S = 10.0
+
+
+def check_launch_rates(theta_dot, swing_rate, params):
+    """Refuse launch rates the model cannot represent (instead of integrating them for hours).
+
+    The stance foot stays on the floor only while the centripetal acceleration of the hip,
+    theta_dot^2 * L, is below g (a point-foot walker lifts off beyond theta_dot = sqrt(g / L), about
+    3.7 rad/s for Mike's 0.7 m legs); the model has no flight phase."""
+    limit = math.sqrt(params.g / params.leg_length)
+    if not abs(theta_dot) < limit:
+        raise UserError(f"--theta-dot {theta_dot} rad/s is too fast: beyond sqrt(g/L) = {limit:.2f} rad/s the "
+                        f"stance foot leaves the floor (the model has no flight phase)")
+    if not abs(swing_rate) <= MAX_SWING_RATE_RAD_S:
+        raise UserError(f"--swing-rate {swing_rate} rad/s is too fast: give |rate| <= {MAX_SWING_RATE_RAD_S:g} "
+                        f"rad/s (faster would sweep the whole interleg range in under 80 ms)")
+
+
 def _step_down_arg(s):
     try:
         h, x = s.split("@")
@@ -97,7 +117,7 @@ def _step_down_arg(s):
 
 def walk_main(argv, prog="mike-ros walk"):
     """``mike-ros walk --model mike --pressure P --steps N [--json] [--plot F]``."""
-    p = argparse.ArgumentParser(prog=prog, description="Simulate N steps of Mike in closed loop (feet-forward "
+    p = CliParser(prog=prog, description="Simulate N steps of Mike in closed loop (feet-forward "
                                 "valve control, Section IV-B) from a hand launch; no ROS.")
     _common(p)
     p.add_argument("--steps", type=int, default=10, help="number of steps (heel strikes), default 10")
@@ -108,6 +128,10 @@ def walk_main(argv, prog="mike-ros walk"):
     p.add_argument("--theta-dot", type=float, default=None, help="launch stance-leg rate [rad/s] (default config)")
     p.add_argument("--swing-rate", type=float, default=None, help="launch swing-leg rate [rad/s] (default config)")
     args = p.parse_args(argv)
+    if args.plot is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
     if args.steps < 1 or args.steps > 100000:
         raise UserError(f"--steps {args.steps} must be between 1 and 100000")
     params = _params(args)
@@ -124,6 +148,7 @@ def walk_main(argv, prog="mike-ros walk"):
         swing_rate=_finite("--swing-rate", args.swing_rate if args.swing_rate is not None else L["swing_rate_rad_s"]))
     if not (0.0 < ic.theta < 0.8):
         raise UserError(f"--theta {ic.theta} rad must be in (0, 0.8): the stance foot starts in front of the hip")
+    check_launch_rates(ic.theta_dot, ic.swing_rate, params)
     res = walk(params, args.pressure, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot))
     steps = res["steps"]
     t_total = res["t"]
@@ -175,10 +200,10 @@ def _plot_walk(res, path, pressure):
         ax[1].set_xlabel("t [s]")
         ax[1].legend(fontsize=8)
     fig.tight_layout()
+    from mike_ros.fsutil import save_png
+
     try:
-        fig.savefig(path, dpi=100)
-    except OSError as exc:
-        raise UserError(f"--plot {path}: cannot write the file ({exc.strerror}); give a writable path") from None
+        save_png(fig, path, dpi=100)
     finally:
         plt.close(fig)
 

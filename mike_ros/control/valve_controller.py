@@ -19,6 +19,7 @@ knows whether the samples come from the simulator or from Mike's switches.
   of either leg fires even if that leg fired last. Every transition carries a human-readable reason for the log.
 """
 
+import math
 from dataclasses import dataclass, field
 
 from mike_ros.control.feet_forward import LEGS, TIME_EPS, FeetForwardController, ValveState
@@ -41,8 +42,8 @@ class ControllerParams:
         for name in ("knee_release_s", "debounce_s", "watchdog_timeout_s", "max_double_support_s",
                      "max_flight_s", "min_step_period_s"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or v != v:
-                return f"{name} must be a number of seconds, got {v!r}"
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                return f"{name} must be a finite number of seconds, got {v!r}"
         if not 0.0 < self.knee_release_s <= 2.0:
             return f"knee_release_s must be in (0, 2] s (paper: 0.400 s), got {self.knee_release_s}"
         if not 0.0 <= self.debounce_s < self.min_step_period_s:

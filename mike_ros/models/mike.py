@@ -175,37 +175,57 @@ class MikeParams:
         return self
 
 
-def _get(d, path):
+def _get_number(d, path, source="config/mike.yaml"):
+    """Number at dotted key ``path``; ``source`` (the file given) names it in the message.
+
+    YAML booleans are refused where a number is expected (``total_kg: true`` is not 1 kg), as are
+    strings, lists and non-finite values."""
     cur = d
     for k in path.split("."):
         if not isinstance(cur, dict) or k not in cur:
-            raise UserError(f"config/mike.yaml: missing key '{path}'; restore it from the repository")
+            raise UserError(f"{source}: missing key '{path}'; restore it from the repository's config/mike.yaml")
         cur = cur[k]
-    try:
-        v = float(cur)
-    except (TypeError, ValueError):
-        raise UserError(f"config/mike.yaml: key '{path}' must be a number, got {cur!r}") from None
+    if isinstance(cur, bool) or not isinstance(cur, (int, float)):
+        raise UserError(f"{source}: key '{path}' must be a number, got {cur!r}")
+    v = float(cur)
     if not np.isfinite(v):
-        raise UserError(f"config/mike.yaml: key '{path}' must be finite, got {cur!r}")
+        raise UserError(f"{source}: key '{path}' must be finite, got {cur!r}")
     return v
 
 
-def params_from_config(cfg):
-    """Build :class:`MikeParams` from the parsed ``config/mike.yaml``; bad keys raise UserError."""
+def _get_bool(d, path, source):
+    cur = d
+    for k in path.split("."):
+        if not isinstance(cur, dict) or k not in cur:
+            raise UserError(f"{source}: missing key '{path}'; restore it from the repository's config/mike.yaml")
+        cur = cur[k]
+    if not isinstance(cur, bool):
+        raise UserError(f"{source}: key '{path}' must be true or false, got {cur!r}")
+    return cur
+
+
+def params_from_config(cfg, source="config/mike.yaml"):
+    """Build :class:`MikeParams` from the parsed ``config/mike.yaml``; bad keys raise UserError naming
+    ``source`` (the file the values came from)."""
+    def _get(d, path):
+        return _get_number(d, path, source)
+
+    if not isinstance(cfg, dict):
+        raise UserError(f"{source}: expected a mapping of sections (mass, geometry, ...), got {type(cfg).__name__}")
     M = _get(cfg, "mass.total_kg")
     ft, fs = _get(cfg, "mass.thigh_fraction"), _get(cfg, "mass.shank_fraction")
     for key, v in (("mass.total_kg", M), ("mass.thigh_fraction", ft), ("mass.shank_fraction", fs)):
         if v < 0:
-            raise UserError(f"config/mike.yaml: key '{key}' must be >= 0, got {v}")
+            raise UserError(f"{source}: key '{key}' must be >= 0, got {v}")
     if 2 * (ft + fs) >= 1.0:
-        raise UserError("config/mike.yaml: keys 'mass.thigh_fraction' + 'mass.shank_fraction' leave no hip mass "
+        raise UserError(f"{source}: keys 'mass.thigh_fraction' + 'mass.shank_fraction' leave no hip mass "
                         "(2 (thigh + shank) must be < 1)")
     L = _get(cfg, "geometry.leg_length_m")
     if not (0 < L <= _get(cfg, "geometry.height_m")):
-        raise UserError(f"config/mike.yaml: key 'geometry.leg_length_m' = {L} must be in (0, height_m]")
+        raise UserError(f"{source}: key 'geometry.leg_length_m' = {L} must be in (0, height_m]")
     ftl = _get(cfg, "geometry.thigh_length_frac")
     if not (0 < ftl < 1):
-        raise UserError(f"config/mike.yaml: key 'geometry.thigh_length_frac' = {ftl} must be in (0, 1)")
+        raise UserError(f"{source}: key 'geometry.thigh_length_frac' = {ftl} must be in (0, 1)")
     l_t, l_s = ftl * L, (1 - ftl) * L
     m_t, m_s = ft * M, fs * M
     c_t = _get(cfg, "geometry.thigh_com_frac") * L
@@ -216,10 +236,10 @@ def params_from_config(cfg):
     p_max_hip = _get(cfg, "hip.max_pressure_mpa") * MPA
     k_max = _get(cfg, "hip.stiffness_at_max_nm_per_rad")
     if k_max < 0 or p_max_hip <= 0:
-        raise UserError("config/mike.yaml: keys 'hip.stiffness_at_max_nm_per_rad' / 'hip.max_pressure_mpa' must be positive")
+        raise UserError(f"{source}: keys 'hip.stiffness_at_max_nm_per_rad' / 'hip.max_pressure_mpa' must be positive")
     zeta = _get(cfg, "hip.damping_ratio_at_max")
     if zeta < 0:
-        raise UserError(f"config/mike.yaml: key 'hip.damping_ratio_at_max' must be >= 0, got {zeta}")
+        raise UserError(f"{source}: key 'hip.damping_ratio_at_max' must be >= 0, got {zeta}")
     p = MikeParams(M_h=M * (1 - 2 * (ft + fs)), m_t=m_t, m_s=m_s, l_t=l_t, l_s=l_s, c_t=c_t, c_s=c_s, I_t=I_t,
                    I_s=I_s, R=R, g=_get(cfg, "environment.g"), gamma=_get(cfg, "environment.slope_rad"))
     I_sw = p.leg_inertia_about_hip()
@@ -248,7 +268,7 @@ def params_from_config(cfg):
     vh = _get(cfg, "pneumatics.hip_muscle_volume_cm3") * 1e-6
     vk = _get(cfg, "pneumatics.knee_muscle_volume_cm3") * 1e-6
     if n < 0 or T <= 0 or vh < 0 or vk < 0:
-        raise UserError("config/mike.yaml: keys 'pneumatics.muscles_per_group', 'gas_temperature_k', '*_volume_cm3' "
+        raise UserError(f"{source}: keys 'pneumatics.muscles_per_group', 'gas_temperature_k', '*_volume_cm3' "
                         "must be positive")
     ch, ck = co2_per_fill(vh, n, 1.0, T), co2_per_fill(vk, n, 1.0, T)
     p.co2_per_pa = (ch, ch, ck, ck)
@@ -260,21 +280,18 @@ def params_from_config(cfg):
     p.fall_angle = _get(cfg, "simulation.fall_angle_rad")
     p.max_step_time = _get(cfg, "simulation.max_step_time_s")
     p.knee_land_tol = _get(cfg, "simulation.knee_landing_tolerance_rad")
-    kb = _get(cfg, "knee.stance_knee_can_buckle")
-    if kb not in (0.0, 1.0):
-        raise UserError(f"config/mike.yaml: key 'knee.stance_knee_can_buckle' must be true or false, got {kb}")
-    p.knee_buckling = bool(kb)
+    p.knee_buckling = _get_bool(cfg, "knee.stance_knee_can_buckle", source)
     if not (0.0 <= p.knee_land_tol < 0.2):
-        raise UserError("config/mike.yaml: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
+        raise UserError(f"{source}: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
     p.launch = {k: _get(cfg, f"launch.{k}") for k in ("theta_rad", "theta_dot_rad_s", "swing_rate_rad_s")}
     for key, v in (("simulation.rtol", p.rtol), ("simulation.atol", p.atol), ("simulation.max_step_s", p.h_max),
                    ("simulation.fall_angle_rad", p.fall_angle), ("simulation.max_step_time_s", p.max_step_time)):
         if v <= 0:
-            raise UserError(f"config/mike.yaml: key '{key}' must be > 0, got {v}")
+            raise UserError(f"{source}: key '{key}' must be > 0, got {v}")
     try:
         p.validate()
     except UserError as exc:
-        raise UserError(f"config/mike.yaml: {exc}") from None
+        raise UserError(f"{source}: {exc}") from None
     return p
 
 
@@ -282,7 +299,9 @@ def load_params(path="mike.yaml"):
     """Load and validate Mike's parameters from ``config/mike.yaml`` (or a given YAML path)."""
     from mike_ros.config import load_yaml
 
-    return params_from_config(load_yaml(path))
+    from mike_ros.config import find_config
+
+    return params_from_config(load_yaml(path), source=find_config(path))
 
 
 def check_pressure(p_mpa, params=None):

@@ -1,9 +1,8 @@
 """Shared plumbing of the rclpy nodes: the Jazzy main() idiom, parameter declaration with clear
 errors, time conversion and QoS profiles. No physics and no control logic here."""
 
-import argparse
 
-from mike_ros.errors import UserError
+from mike_ros.errors import CliParser, UserError
 
 ROS_ARGS_HELP = ("ROS arguments go after --ros-args, e.g. --ros-args -p time_mode:=lockstep "
                  "--params-file config/sim.yaml -r foot_switches:=/mike/foot_switches")
@@ -20,7 +19,7 @@ def split_ros_args(argv):
 def parse_cli(argv, prog, description, add_arguments=None):
     """argparse for a node: handles --help; returns (args, ros_argv)."""
     ours, ros_argv = split_ros_args(list(argv))
-    parser = argparse.ArgumentParser(prog=prog, description=description, epilog=ROS_ARGS_HELP)
+    parser = CliParser(prog=prog, description=description, epilog=ROS_ARGS_HELP)
     if add_arguments:
         add_arguments(parser)
     args = parser.parse_args(ours)
@@ -48,13 +47,20 @@ def reliable_qos(depth=50):
 
 
 def declare(node, name, default, description, read_only=False):
-    """Declare a parameter; a value of the wrong type becomes a one-line UserError naming it.
+    """Declare a parameter; a value of the wrong type becomes a one-line UserError naming it, whether it
+    came with ``-p`` or from a ``--params-file`` (see :func:`params_file_values`).
 
     Float parameters also take integers (``-p knee_release_s:=1`` means 1.0 s)."""
     from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
     is_float = isinstance(default, float)
+    file_values = params_file_values(node.get_name())
+    if name in file_values:
+        why = type_problem(file_values[name], default)
+        if why:
+            raise UserError(f"parameter '{name}' {why} ({description}), got {file_values[name]!r}; fix the "
+                            f"--params-file")
     descriptor = ParameterDescriptor(description=description, read_only=read_only, dynamic_typing=is_float)
     try:
         node.declare_parameter(name, default, descriptor)
@@ -68,6 +74,222 @@ def declare(node, name, default, description, read_only=False):
                             f"fix the --params-file or -p {name}:=...")
         value = float(value)
     return value
+
+
+def type_problem(value, default):
+    """Why ``value`` cannot be a parameter declared with ``default``, or None: the rules rclpy applies to
+    ``-p`` (a float parameter also takes an integer; nothing else changes type)."""
+    def kind(v):
+        if isinstance(v, bool):
+            return "bool"
+        if isinstance(v, (int, float)):
+            return "number" if isinstance(v, float) else "int"
+        if isinstance(v, str):
+            return "str"
+        if isinstance(v, (list, tuple)):
+            return "list"
+        return type(v).__name__
+
+    want = kind(default)
+    got = kind(value)
+    if want == "number" and got in ("number", "int"):
+        return None
+    if want == "list" and got == "list":
+        if not default:
+            return None
+        for item in value:
+            why = type_problem(item, default[0])
+            if why:
+                return f"must be a list whose items each {why.removeprefix('must ')}"
+        return None
+    if want != got:
+        words = {"number": "be a number", "int": "be an integer", "bool": "be true or false", "str": "be text",
+                 "list": "be a list"}
+        return "must " + words.get(want, f"be of type {want}")
+    return None
+
+
+# The --params-file paths the user gave (not the package defaults), set by run_node. rcl keeps the first
+# type a parameter had when several files set it: a wrong-typed value in a later file (``pressure_mpa:
+# high`` under the node's own name) would silently lose against the defaults. So the files are read here
+# too and every value this node gets from them is type-checked like -p.
+_user_params_files = []
+_file_values_cache = {}
+
+
+def _node_key_matches(key, node_name):
+    """Does params-file key ``key`` (``/**``, ``name``, ``/ns/name``, ``/**/name``) address this node?"""
+    key = str(key)
+    if key in ("/**", "**", "/*", "*"):
+        return True
+    parts = key.strip("/").split("/")
+    return parts[-1] in (node_name, "*", "**")
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def params_file_values(node_name):
+    """{parameter: value} that the user's --params-file files give node ``node_name`` (all of them)."""
+    if node_name in _file_values_cache:
+        return _file_values_cache[node_name]
+    import yaml
+
+    out = {}
+    for path in _user_params_files:
+        try:
+            with open(path, encoding="utf-8") as f:
+                data = yaml.safe_load(f)
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            continue  # rcl has already refused (or accepted) the file's syntax; nothing to add here
+        for key, section in (data.items() if isinstance(data, dict) else ()):
+            if _node_key_matches(key, node_name) and isinstance(section, dict):
+                params = section.get("ros__parameters")
+                if isinstance(params, dict):
+                    out.update(_flatten(params))
+    _file_values_cache[node_name] = out
+    return out
+
+
+def _set_user_params_files(ros_argv):
+    files = [ros_argv[i + 1] for i, a in enumerate(ros_argv[:-1]) if a == "--params-file"]
+    _user_params_files[:] = files
+    _file_values_cache.clear()
+
+
+# ---------------------------------------------------------------- declarative parameter rules
+# Every node has a table {parameter: rule}; check_params() applies it to the declared values, whichever
+# way they came (-p, --params-file, defaults), after declare() has checked their types. A rule is data:
+# the physical or practical reason for a bound is in its `why`, and goes into the one-line refusal.
+
+
+class Range:
+    """A finite number within [lo, hi] (``lo_open``/``hi_open``: strict); ``why`` says where the bounds come from."""
+
+    def __init__(self, lo=None, hi=None, lo_open=False, hi_open=False, why="", integer=False):
+        self.lo, self.hi, self.lo_open, self.hi_open, self.why, self.integer = lo, hi, lo_open, hi_open, why, integer
+
+    def describe(self):
+        lo = "" if self.lo is None else f"{'>' if self.lo_open else '>='} {self.lo:g}"
+        hi = "" if self.hi is None else f"{'<' if self.hi_open else '<='} {self.hi:g}"
+        return " and ".join(x for x in (lo, hi) if x) or "finite"
+
+    def check(self, name, value):
+        import math
+
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.integer and not isinstance(value, int)):
+            return f"must be {'an integer' if self.integer else 'a number'}, got {value!r}"
+        if not math.isfinite(value):
+            return f"must be a finite number ({self.describe()}), got {value!r}"
+        bad_lo = self.lo is not None and (value <= self.lo if self.lo_open else value < self.lo)
+        bad_hi = self.hi is not None and (value >= self.hi if self.hi_open else value > self.hi)
+        if bad_lo or bad_hi:
+            return f"must be {self.describe()}{': ' + self.why if self.why else ''}; got {value!r}"
+        return None
+
+
+class OneOf:
+    """One of a fixed set of strings."""
+
+    def __init__(self, *choices):
+        self.choices = choices
+
+    def check(self, name, value):
+        if value not in self.choices:
+            return f"must be one of {', '.join(repr(c) for c in self.choices)}, got {value!r}"
+        return None
+
+
+class Each:
+    """A list of at least ``min_len`` items, each passing ``rule``."""
+
+    def __init__(self, rule, min_len=1, max_len=1000):
+        self.rule, self.min_len, self.max_len = rule, min_len, max_len
+
+    def check(self, name, value):
+        if isinstance(value, (str, bytes)) or not hasattr(value, "__len__"):
+            return f"must be a list, got {value!r}"
+        if not self.min_len <= len(value) <= self.max_len:
+            return f"must have {self.min_len}-{self.max_len} entries, got {len(value)}"
+        for i, item in enumerate(value):
+            why = self.rule.check(name, item)
+            if why:
+                return f"entry {i}: {why}"
+        return None
+
+
+class TopicName:
+    """A ROS topic name (rules of rcl's validation: https://design.ros2.org/articles/topic_and_service_names.html)."""
+
+    def check(self, name, value):
+        return topic_name_problem(value)
+
+
+class OutputFile:
+    """A file the node writes at exit ('' = none): refused at start if it could not be written then."""
+
+    def check(self, name, value):
+        if value == "":
+            return None
+        from mike_ros.fsutil import output_file_problem
+
+        why = output_file_problem(value)
+        return None if why is None else f"{value!r} {why}"
+
+
+def topic_name_problem(name):
+    """None if ``name`` is a valid ROS topic name (relative names allowed), else why not (rclpy's own
+    validation: the same rules rcl applies when a publisher is created)."""
+    if not isinstance(name, str):
+        return f"must be a topic name (text), got {name!r}"
+    if not name:
+        return "is empty; give a topic name such as 'foot_switches' or '/mike/foot_switches'"
+    from rclpy.exceptions import InvalidTopicNameException
+    from rclpy.expand_topic_name import expand_topic_name
+    from rclpy.validate_full_topic_name import validate_full_topic_name
+
+    try:
+        validate_full_topic_name(expand_topic_name(name, "node", "/"))
+    except (InvalidTopicNameException, ValueError) as exc:
+        import re
+
+        why = (str(exc).strip().splitlines() or [""])[0]
+        why = re.sub(r",? at \S+:\d+\s*$", "", why.split(" is invalid: ", 1)[-1])  # rcl's source location
+        return f"{name!r} is not a valid ROS topic name: {why}"
+    return None
+
+
+def check_topic_name(name, what):
+    """Raise a one-line UserError unless ``name`` is a valid ROS topic name; returns ``name``."""
+    why = topic_name_problem(name)
+    if why:
+        raise UserError(f"{what} {why}")
+    return name
+
+
+def check_params(values, rules):
+    """Apply ``rules`` ({name: rule}) to the declared ``values``; the first violation is a one-line UserError.
+
+    Used for every parameter source alike: -p, --params-file and the package defaults."""
+    for name, rule in rules.items():
+        if name in values:
+            why = rule.check(name, values[name])
+            if why:
+                raise UserError(f"parameter {name} {why}; fix -p {name}:=... or the --params-file")
+    return values
+
+
+# Rules of the parameters every realtime node has (see REALTIME_PARAMS below).
+REALTIME_RULES = {
+    "realtime_priority": Range(0, 99, integer=True, why="SCHED_FIFO priorities are 1-99 (0 = off)"),
+}
 
 
 def default_params_args(*names):
@@ -119,6 +341,23 @@ def apply_realtime(node, priority, lock_memory):
                                f"{'locked' if lock_memory else 'not locked'}")
 
 
+def _translated(make_node):
+    """``make_node()``, with rclpy's refusals of a value the user gave (a parameter of the wrong type,
+    e.g. ``-p use_sim_time:=maybe``, which rclpy checks inside ``Node.__init__``; a malformed topic name)
+    turned into one-line UserErrors."""
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, \
+        NameValidationException
+
+    try:
+        return make_node()
+    except (InvalidParameterTypeException, InvalidParameterValueException) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise UserError(f"bad parameter value: {first}; fix -p NAME:=... or the --params-file") from None
+    except NameValidationException as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise UserError(f"bad ROS name: {first}") from None
+
+
 def run_node(make_node, ros_argv, prog, default_params=()):
     """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM.
 
@@ -129,15 +368,18 @@ def run_node(make_node, ros_argv, prog, default_params=()):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    _set_user_params_files(list(ros_argv))
     ros_argv = (default_params_args(*default_params) if default_params else []) + list(ros_argv)
     try:
         rclpy.init(args=["mike_ros"] + ros_argv)
-    except Exception as exc:  # malformed --ros-args
-        raise UserError(f"bad ROS arguments {' '.join(ros_argv)!r}: {exc}") from None
+    except Exception as exc:  # malformed --ros-args (rcl's message: the first line says what)
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise UserError(f"bad ROS arguments {' '.join(ros_argv)!r}: {first}") from None
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
+    close_error = None
     try:
-        node = make_node()
+        node = _translated(make_node)
         # Everything imported and compiled so far (numba, numpy, rclpy: a large heap) is moved out of the
         # garbage collector's reach, so that a full collection never pauses a callback for tens of ms.
         import gc
@@ -151,10 +393,14 @@ def run_node(make_node, ros_argv, prog, default_params=()):
         if node is not None:
             try:
                 node.close()
+            except UserError as exc:  # e.g. the stats file could not be written: the run must not exit 0
+                close_error = exc
             except Exception:
                 pass
             node.destroy_node()
         rclpy.try_shutdown()
+    if close_error is not None:
+        raise close_error
     return 0
 
 

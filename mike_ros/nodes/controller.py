@@ -11,8 +11,8 @@ imports anything of the simulator: which side of the wire it is on is a matter o
 
 from mike_ros.control.valve_controller import ControllerParams, ValveControllerCore
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, parse_cli, reliable_qos, run_node, \
-    s_to_stamp, stamp_to_s, warn_unknown_parameters
+from mike_ros.nodes._common import REALTIME_PARAMS, REALTIME_RULES, Each, OneOf, Range, TopicName, apply_realtime, \
+    check_params, declare, parse_cli, reliable_qos, run_node, s_to_stamp, stamp_to_s, warn_unknown_parameters
 
 PARAMS = {
     # name: (default, description)
@@ -28,6 +28,22 @@ PARAMS = {
     **REALTIME_PARAMS,
 }
 
+
+# What each parameter may be, and why (check_params: the same check for -p, --params-file and defaults;
+# ControllerParams.validate adds the cross-parameter rules, also for changes at run time).
+RULES = {
+    "foot_switch_topic": TopicName(),
+    "valve_command_topic": TopicName(),
+    "knee_release_s": Range(0.0, 2.0, lo_open=True, why="the knee timer (paper: 0.400 s)"),
+    "debounce_s": Range(0.0, 0.1, why="a contact bounce lasts milliseconds; 0.1 s would swallow real steps"),
+    "watchdog_timeout_s": Range(0.02, 60.0, why="below 20 ms (4 samples of Mike's 200 Hz foot switches) a healthy "
+                                                "stream trips it; above a minute it guards nothing"),
+    "max_double_support_s": Range(0.01, 60.0),
+    "max_flight_s": Range(0.01, 60.0),
+    "min_step_period_s": Range(0.0, 5.0, lo_open=True),
+    "safe_valves": Each(OneOf(True, False), min_len=4, max_len=4),
+    **REALTIME_RULES,
+}
 
 def _read_only(name):
     """Topics and the real-time execution knobs are fixed for the life of the node."""
@@ -59,6 +75,7 @@ def make_node():
             values = {}
             for name, (default, desc) in PARAMS.items():
                 values[name] = declare(self, name, default, desc, read_only=_read_only(name))
+            check_params(values, RULES)
             params = _params_from(values)
             reason = params.validate()
             if reason:

@@ -43,7 +43,8 @@ import sys
 import time
 
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, warn_unknown_parameters
+from mike_ros.nodes._common import Each, OneOf, Range, check_params, declare, parse_cli, reliable_qos, run_node, \
+    warn_unknown_parameters
 
 PROTOCOLS = ("launch", "step-down", "step-down-sweep")
 
@@ -64,6 +65,33 @@ PARAMS = {
     "stall_timeout_s": (20.0, "wall time without a heel strike or fall before giving up [s]"),
     "startup_timeout_s": (30.0, "wall time to discover the sim [s]"),
 }
+
+# Bag names carry the step-down height in mm to 4 decimals (0.1 um): a finer bisection would give two
+# trials one name. 1 um is also far below anything the floor model or a real step could resolve.
+MIN_RESOLUTION_M = 1e-6
+_REGULATOR = "the regulator's 0.1-0.6 MPa (paper IV-B); give MPa, not Pa"
+_TIMEOUT = "wall seconds, at most an hour"
+
+# What each parameter may be, and why (check_params: the same check for -p, --params-file and defaults,
+# and for the command-line options that override them).
+RULES = {
+    "protocol": OneOf(*PROTOCOLS),
+    "pressures_mpa": Each(Range(0.1, 0.6, why=_REGULATOR), min_len=1, max_len=100),
+    "launch_pressure_mpa": Range(0.1, 0.6, why=_REGULATOR),
+    "launch_steps": Range(1, 10000, integer=True, why="heel strikes"),
+    "steps_before": Range(1, 10000, integer=True, why="heel strikes"),
+    "steps_after": Range(1, 10000, integer=True, why="heel strikes"),
+    "height_m": Range(0.0, 0.1, why="a step-down in metres (the paper's: a few mm; 0.1 m is a cliff for 0.7 m legs)"),
+    "max_height_m": Range(0.0, 0.1, lo_open=True, why="metres (the paper's step-downs: a few mm)"),
+    "resolution_m": Range(MIN_RESOLUTION_M, 0.01, why="metres; the bag names resolve 0.1 um and each halving is one "
+                                                      "more trial"),
+    "compression": OneOf("zstd", "lz4", "none"),
+    "service_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
+    "stall_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
+    "startup_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
+}
+# command-line option -> the parameter it overrides (checked by the same rule before ROS starts)
+OPTION_PARAMS = {"height": "height_m", "resolution": "resolution_m", "max_height": "max_height_m"}
 
 # (topic, type, subscription reliability) -- the sim's and controller's outputs (see nodes/sim.py)
 TOPICS = [
@@ -96,9 +124,30 @@ def bag_name(protocol, pressure_mpa, height_m=None):
     return p + (f"_{height_m * 1e3:.4f}mm" if height_m is not None else "") + ".mcap"
 
 
+def check_distinct_pressures(pressures):
+    """Bag names carry the pressure to 1 kPa: two pressures with one name would share bags."""
+    names = [f"{p:.3f}" for p in pressures]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise UserError(f"pressures {', '.join(dup)} MPa are given more than once (to 0.001 MPa, the bag names' "
+                        f"resolution); give each pressure once")
+
+
+def refuse_existing_bags(out_dir, protocol):
+    """Bags of an earlier run of ``protocol`` in ``out_dir`` would be overwritten by this one: refuse."""
+    import glob
+
+    old = sorted(glob.glob(os.path.join(glob.escape(out_dir), f"{protocol}_*.mcap")))
+    if old:
+        raise UserError(f"{out_dir} already holds {len(old)} {protocol} bag(s) (e.g. {os.path.basename(old[0])}); "
+                        f"recorded bags are never overwritten: give another --out or move them away")
+
+
 def parse_pressures(text):
     try:
         vals = [float(v) for v in text.replace(" ", "").split(",") if v]
+        if not all(math.isfinite(v) for v in vals):
+            raise ValueError
     except ValueError:
         raise UserError(f"--pressures {text!r}: give comma-separated MPa values, e.g. 0.30,0.35,0.40") from None
     if not vals:
@@ -107,6 +156,7 @@ def parse_pressures(text):
         if not 0.1 <= v <= 0.6:
             raise UserError(f"pressure {v} MPa is outside the regulator's 0.1-0.6 MPa (paper IV-B); "
                             "give MPa, not Pa")
+    check_distinct_pressures(vals)
     return vals
 
 
@@ -151,7 +201,7 @@ def make_node(args):
         def __init__(self):
             super().__init__("mike_experiment")
             warn_unknown_parameters(self, PARAMS)
-            v = {n: declare(self, n, d, desc, read_only=True) for n, (d, desc) in PARAMS.items()}
+            v = check_params({n: declare(self, n, d, desc, read_only=True) for n, (d, desc) in PARAMS.items()}, RULES)
             # command-line options win over parameters
             if args.protocol:
                 v["protocol"] = args.protocol
@@ -175,6 +225,7 @@ def make_node(args):
                 v["launch_steps" if v["protocol"] == "launch" else "steps_after"] = args.steps
             if v["protocol"] == "launch" and not args.pressures:
                 v["pressures_mpa"] = [float(v["launch_pressure_mpa"])]
+            check_distinct_pressures(v["pressures_mpa"])
             if not v["height_m"] > 0 and v["protocol"] == "step-down":
                 raise UserError(f"--height must be > 0 m, got {v['height_m']}")
             if not (v["resolution_m"] > 0 and v["max_height_m"] > v["resolution_m"]):
@@ -183,7 +234,11 @@ def make_node(args):
                 raise UserError("steps_before, steps_after and launch_steps must be >= 1")
             self.v = v
             self.quiet = args.quiet
-            os.makedirs(v["out_dir"], exist_ok=True)
+            from mike_ros.fsutil import ensure_dir
+
+            ensure_dir(v["out_dir"], "--out")
+            refuse_existing_bags(v["out_dir"], v["protocol"])
+            self.bag_paths = set()  # every bag of this run: no two trials may share one
             self.cli_reset = self.create_client(Reset, "sim/reset")
             self.cli_step = self.create_client(InjectStepDown, "sim/inject_step_down")
             self.cli_pressure = self.create_client(SetPressure, "sim/set_pressure")
@@ -258,8 +313,11 @@ def make_node(args):
 
         def open_trial(self, name, meta):
             path = os.path.join(self.v["out_dir"], name)
-            if os.path.exists(path):
-                os.remove(path)  # a re-run replaces its own trial bags
+            if path in self.bag_paths or os.path.lexists(path):
+                # recorded data is never overwritten (the resolution rule keeps names apart; this is the net)
+                raise UserError(f"bag {path} already exists; two trials would share one bag file (choose "
+                                f"another --out or a coarser --resolution)")
+            self.bag_paths.add(path)
             comp = self.v["compression"]
             w = self.BagWriter(path, compression=None if comp == "none" else comp)
             for topic, type_name, rel in self.topics:
@@ -522,10 +580,17 @@ def add_arguments(p):
 def main(argv, prog="mike-ros experiment"):
     args, ros_argv = parse_cli(argv, prog, "Experiment node: launch and step-down protocols through the "
                                            "sim's services, one MCAP bag per trial.", add_arguments)
-    for name in ("height", "resolution", "max_height"):
+    for name, param in OPTION_PARAMS.items():
         val = getattr(args, name)
-        if val is not None and not (math.isfinite(val) and val >= 0):
-            raise UserError(f"--{name.replace('_', '-')} must be a non-negative number of metres, got {val}")
+        why = None if val is None else RULES[param].check(param, val)
+        if why:
+            raise UserError(f"--{name.replace('_', '-')} {why}")
+    if args.steps is not None and not 1 <= args.steps <= RULES["launch_steps"].hi:
+        raise UserError(f"--steps {args.steps} must be between 1 and {RULES['launch_steps'].hi} heel strikes")
+    if args.out is not None:
+        from mike_ros.fsutil import ensure_dir
+
+        ensure_dir(args.out, "--out")
     if args.pressures:
         parse_pressures(args.pressures)
     return run_node(lambda: make_node(args), ros_argv, prog, default_params=("experiment.yaml",))

@@ -56,6 +56,7 @@ PROGRESS_PERIOD_S = 5.0
 QUEUE_DEPTH = 1000
 DRAIN_S = 1.0
 TAKE_BATCH = 200
+MAX_BAG_DURATION_S = 7 * 24 * 3600.0
 
 
 def resolve_type(type_name):
@@ -122,8 +123,20 @@ def check_args(args):
         raise UserError(f"--queue-depth {args.queue_depth} must be at least 1")
     if args.max_bag_size is not None and args.max_bag_size < 1024:
         raise UserError(f"--max-bag-size {args.max_bag_size} is too small: use at least 1024 bytes")
-    if args.max_bag_duration is not None and not args.max_bag_duration > 0:
-        raise UserError(f"--max-bag-duration {args.max_bag_duration} must be positive (seconds)")
+    if args.max_bag_duration is not None and not 0 < args.max_bag_duration <= MAX_BAG_DURATION_S:
+        raise UserError(f"--max-bag-duration {args.max_bag_duration} must be a positive number of seconds, at most "
+                        f"{MAX_BAG_DURATION_S:g} (a week; leave it out for no split by time)")
+    from mike_ros.nodes._common import check_topic_name
+
+    for t in args.topics or ():
+        check_topic_name(t, "--topics:")
+    if args.output is not None and os.path.lexists(args.output):
+        # an existing -o is never written to (nor is OUT.mcap beside it): /dev/null is not a directory for bags
+        from mike_ros.fsutil import output_file_problem
+
+        why = output_file_problem(args.output)
+        raise UserError(f"-o {args.output}: " + (why if why else "exists; recordings are never overwritten: "
+                                                                  "choose another -o OUT.mcap"))
     out = args.output or default_output()
     if not out.endswith(".mcap"):
         out += ".mcap"

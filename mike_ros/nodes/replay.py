@@ -31,6 +31,7 @@ name of a split bag (``run.mcap`` for ``run_0.mcap``, ``run_1.mcap``, ...).
 - SIGINT / SIGTERM stop playback; one summary line (messages played per topic) goes to stderr.
 """
 
+import math
 import queue
 import signal
 import sys
@@ -38,7 +39,7 @@ import threading
 import time
 
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import parse_cli, run_node, warn_unknown_parameters
+from mike_ros.nodes._common import check_topic_name, parse_cli, run_node, warn_unknown_parameters
 from mike_ros.nodes.record import resolve_type
 
 MIN_DEPTH = 100
@@ -71,6 +72,31 @@ def _add_arguments(p):
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
 
 
+# Options are refused before the bag is opened; limits with their reasons.
+MAX_RATE = 1000.0  # playback faster than 1000x real time only measures the publisher, not the bag
+MAX_CLOCK_HZ = 10000.0  # /clock ticks; above 10 kHz they flood DDS and say nothing more
+MAX_WAIT_S = 3600.0
+
+
+def check_args(args):
+    """One line for every option outside its range (finite numbers only: NaN compares false with everything)."""
+    def finite_in(name, value, lo, hi, lo_open=False, unit=""):
+        ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
+        if not ok:
+            raise UserError(f"--{name} {value:g} must be a finite number {'>' if lo_open else '>='} {lo:g} and "
+                            f"<= {hi:g}{unit}")
+
+    finite_in("rate", args.rate, 0.0, MAX_RATE, lo_open=True)
+    if args.clock is not None:
+        finite_in("clock", args.clock, 0.0, MAX_CLOCK_HZ, lo_open=True, unit=" Hz")
+    finite_in("start-offset", args.start_offset, 0.0, 1e9, unit=" s")
+    if not 1 <= args.read_ahead <= 10**6:
+        raise UserError(f"--read-ahead {args.read_ahead} must be between 1 and 1000000 messages")
+    finite_in("wait-for-subscribers", args.wait_for_subscribers, 0.0, MAX_WAIT_S, unit=" s")
+    for t in args.topics or ():
+        check_topic_name(_topic(t), "--topics:")
+
+
 class Plan:
     """What to play, worked out from the bag before any ROS is started."""
 
@@ -78,16 +104,12 @@ class Plan:
         from mike_ros.bag import BagReader
 
         self.say = say
-        if not args.rate > 0:
-            raise UserError(f"--rate {args.rate} must be positive")
-        if args.clock is not None and not args.clock > 0:
-            raise UserError(f"--clock {args.clock:g} Hz must be positive")
-        if args.start_offset < 0:
-            raise UserError(f"--start-offset {args.start_offset:g} must not be negative")
-        if args.read_ahead < 1:
-            raise UserError(f"--read-ahead {args.read_ahead} must be at least 1")
-        if args.wait_for_subscribers < 0:
-            raise UserError(f"--wait-for-subscribers {args.wait_for_subscribers:g} must not be negative")
+        check_args(args)
+        from mike_ros.bag.reader import resolve_paths
+        from mike_ros.fsutil import require_regular_file
+
+        for path in resolve_paths(args.bag):
+            require_regular_file(path, "bag")  # a FIFO named x.mcap would block open() for ever
         self.reader = BagReader(args.bag, warn=False)
         self.reported = 0
         self.report_warnings()
@@ -123,6 +145,7 @@ class Plan:
             old, sep, new = rule.partition(":=")
             if not sep or not old.strip() or not new.strip():
                 raise UserError(f"bad --remap {rule!r}: use OLD:=NEW, e.g. /joint_states:=/replay/joint_states")
+            check_topic_name(_topic(new), f"--remap {rule!r}: new name")
             old = _topic(old)
             if old not in self.types:
                 say(f"warning: --remap {rule}: topic {old} is not played")

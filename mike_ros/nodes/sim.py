@@ -26,8 +26,8 @@ import time
 
 from mike_ros.config import find_config
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, parse_cli, reliable_qos, run_node, s_to_stamp, \
-    warn_unknown_parameters
+from mike_ros.nodes._common import REALTIME_PARAMS, REALTIME_RULES, OneOf, OutputFile, Range, TopicName, apply_realtime, \
+    check_params, declare, parse_cli, reliable_qos, run_node, s_to_stamp, warn_unknown_parameters
 
 PARAMS = {
     "model": ("mike", "walker model: 'mike' (SI, kneed, arc feet) or 'simplest' (paper eqs. (1)-(11))"),
@@ -61,6 +61,40 @@ PARAMS = {
 }
 
 
+# What each parameter may be, and why (check_params: the same check for -p, --params-file and defaults).
+RULES = {
+    "model": OneOf("mike", "simplest"),
+    "pressure_mpa": Range(0.1, 0.6, why="the regulator's range (paper IV-B), in MPa"),
+    "gamma": Range(-0.2, 0.2, why="a small floor slope in rad (the paper's walkers: 0-0.02)"),
+    "k": Range(0.0, 1000.0, why="dimensionless hip stiffness (paper: 0-100); stiffer, the hip's period is below "
+                                "1 % of a step and the integrator only grinds"),
+    "phi_sp": Range(-1.5, 1.5, why="a hip setpoint in rad within the legs' reach"),
+    "simplest_leg_length_m": Range(0.05, 10.0, why="a walking leg's length (it sets the time unit sqrt(l/g))"),
+    "time_mode": OneOf("realtime", "lockstep"),
+    "real_time_factor": Range(0.0, 100.0, lo_open=True,
+                              why="wall-clock pacing; faster than 100x use time_mode:=lockstep (as fast as possible)"),
+    "sample_period_s": Range(1e-4, 0.2, why="lockstep sample spacing: below 0.1 ms only messages are simulated, above "
+                                            "0.2 s the controller's watchdog (0.5 s) would starve"),
+    "foot_switch_rate_hz": Range(10.0, 10000.0, why="the controller's 0.5 s watchdog needs several samples; above "
+                                                    "10 kHz the samples only flood DDS (Mike's sampler: 200 Hz)"),
+    "joint_state_rate_hz": Range(0.1, 10000.0),
+    "marker_rate_hz": Range(0.0, 1000.0, why="0 = off"),
+    "truth_rate_hz": Range(0.1, 10000.0),
+    "realtime_tick_s": Range(1e-4, 0.02, why="the pacing tick: below 0.1 ms it busy-waits, above 20 ms the "
+                                             "foot switches (200 Hz) lag"),
+    "max_catch_up_s": Range(0.0, 1.0, lo_open=True, why="the longest stretch run without the controller's answers"),
+    "stop_after_steps": Range(0, 10**7, integer=True, why="0 = run on"),
+    "stop_after_s": Range(0.0, 1e7, why="simulated seconds, 0 = run on"),
+    "stats_file": OutputFile(),
+    "launch_hold_s": Range(0.0, 10.0, lo_open=True),
+    "ack_resend_s": Range(0.01, 60.0),
+    "latency_budget_s": Range(0.0, 1.0, lo_open=True),
+    "foot_switch_topic": TopicName(),
+    "valve_command_topic": TopicName(),
+    "joint_state_topic": TopicName(),
+    **REALTIME_RULES,
+}
+
 def _f2h(x):
     return float(x).hex() if isinstance(x, float) and math.isfinite(x) else repr(x)
 
@@ -84,16 +118,7 @@ def make_node():
             super().__init__("mike_sim")
             warn_unknown_parameters(self, PARAMS)
             v = {name: declare(self, name, default, desc, read_only=True) for name, (default, desc) in PARAMS.items()}
-            self.v = v
-            if v["time_mode"] not in ("realtime", "lockstep"):
-                raise UserError(f"parameter time_mode must be 'realtime' or 'lockstep', got {v['time_mode']!r}")
-            for name in ("real_time_factor", "sample_period_s", "foot_switch_rate_hz", "joint_state_rate_hz",
-                         "truth_rate_hz", "realtime_tick_s", "ack_resend_s", "latency_budget_s", "launch_hold_s",
-                         "max_catch_up_s"):
-                if not v[name] > 0:
-                    raise UserError(f"parameter {name} must be > 0, got {v[name]}")
-            if v["marker_rate_hz"] < 0 or v["stop_after_s"] < 0 or v["stop_after_steps"] < 0:
-                raise UserError("parameters marker_rate_hz, stop_after_s and stop_after_steps must be >= 0")
+            self.v = check_params(v, RULES)
             if v["model"] == "mike":
                 find_config(v["config"])
             plant = make_plant(v["model"], config=v["config"], pressure_mpa=v["pressure_mpa"], gamma=v["gamma"],
@@ -459,9 +484,14 @@ def make_node():
             path = self.v["stats_file"]
             if path:
                 tmp = path + ".tmp"
-                with open(tmp, "w", encoding="utf-8") as f:
-                    json.dump(self.stats(), f, indent=1)
-                os.replace(tmp, path)
+                try:
+                    with open(tmp, "w", encoding="utf-8") as f:
+                        json.dump(self.stats(), f, indent=1)
+                    os.replace(tmp, path)
+                except OSError as exc:  # the run's result is lost: say so and fail (run_node re-raises)
+                    from mike_ros.fsutil import write_error
+
+                    raise write_error(path, "-p stats_file:=", exc) from None
             s = self.stats()
             self.get_logger().info(f"stopped at t = {self.plant.t:.3f} s after {s['steps']} steps"
                                    + (f", real-time factor {s['real_time_factor']:.1f}" if s["real_time_factor"] else ""))

@@ -34,7 +34,7 @@ from hostile import TALLY, Runner  # noqa: E402
 from conftest import PYTHON, REPO  # noqa: E402
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 T0 = time.monotonic()
@@ -476,8 +476,12 @@ def test_config_files_pass_the_rules():
 # ------------------------------------------------------------------------------------------------ Hypothesis
 # malformed values generated from the rule tables
 
-SETTINGS = dict(deadline=None, database=None, derandomize=os.environ.get("HYPOTHESIS_RANDOM") != "1",
-                suppress_health_check=list(HealthCheck))
+# Reproducible in CI: a fixed seed per test (HYPOTHESIS_RANDOM=1 draws new cases each run).
+SETTINGS = dict(deadline=None, database=None, suppress_health_check=list(HealthCheck))
+
+
+def fixed_seed(n):
+    return (lambda f: f) if os.environ.get("HYPOTHESIS_RANDOM") == "1" else seed(n)
 TEXT = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",), exclude_characters="\0"), min_size=1,
                max_size=12)
 NONFINITE = st.sampled_from([math.nan, math.inf, -math.inf])
@@ -583,11 +587,12 @@ def node_param_cases(node):
     return case()
 
 
-@pytest.mark.parametrize("node,examples", [("sim", 50), ("controller", 45), ("experiment", 50)])
+@pytest.mark.parametrize("node,examples", [("sim", 90), ("controller", 70), ("experiment", 80)])
 def test_hypothesis_node_parameters(runner, tmp_path_factory, node, examples):
     d = tmp_path_factory.mktemp(f"hyp_{node}")
     failures = []
 
+    @fixed_seed(sum(map(ord, node)))
     @settings(max_examples=examples, **SETTINGS)
     @given(node_param_cases(node))
     def prop(c):
@@ -601,7 +606,7 @@ def test_hypothesis_node_parameters(runner, tmp_path_factory, node, examples):
             argv = ["--ros-args", "--params-file", params_file(d, {name: value})] + extra
         if node == "experiment":
             argv = ["--out", str(d / "out")] + argv
-        res = runner.run(node, argv, cwd=str(d), timeout=90)
+        res = runner.run(node, argv, cwd=str(d), timeout=90, generated=True)
         why = res.problem()
         if why:
             failures.append(why)
@@ -613,7 +618,12 @@ def test_hypothesis_node_parameters(runner, tmp_path_factory, node, examples):
 def cli_cases():
     """(command, argv) with exactly one malformed option, for every option of every command."""
     def opt(cmd, flag, values, pre=()):
-        return st.builds(lambda v: (cmd, list(pre) + [flag, v] if flag else list(pre) + [v]), values)
+        def argv(v):
+            if not flag:
+                return list(pre) + [v]
+            # '--x=-inf': argparse would take a separate '-inf' for an option of its own
+            return list(pre) + ([f"{flag}={v}"] if v.startswith("-") else [flag, v])
+        return st.builds(lambda v: (cmd, argv(v)), values)
 
     def f2s(xs):
         return xs.map(lambda x: repr(x) if isinstance(x, float) else str(x))
@@ -621,8 +631,8 @@ def cli_cases():
     out_of = lambda lo, hi: st.one_of(st.floats(max_value=lo, exclude_max=True, allow_nan=False, allow_infinity=False),  # noqa
                                       st.floats(min_value=hi, exclude_min=True, allow_nan=False, allow_infinity=False),
                                       NONFINITE)
-    not_number = TEXT.filter(lambda s: _float_or_none(s) is None and not s.startswith("-"))
-    not_int = st.one_of(TEXT.filter(lambda s: _int_or_none(s) is None and not s.startswith("-")),
+    not_number = TEXT.filter(lambda s: _float_or_none(s) is None)
+    not_int = st.one_of(TEXT.filter(lambda s: _int_or_none(s) is None),
                         f2s(st.floats(0.5, 1e6).filter(lambda x: x != int(x))))
     bad_path = st.sampled_from(["{w}/missing/x.png", "{w}/adir", UNWRITABLE_DIR, "/dev/null", "{w}/plain.txt"])
     bad_png = st.sampled_from(["{w}/missing/x.png", "{w}/adir", "{w}/x.jpg", "{w}/noext", "/dev/null"])
@@ -637,8 +647,9 @@ def cli_cases():
         # walk / fixed-point --model mike (Mike, SI)
         opt("walk", "--steps", st.one_of(st.integers(max_value=0).map(str), st.integers(100001, 10**12).map(str),
                                          not_int)),
-        opt("walk", "--pressure", st.one_of(f2s(out_of(0.1, 0.6)), not_number)),
-        opt("walk", "--theta", st.one_of(f2s(out_of(1e-9, 0.8 - 1e-9)), not_number)),
+        opt("walk", "--pressure", st.one_of(f2s(out_of(0.1 - 1e-9, 0.6 + 1e-9)), not_number)),  # 1e-12 tolerance
+        opt("walk", "--theta", st.one_of(f2s(st.floats(max_value=0.0, allow_nan=False)),
+                                         f2s(st.floats(min_value=0.8, allow_nan=False)), f2s(NONFINITE), not_number)),
         opt("walk", "--theta-dot", st.one_of(f2s(out_of(-3.7, 3.7).filter(lambda x: not abs(x) < 3.8)), not_number)),
         opt("walk", "--swing-rate", st.one_of(f2s(out_of(-10, 10)), not_number)),
         opt("walk", "--gamma", st.one_of(f2s(out_of(-0.2, 0.2).filter(lambda x: not abs(x) < 0.2)), not_number)),
@@ -647,7 +658,8 @@ def cli_cases():
         opt("walk", "--config", bad_cfg),
         opt("walk", "--plot", bad_png),
         opt("walk", "--model", TEXT.filter(lambda s: s != "mike")),
-        opt("fixed-point", "--pressure", st.one_of(f2s(out_of(0.1, 0.6)), not_number), pre=["--model", "mike"]),
+        opt("fixed-point", "--pressure", st.one_of(f2s(out_of(0.1 - 1e-9, 0.6 + 1e-9)), not_number),
+            pre=["--model", "mike"]),
         opt("fixed-point", "--config", bad_cfg, pre=["--model", "mike"]),
         # fixed-point / basin / bifurcation / figures (simplest walker, dimensionless)
         opt("fixed-point", "--gamma", st.one_of(f2s(st.floats(max_value=0.0, allow_nan=False, allow_infinity=False)),
@@ -661,8 +673,8 @@ def cli_cases():
         opt("fixed-point", "--plot", bad_png),
         opt("basin", "--grid", st.one_of(st.integers(max_value=3).map(str), st.integers(20001, 10**9).map(str),
                                          not_int)),
-        opt("basin", "--window", st.sampled_from(["1 0 -1 0", "0 1 0 -1", "nan 1 -1 0", "0 inf -1 0", "0 0 0 0"])
-            .map(lambda s: s), pre=["--grid", "8", "--quiet"]),
+        st.builds(lambda w: ("basin", ["--grid", "8", "--quiet", "--window"] + w.split()),
+                  st.sampled_from(["1 0 -1 0", "0 1 0 -1", "nan 1 -1 0", "0 inf -1 0", "0 0 0 0", "0 1 -1"])),
         opt("basin", "--gamma", st.one_of(f2s(NONFINITE), not_number), pre=["--grid", "8"]),
         opt("basin", "--k", st.one_of(f2s(st.floats(max_value=-1e-9, allow_nan=False)), not_number),
             pre=["--grid", "8"]),
@@ -738,13 +750,14 @@ def _int_or_none(s):
 
 @pytest.mark.parametrize("part", range(4))
 def test_hypothesis_cli_options(runner, work, part):
-    """Four runs of 60 examples (distinct seeds), so that a failure names a smaller batch."""
-    @settings(max_examples=60, **SETTINGS)
-    @given(cli_cases(), st.just(part))
-    def prop(case, _part):
+    """Four runs of 100 examples (four seeds), so that a failure names a smaller batch."""
+    @fixed_seed(1000 + part)
+    @settings(max_examples=100, **SETTINGS)
+    @given(cli_cases())
+    def prop(case):
         cmd, argv = case
-        argv = [a.format(w=work) for a in argv]
-        res = runner.run(cmd, argv, cwd=str(work), timeout=120)
+        argv = [a.replace("{w}", str(work)) for a in argv]
+        res = runner.run(cmd, argv, cwd=str(work), timeout=120, generated=True)
         why = res.problem()
         assert why is None, why
 
@@ -755,10 +768,10 @@ def test_zz_hostile_tally():
     """The suite's count: at least 300 generated cases, zero tracebacks, zero hangs (when it all ran)."""
     t = TALLY.as_dict()
     t["suite_wall_s"] = round(time.monotonic() - T0, 1)
-    print("\nhostile-input tally: " + json.dumps(t))
+    print("\nhostile-input tally: " + json.dumps({k: v for k, v in t.items() if k != "lines"}))
     if os.environ.get("MIKE_ROS_HOSTILE_REPORT"):
         with open(os.environ["MIKE_ROS_HOSTILE_REPORT"], "w") as f:
             json.dump(t, f, indent=1)
-    assert t["tracebacks"] == 0 and t["hangs"] == 0, t
-    if t["cases"] < 300:
-        pytest.skip(f"only {t['cases']} cases ran (a subset of the suite was selected)")
+    assert t["tracebacks"] == 0 and t["hangs"] == 0 and t["other_failures"] == 0, t
+    if t["generated_cases"] < 300:
+        pytest.skip(f"only {t['generated_cases']} generated cases ran (a subset of the suite was selected)")

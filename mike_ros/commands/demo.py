@@ -110,7 +110,7 @@ def main(argv, prog="mike-ros demo"):
     from mike_ros.fsutil import ensure_dir
 
     ensure_dir(a.runs, "--runs")
-    if a.pressures:
+    if a.pressures is not None:
         from mike_ros.nodes.experiment import parse_pressures
 
         parse_pressures(a.pressures)

@@ -52,7 +52,8 @@ def declare(node, name, default, description, read_only=False):
 
     Float parameters also take integers (``-p knee_release_s:=1`` means 1.0 s)."""
     from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException, \
+        ParameterUninitializedException
 
     is_float = isinstance(default, float)
     file_values = params_file_values(node.get_name())
@@ -64,10 +65,13 @@ def declare(node, name, default, description, read_only=False):
     descriptor = ParameterDescriptor(description=description, read_only=read_only, dynamic_typing=is_float)
     try:
         node.declare_parameter(name, default, descriptor)
+        value = node.get_parameter(name).value
     except (InvalidParameterTypeException, InvalidParameterValueException):
         raise UserError(f"parameter '{name}' has the wrong type ({type(default).__name__} expected: "
                         f"{description}); fix the --params-file or -p {name}:=...") from None
-    value = node.get_parameter(name).value
+    except ParameterUninitializedException:  # e.g. -p name:=[]: an empty list has no type
+        raise UserError(f"parameter '{name}' was given no value ({description}); fix the --params-file or "
+                        f"-p {name}:=...") from None
     if is_float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise UserError(f"parameter '{name}' must be a number ({description}), got {value!r}; "
@@ -341,6 +345,64 @@ def apply_realtime(node, priority, lock_memory):
                                f"{'locked' if lock_memory else 'not locked'}")
 
 
+def check_ros_args(ros_argv):
+    """Refuse malformed ``-p name:=value`` and missing ``--params-file`` files before rcl sees them (rcl
+    would log its own multi-line complaint on stderr besides raising)."""
+    import yaml
+
+    from mike_ros.fsutil import require_regular_file
+
+    for i, a in enumerate(ros_argv):
+        nxt = ros_argv[i + 1] if i + 1 < len(ros_argv) else None
+        if a in ("-p", "--param"):
+            name, sep, value = (nxt or "").partition(":=")
+            if nxt is None or not sep or not name:
+                raise UserError(f"-p needs NAME:=VALUE, got {nxt!r}; e.g. -p time_mode:=lockstep")
+            try:
+                yaml.safe_load(value)
+            except yaml.YAMLError:
+                raise UserError(f"-p {nxt}: the value {value!r} is not valid YAML (rcl parses -p values as YAML); "
+                                f"quote text, e.g. -p {name}:=\"'...'\"") from None
+        elif a == "--params-file":
+            if nxt is None:
+                raise UserError("--params-file needs a file name")
+            require_regular_file(nxt, "params file")
+
+
+def _init_quietly(rclpy, args, user_argv):
+    """``rclpy.init`` with rcl's own stderr logging of a refusal held back: the refusal becomes one line."""
+    import os
+    import re
+    import tempfile
+
+    with tempfile.TemporaryFile() as held:
+        try:
+            import sys
+
+            sys.stderr.flush()
+        except Exception:
+            pass
+        saved = os.dup(2)
+        os.dup2(held.fileno(), 2)
+        failure = None
+        try:
+            rclpy.init(args=args)
+        except Exception as exc:  # malformed --ros-args
+            failure = exc
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        if failure is None:
+            held.seek(0)
+            text = held.read()
+            if text:  # whatever rcl said on a successful init belongs to the user
+                os.write(2, text)
+            return
+    first = (str(failure).strip().splitlines() or [type(failure).__name__])[0]
+    first = re.sub(r"(,? at /\S+:\d+)+", "", first).replace("failed to initialize rcl: ", "")
+    raise UserError(f"bad ROS arguments {' '.join(user_argv)!r}: {first}") from None
+
+
 def _translated(make_node):
     """``make_node()``, with rclpy's refusals of a value the user gave (a parameter of the wrong type,
     e.g. ``-p use_sim_time:=maybe``, which rclpy checks inside ``Node.__init__``; a malformed topic name)
@@ -368,13 +430,11 @@ def run_node(make_node, ros_argv, prog, default_params=()):
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    _set_user_params_files(list(ros_argv))
-    ros_argv = (default_params_args(*default_params) if default_params else []) + list(ros_argv)
-    try:
-        rclpy.init(args=["mike_ros"] + ros_argv)
-    except Exception as exc:  # malformed --ros-args (rcl's message: the first line says what)
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise UserError(f"bad ROS arguments {' '.join(ros_argv)!r}: {first}") from None
+    user_argv = list(ros_argv)
+    check_ros_args(user_argv)
+    _set_user_params_files(user_argv)
+    ros_argv = (default_params_args(*default_params) if default_params else []) + user_argv
+    _init_quietly(rclpy, ["mike_ros"] + ros_argv, user_argv)
     signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
     node = None
     close_error = None

@@ -205,7 +205,7 @@ def make_node(args):
             # command-line options win over parameters
             if args.protocol:
                 v["protocol"] = args.protocol
-            if args.pressures:
+            if args.pressures is not None:
                 v["pressures_mpa"] = parse_pressures(args.pressures)
             else:
                 v["pressures_mpa"] = [float(p) for p in v["pressures_mpa"]]
@@ -223,7 +223,7 @@ def make_node(args):
                 if args.steps < 1:
                     raise UserError(f"--steps must be >= 1, got {args.steps}")
                 v["launch_steps" if v["protocol"] == "launch" else "steps_after"] = args.steps
-            if v["protocol"] == "launch" and not args.pressures:
+            if v["protocol"] == "launch" and args.pressures is None:
                 v["pressures_mpa"] = [float(v["launch_pressure_mpa"])]
             check_distinct_pressures(v["pressures_mpa"])
             if not v["height_m"] > 0 and v["protocol"] == "step-down":
@@ -591,6 +591,6 @@ def main(argv, prog="mike-ros experiment"):
         from mike_ros.fsutil import ensure_dir
 
         ensure_dir(args.out, "--out")
-    if args.pressures:
+    if args.pressures is not None:
         parse_pressures(args.pressures)
     return run_node(lambda: make_node(args), ros_argv, prog, default_params=("experiment.yaml",))

@@ -135,8 +135,8 @@ def check_args(args):
         from mike_ros.fsutil import output_file_problem
 
         why = output_file_problem(args.output)
-        raise UserError(f"-o {args.output}: " + (why if why else "exists; recordings are never overwritten: "
-                                                                  "choose another -o OUT.mcap"))
+        raise UserError(f"-o {args.output}: " + (why if why else "already exists; recordings are never "
+                                                                  "overwritten: choose another -o OUT.mcap"))
     out = args.output or default_output()
     if not out.endswith(".mcap"):
         out += ".mcap"

@@ -28,6 +28,7 @@ class Result:
     exc: str = None
     hang: bool = False
     seconds: float = 0.0
+    generated: bool = False
 
     def lines(self):
         return [ln for ln in self.err.splitlines() if ln.strip()]
@@ -53,14 +54,18 @@ class Result:
 @dataclass
 class Tally:
     cases: int = 0
+    generated: int = 0  # of which Hypothesis generated
     refused: int = 0
     tracebacks: int = 0
     hangs: int = 0
     other: int = 0
     seconds: float = 0.0
     by_command: dict = field(default_factory=dict)
+    lines: list = field(default_factory=list)  # (command, argv, the one stderr line) of every case
 
     def add(self, res):
+        self.generated += res.generated
+        self.lines.append((res.cmd, res.argv, res.lines()[0] if res.lines() else None))
         self.cases += 1
         self.seconds += res.seconds
         self.by_command[res.cmd] = self.by_command.get(res.cmd, 0) + 1
@@ -74,8 +79,9 @@ class Tally:
             self.other += 1
 
     def as_dict(self):
-        return dict(cases=self.cases, refused=self.refused, tracebacks=self.tracebacks, hangs=self.hangs,
-                    other_failures=self.other, case_seconds=round(self.seconds, 1), by_command=self.by_command)
+        return dict(cases=self.cases, generated_cases=self.generated, refused=self.refused, tracebacks=self.tracebacks, hangs=self.hangs,
+                    other_failures=self.other, case_seconds=round(self.seconds, 1), by_command=self.by_command,
+                    lines=self.lines)
 
 
 TALLY = Tally()
@@ -114,11 +120,11 @@ class Runner:
                 pass
         self.proc = None
 
-    def run(self, cmd, argv, cwd=None, timeout=60.0):
+    def run(self, cmd, argv, cwd=None, timeout=60.0, generated=False):
         if self.proc is None or self.proc.poll() is not None:
             self._kill()
             self._start()
-        res = Result(cmd, list(argv))
+        res = Result(cmd, list(argv), generated=generated)
         t0 = time.monotonic()
         try:
             self.proc.stdin.write(json.dumps({"cmd": cmd, "argv": list(argv), "cwd": cwd}) + "\n")

@@ -734,6 +734,75 @@ def cli_cases():
     )
 
 
+_MIKE = {}
+
+
+def _mike_cfg():
+    """config/mike.yaml parsed once, and its numeric keys that the model's loader reads (deleting one is
+    refused; keys only documented there, e.g. geometry.width_m, are not read)."""
+    if not _MIKE:
+        import copy
+
+        from mike_ros.config import load_yaml
+        from mike_ros.errors import UserError
+        from mike_ros.models.mike import params_from_config
+
+        cfg = load_yaml("mike.yaml")
+
+        def walk(d, prefix=""):
+            for k, v in d.items():
+                if isinstance(v, dict):
+                    yield from walk(v, f"{prefix}{k}.")
+                elif isinstance(v, (int, float)) and not isinstance(v, bool):
+                    yield f"{prefix}{k}"
+
+        read = []
+        for key in sorted(walk(cfg)):
+            c = copy.deepcopy(cfg)
+            *path, last = key.split(".")
+            d = c
+            for k in path:
+                d = d[k]
+            del d[last]
+            try:
+                params_from_config(c)
+            except UserError:
+                read.append(key)
+        _MIKE.update(cfg=cfg, keys=read)
+    return _MIKE
+
+
+@fixed_seed(77)
+@settings(max_examples=300, **SETTINGS)
+@given(st.data())
+def test_hypothesis_mike_config_keys(data):
+    """Every number of config/mike.yaml, replaced by a non-number (a YAML bool, text, null, a list, NaN,
+    inf) or deleted: one UserError naming the key and the file given, nothing else (in-process: the model's
+    own loader; `walk --config` and `sim -p config:=` call it)."""
+    import copy
+
+    from mike_ros.errors import UserError
+    from mike_ros.models.mike import params_from_config
+
+    m = _mike_cfg()
+    assert len(m["keys"]) > 40
+    key = data.draw(st.sampled_from(m["keys"]))
+    bad = data.draw(st.one_of(st.booleans(), TEXT, st.none(), st.lists(st.floats(0, 1), max_size=2), NONFINITE,
+                              st.just("<deleted>")))
+    cfg = copy.deepcopy(m["cfg"])
+    *path, last = key.split(".")
+    d = cfg
+    for k in path:
+        d = d[k]
+    if bad == "<deleted>":
+        del d[last]
+    else:
+        d[last] = bad
+    with pytest.raises(UserError) as e:
+        params_from_config(cfg, source="given.yaml")
+    assert str(e.value).startswith("given.yaml: ") and key in str(e.value), str(e.value)
+
+
 def _float_or_none(s):
     try:
         return float(s)

@@ -511,7 +511,9 @@ def resolve_paths(path):
         files = glob.glob(os.path.join(glob.escape(path), "*.mcap"))
         if not files:
             raise UserError(f"no .mcap files in directory {path}")
-        return sorted(files, key=_split_key)
+        from mike_ros.fsutil import require_regular_file
+
+        return [require_regular_file(f, "bag") for f in sorted(files, key=_split_key)]
     if os.path.exists(path):
         from mike_ros.fsutil import require_regular_file
 

@@ -15,7 +15,6 @@ import time
 import numpy as np
 
 from mike_ros.commands import _simplest_args as sa
-from mike_ros.errors import UserError
 
 
 def main(argv, prog="mike-ros figures"):

@@ -573,6 +573,7 @@ NO_RULE_SKIP = {"out_dir", "config"}  # strings whose any text is a valid path/n
 
 def node_param_cases(node):
     params, rules = _tables()[node]
+    params = dict(params, use_sim_time=(False, "rclpy's own"))  # every node has it
 
     @st.composite
     def case(draw):

@@ -1,7 +1,6 @@
 """Shared plumbing of the rclpy nodes: the Jazzy main() idiom, parameter declaration with clear
 errors, time conversion and QoS profiles. No physics and no control logic here."""
 
-
 from mike_ros.errors import CliParser, UserError
 
 ROS_ARGS_HELP = ("ROS arguments go after --ros-args, e.g. --ros-args -p time_mode:=lockstep "
@@ -459,6 +458,7 @@ def run_node(make_node, ros_argv, prog, default_params=()):
                 pass
             node.destroy_node()
         rclpy.try_shutdown()
+        _set_user_params_files([])
     if close_error is not None:
         raise close_error
     return 0

@@ -33,8 +33,7 @@ from hostile import TALLY, Runner  # noqa: E402
 
 from conftest import PYTHON, REPO  # noqa: E402
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
+from hypothesis import HealthCheck, given, seed, settings  # noqa: E402  (pinned in requirements/python.txt)
 from hypothesis import strategies as st  # noqa: E402
 
 T0 = time.monotonic()

@@ -35,6 +35,10 @@ def main(argv, prog="mike-ros basin"):
     if args.method == "direct" and args.model != "simplest":
         raise UserError("--method direct is implemented for --model simplest only (the rimless wheel's map "
                         "is exact and one-dimensional: Hsu's method resolves it)")
+    if args.plot is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
     from mike_ros.analysis import cellmap
 
     cellmap.make_grid(args.grid, args.window)  # validates grid size before any work

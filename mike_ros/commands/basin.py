@@ -42,11 +42,23 @@ def main(argv, prog="mike-ros basin"):
                    metavar=("TH_MIN", "TH_MAX", "THD_MIN", "THD_MAX"), help="cell window (default: feasible box)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE", help="write the labelled cells as PNG (Fig. 4 colors)")
+    p.add_argument("--method", choices=["hsu", "direct"], default="hsu",
+                   help="hsu: simple cell mapping (Section II-D); direct: follow the true step map from every "
+                        "cell centre to convergence or failure (simplest walker only)")
+    p.add_argument("--no-check", action="store_true",
+                   help="skip the resolution check (Hsu at grid/2 and direct simulation of the cell centres)")
     from mike_ros.studies import engine
 
     engine.add_engine_args(p)  # --executor/--scheduler/--workers/--out/--resume/--quiet: tiles on Dask
     p.set_defaults(executor=None)
     args = p.parse_args(argv)
+    if args.method == "direct" and args.model != "simplest":
+        raise UserError("--method direct is implemented for --model simplest only (the rimless wheel's map "
+                        "is exact and one-dimensional: Hsu's method resolves it)")
+    if args.plot is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
     from mike_ros.analysis import cellmap
 
     cellmap.make_grid(args.grid, args.window)  # validates grid size before any work
@@ -66,9 +78,13 @@ def main(argv, prog="mike-ros basin"):
         title = f"rimless wheel, 2 alpha = {2 * args.alpha:g}, gamma = {args.gamma:g}"
     else:
         params = sa.params_from(args)
-        tiled = (args.executor is not None or args.scheduler or args.out or args.resume
-                 or args.grid > TILED_ABOVE_GRID)
-        if tiled:  # the cell images in tiles on the study engine, the labelling global (same labels)
+        tiled = args.method == "hsu" and (args.executor is not None or args.scheduler or args.out or args.resume
+                                          or args.grid > TILED_ABOVE_GRID)
+        if args.method == "direct":
+            from mike_ros.analysis import direct
+
+            res = direct.direct_basin(args.grid, params, args.window, progress=prog_fn)
+        elif tiled:  # the cell images in tiles on the study engine, the labelling global (same labels)
             from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
 
             kw = engine.engine_kwargs(args)
@@ -89,17 +105,38 @@ def main(argv, prog="mike-ros basin"):
     out["fixed_point"] = list(fp) if fp else None
     if args.model == "simplest" and tiled:
         out["engine"] = run.summary()
+    out["method"] = args.method
+    if args.method == "direct":
+        out["unresolved_cells"] = res.unresolved
+    if args.model == "simplest" and tiled and not args.no_check:
+        out["resolution_check"] = {"skipped": "a tiled run: the check (Hsu at grid/2, direct simulation of every "
+                                              "cell centre) runs in one process; run it at a smaller grid"}
+    elif args.model == "simplest" and not args.no_check:
+        from mike_ros.analysis import direct
+
+        if prog_fn:
+            prog_fn("resolution check (Hsu at grid/2, direct simulation of the cell centres)")
+        if args.method == "direct":
+            chk = direct.resolution_check(args.grid, params, args.window, direct_result=res)
+        else:
+            chk = direct.resolution_check(args.grid, params, args.window, hsu_fraction=out["fraction_of_feasible"])
+        out["resolution_check"] = chk
     if args.plot:
         from mike_ros.analysis.plots import plot_basin
 
         plot_basin(res, args.plot, fixed_point=fp, regions=True, lines=True,
-                   title=f"{title}: basin {100 * out['fraction_of_feasible']:.2f} % of feasible")
+                   title=f"{title}: basin {100 * out['fraction_of_feasible']:.2f} % of feasible ({args.method})")
     if args.json:
         sa.emit_json(out)
     else:
         print(f"{title}: grid {out['grid']}x{out['grid']}, basin {out['basin_cells']} of {out['feasible_cells']} "
               f"feasible cells = {100 * out['fraction_of_feasible']:.3f} %, {len(out['attractors'])} attractor(s), "
-              f"sinks {out['sink_counts']}, {out['seconds']:.1f} s")
+              f"sinks {out['sink_counts']}, {out['seconds']:.1f} s ({args.method})")
+        if "resolution_check" in out:
+            c = out["resolution_check"]
+            print(f"resolution check: Hsu {100 * c['hsu_fraction']:.3f} % (grid {args.grid}), "
+                  f"{100 * c['hsu_fraction_half_grid']:.3f} % (grid {c['half_grid']}), direct "
+                  f"{100 * c['direct_fraction']:.3f} %: {c['verdict']}")
     return 0
 
 

@@ -68,10 +68,9 @@ class Store:
         ``resume``: keep every partition of this study already written (a different study in the same
         directory is an error). Otherwise the study starts over: its earlier partitions are removed."""
         st = self.study
-        try:
-            os.makedirs(self.path, exist_ok=True)
-        except OSError as exc:
-            raise UserError(f"--out {self.path}: cannot create the study directory ({exc.strerror})") from None
+        from mike_ros.fsutil import ensure_dir
+
+        ensure_dir(self.path, "--out")
         mpath = os.path.join(self.path, MANIFEST)
         old = None
         if os.path.exists(mpath):

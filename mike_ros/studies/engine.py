@@ -23,7 +23,6 @@ store is read back sorted by trial id, and no floating-point reduction runs acro
 
 import hashlib
 import json
-import math
 import os
 import sys
 import time
@@ -313,7 +312,3 @@ def tables_identical(a, b, ignore=("_run",)):
 
 def default_out(name, study):
     return os.path.join("runs", "studies", f"{name}-{study.spec_hash[:12]}")
-
-
-def finite_or_nan(v):
-    return float(v) if v is not None and math.isfinite(v) else float("nan")

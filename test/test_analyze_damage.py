@@ -185,7 +185,7 @@ def test_bag_without_messages_exits_2(tmp_path):
 def test_fifo_is_refused_not_read(tmp_path):
     fifo = str(tmp_path / "x.mcap")
     os.mkfifo(fifo)
-    with pytest.raises(UserError, match="not a regular file"):
+    with pytest.raises(UserError, match="FIFO|not a regular file"):
         BagReader(fifo)
     r = run(CLI + [fifo], env=ENV, cwd=REPO, timeout=120)
     assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr

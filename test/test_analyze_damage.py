@@ -188,4 +188,4 @@ def test_fifo_is_refused_not_read(tmp_path):
     with pytest.raises(UserError, match="FIFO|not a regular file"):
         BagReader(fifo)
     r = run(CLI + [fifo], env=ENV, cwd=REPO, timeout=120)
-    assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "FIFO" in r.stderr and "Traceback" not in r.stderr

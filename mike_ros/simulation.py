@@ -373,17 +373,21 @@ LAUNCH_HOLD_S = 0.1  # [s] the sim node's default launch_hold_s: lifted, held, p
 
 
 def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_period_s=0.05, on_heel_strike=None,
-                    launch_hold_s=LAUNCH_HOLD_S):
+                    launch_hold_s=LAUNCH_HOLD_S, wire_time=None):
     """Plant + controller core in lockstep, in-process (batch experiments; no ROS).
 
     The controller sees exactly what the ROS controller node sees: samples (t, inner, outer) at the
-    foot-switch changes, the controller's deadlines and every ``sample_period_s``. Returns the core."""
+    foot-switch changes, the controller's deadlines and every ``sample_period_s``. ``wire_time``: a
+    function applied to the times that cross the wire (the samples' stamps, the declared deadline), e.g.
+    the graph's integer-nanosecond stamps (:func:`mike_ros.experiments.rigs.stamp_round_trip`). Returns the core."""
     core = SimulationCore(plant, sample_period_s)
+    wire = wire_time or (lambda t: t)
 
     def exchange(airborne=False, t=None):
         seq, t, inner, outer = core.next_sample(airborne, t)
-        out = controller.on_sample(t, inner, outer, seq)
-        core.apply(out.valves, controller.next_deadline())
+        out = controller.on_sample(wire(t), inner, outer, seq)
+        deadline = controller.next_deadline()
+        core.apply(out.valves, None if deadline is None else wire(deadline))
 
     # a launch as the sim node does it: lifted (both feet up), held, then the stance foot is put down
     exchange(airborne=True, t=plant.t - launch_hold_s)

@@ -20,7 +20,10 @@ Needs a running ``sim`` (best in ``time_mode:=lockstep``) and ``controller``. Pr
   largest step-down it survives by bisection on the height between 0 and ``max_height_m`` to
   ``--resolution`` (Fig. 11). Bags ``step-down-sweep_<p>MPa_<h>mm.mcap``.
 
-Recording (in-process, raw subscriptions, :class:`mike_ros.bag.BagWriter`): ``foot_switches``,
+The node is a thin shell: the protocols are pure code (:mod:`mike_ros.experiments.protocols`, the same
+that studies run in-process on :class:`mike_ros.experiments.InProcessRig`) driving the ROS graph rig
+(:class:`mike_ros.nodes.experiment_rig.RosRig`). Recording (in-process, raw subscriptions,
+:class:`mike_ros.bag.BagWriter`): ``foot_switches``,
 ``valve_command``, ``joint_states``, ``/clock``, ``sim/heel_strike``, ``sim/muscles``, ``sim/walker``,
 ``sim/fall`` (+ ``sim/markers`` with ``record_markers``), full schemas and the publishers' offered QoS,
 plus ``/experiment/trial`` (std_msgs/String, JSON: protocol, pressure, step-down height and position,
@@ -28,7 +31,8 @@ and at the end the outcome) so that a bag describes itself. ``log_time`` = the m
 (simulation time: deterministic in lockstep, and what a sim-time recorder would log), ``publish_time``
 = the publisher's source timestamp (wall clock). A trial is the messages stamped from its reset on
 (the sim's clock runs on across resets; its step counter restarts) up to its last heel strike or its
-fall. Results: ``DIR/results.json``; one progress line per trial on stderr.
+fall. Results: ``DIR/results.json`` (per trial also its heel strikes: time, section, step length, hip
+position); one progress line per trial on stderr.
 
 Determinism: a sim reset lifts the walker, holds it and puts it down, and the controller re-arms when
 both feet are up, so every trial starts with the same hand launch whatever the previous trial left (the
@@ -38,14 +42,12 @@ sim's clock runs on across resets); in lockstep, trials repeat bit for bit up to
 import json
 import math
 import os
-import struct
 import sys
 import time
 
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import declare, parse_cli, reliable_qos, run_node, warn_unknown_parameters
-
-PROTOCOLS = ("launch", "step-down", "step-down-sweep")
+from mike_ros.experiments.protocols import PROTOCOLS, Settings, json_ready, run_protocol, trial_name
+from mike_ros.nodes._common import declare, parse_cli, run_node, warn_unknown_parameters
 
 PARAMS = {
     "protocol": ("launch", "launch | step-down | step-down-sweep"),
@@ -65,35 +67,7 @@ PARAMS = {
     "startup_timeout_s": (30.0, "wall time to discover the sim [s]"),
 }
 
-# (topic, type, subscription reliability) -- the sim's and controller's outputs (see nodes/sim.py)
-TOPICS = [
-    ("foot_switches", "mike_ros/msg/FootSwitches", "reliable"),
-    ("valve_command", "mike_ros/msg/ValveCommand", "reliable"),
-    ("joint_states", "sensor_msgs/msg/JointState", "reliable"),
-    ("/clock", "rosgraph_msgs/msg/Clock", "best_effort"),
-    ("sim/heel_strike", "mike_ros/msg/HeelStrike", "reliable"),
-    ("sim/fall", "mike_ros/msg/Fall", "reliable"),
-    ("sim/muscles", "mike_ros/msg/MuscleState", "reliable"),
-    ("sim/walker", "mike_ros/msg/WalkerState", "reliable"),
-]
-MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
-TRIAL_TOPIC = "/experiment/trial"
-
-
-
-def stamp_ns_of(data, offset=4):
-    """Header stamp [ns] of a raw CDR message whose first field is a builtin_interfaces/Time (a Header or
-    rosgraph_msgs/Clock); ``offset`` = byte offset of the stamp (4: after the encapsulation header)."""
-    if len(data) < offset + 8:
-        return None
-    endian = "<" if data[1] & 1 else ">"
-    sec, nsec = struct.unpack_from(endian + "iI", data, offset)
-    return sec * 1_000_000_000 + nsec
-
-
-def bag_name(protocol, pressure_mpa, height_m=None):
-    p = f"{protocol}_{pressure_mpa:.3f}MPa"
-    return p + (f"_{height_m * 1e3:.4f}mm" if height_m is not None else "") + ".mcap"
+bag_name = trial_name  # the bag of a trial is named after it
 
 
 def parse_pressures(text):
@@ -115,396 +89,77 @@ def progress(text):
     sys.stderr.flush()
 
 
-class Trial:
-    """One reset-to-end recording."""
-
-    def __init__(self, writer, name, meta):
-        self.writer = writer
-        self.name = name
-        self.meta = meta
-        self.t_start_ns = None   # reset time; messages stamped before belong to the previous trial
-        self.t_end_ns = None
-        self.heel = []           # (t [s], step, section, step_length, step_period)
-        self.fall = None
-        self.walker = []         # (t [s], hip_x)
-        self.pending = []        # messages received before the reset time was known
-        self.last_event_wall = time.monotonic()
-
-    def accept(self, stamp_ns):
-        if stamp_ns is None or stamp_ns < self.t_start_ns:
-            return False
-        return self.t_end_ns is None or stamp_ns <= self.t_end_ns
+def settings_from(v, args):
+    """The node's parameters ``v`` with the command-line options on top (they win); validated."""
+    if args.protocol:
+        v["protocol"] = args.protocol
+    if args.pressures:
+        v["pressures_mpa"] = parse_pressures(args.pressures)
+    else:
+        v["pressures_mpa"] = [float(p) for p in v["pressures_mpa"]]
+    for opt, name in (("height", "height_m"), ("resolution", "resolution_m"), ("max_height", "max_height_m")):
+        if getattr(args, opt) is not None:
+            v[name] = getattr(args, opt)
+    if args.out:
+        v["out_dir"] = args.out
+    if v["protocol"] not in PROTOCOLS:
+        raise UserError(f"unknown protocol {v['protocol']!r}; use one of {', '.join(PROTOCOLS)}")
+    if args.steps is not None:
+        if args.steps < 1:
+            raise UserError(f"--steps must be >= 1, got {args.steps}")
+        v["launch_steps" if v["protocol"] == "launch" else "steps_after"] = args.steps
+    if v["protocol"] == "launch" and not args.pressures:
+        v["pressures_mpa"] = [float(v["launch_pressure_mpa"])]
+    return Settings(protocol=v["protocol"], pressures_mpa=tuple(v["pressures_mpa"]), launch_steps=v["launch_steps"],
+                    steps_before=v["steps_before"], steps_after=v["steps_after"], height_m=v["height_m"],
+                    max_height_m=v["max_height_m"], resolution_m=v["resolution_m"]).validate()
 
 
 def make_node(args):
-    import rclpy
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rclpy.serialization import deserialize_message, serialize_message
-    from std_msgs.msg import String
 
-    from mike_ros.bag import BagWriter, QosProfile as BagQos
-    from mike_ros.msg import Fall, FootSwitches, HeelStrike, WalkerState
-    from mike_ros.srv import InjectStepDown, Reset, SetPressure
+    from mike_ros.nodes.experiment_rig import RosRig
 
     class ExperimentNode(Node):
         def __init__(self):
             super().__init__("mike_experiment")
             warn_unknown_parameters(self, PARAMS)
             v = {n: declare(self, n, d, desc, read_only=True) for n, (d, desc) in PARAMS.items()}
-            # command-line options win over parameters
-            if args.protocol:
-                v["protocol"] = args.protocol
-            if args.pressures:
-                v["pressures_mpa"] = parse_pressures(args.pressures)
-            else:
-                v["pressures_mpa"] = [float(p) for p in v["pressures_mpa"]]
-            if args.height is not None:
-                v["height_m"] = args.height
-            if args.resolution is not None:
-                v["resolution_m"] = args.resolution
-            if args.max_height is not None:
-                v["max_height_m"] = args.max_height
-            if args.out:
-                v["out_dir"] = args.out
-            if v["protocol"] not in PROTOCOLS:
-                raise UserError(f"unknown protocol {v['protocol']!r}; use one of {', '.join(PROTOCOLS)}")
-            if args.steps is not None:
-                if args.steps < 1:
-                    raise UserError(f"--steps must be >= 1, got {args.steps}")
-                v["launch_steps" if v["protocol"] == "launch" else "steps_after"] = args.steps
-            if v["protocol"] == "launch" and not args.pressures:
-                v["pressures_mpa"] = [float(v["launch_pressure_mpa"])]
-            if not v["height_m"] > 0 and v["protocol"] == "step-down":
-                raise UserError(f"--height must be > 0 m, got {v['height_m']}")
-            if not (v["resolution_m"] > 0 and v["max_height_m"] > v["resolution_m"]):
-                raise UserError("need 0 < resolution_m < max_height_m for the bisection")
-            if v["steps_before"] < 1 or v["steps_after"] < 1 or v["launch_steps"] < 1:
-                raise UserError("steps_before, steps_after and launch_steps must be >= 1")
+            self.settings = settings_from(v, args)
             self.v = v
             self.quiet = args.quiet
-            os.makedirs(v["out_dir"], exist_ok=True)
-            self.cli_reset = self.create_client(Reset, "sim/reset")
-            self.cli_step = self.create_client(InjectStepDown, "sim/inject_step_down")
-            self.cli_pressure = self.create_client(SetPressure, "sim/set_pressure")
-            self.types = dict(Reset=Reset, InjectStepDown=InjectStepDown, SetPressure=SetPressure)
-            self.topics = list(TOPICS) + ([MARKERS] if v["record_markers"] else [])
-            self.trial = None
-            self.latest_ns = 0
-            self.last_fall_ns = -1
-            self.seen = {}
-            self.subs = []
-            for topic, type_name, rel in self.topics:
-                qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                                 reliability=ReliabilityPolicy.RELIABLE if rel == "reliable"
-                                 else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
-                cls = _resolve(type_name)
-                self.subs.append(self.create_subscription(cls, topic, self._make_cb(topic), qos, raw=True))
-            self.deser = deserialize_message
-            self.ser = serialize_message
-            self.String = String
-            self.msgcls = dict(HeelStrike=HeelStrike, Fall=Fall, WalkerState=WalkerState, FootSwitches=FootSwitches)
-            self.BagWriter = BagWriter
-            self.BagQos = BagQos
-            self.rclpy = rclpy
-            self.results = dict(protocol=v["protocol"], parameters={k: v[k] for k in v}, trials=[], sweep=[])
-            self.t0 = time.monotonic()
-            self.n_trials = 0
-
-        # ------------------------------------------------------------ recording
-        def _make_cb(self, topic):
-            full = self.resolve_topic_name(topic)
-            offset = 8 if topic == "sim/markers" else 4
-
-            def cb(data, info=None):
-                self.seen[full] = self.seen.get(full, 0) + 1
-                st = stamp_ns_of(data, offset)
-                if st is not None and st > self.latest_ns:
-                    self.latest_ns = st
-                if full.endswith("sim/fall") and st is not None:
-                    self.last_fall_ns = max(self.last_fall_ns, st)
-                tr = self.trial
-                if tr is None:
-                    return
-                if tr.t_start_ns is None:  # the reset's answer is still on its way: decide later
-                    tr.pending.append((full, offset, data, info))
-                    return
-                self.take(tr, full, offset, data, info)
-
-            return cb
-
-        def take(self, tr, full, offset, data, info):
-            stamp = stamp_ns_of(data, offset)
-            if not tr.accept(stamp):
-                return
-            pub = None
-            if info is not None:
-                try:
-                    pub = info["source_timestamp"]
-                except (KeyError, TypeError):
-                    pub = getattr(info, "source_timestamp", None)
-            tr.writer.write(full, data, stamp, pub or stamp)
-            if full.endswith("sim/heel_strike"):
-                m = self.deser(data, self.msgcls["HeelStrike"])
-                tr.heel.append((m.time, int(m.step), list(m.section), m.step_length, m.step_period))
-                tr.last_event_wall = time.monotonic()
-            elif full.endswith("sim/fall"):
-                m = self.deser(data, self.msgcls["Fall"])
-                tr.fall = dict(mode=m.mode, step=int(m.step), time=m.time, detail=m.detail)
-                tr.last_event_wall = time.monotonic()
-            elif full.endswith("sim/walker"):
-                m = self.deser(data, self.msgcls["WalkerState"])
-                tr.walker.append((m.time, m.hip_x))
-
-        def open_trial(self, name, meta):
-            path = os.path.join(self.v["out_dir"], name)
-            if os.path.exists(path):
-                os.remove(path)  # a re-run replaces its own trial bags
-            comp = self.v["compression"]
-            w = self.BagWriter(path, compression=None if comp == "none" else comp)
-            for topic, type_name, rel in self.topics:
-                full = self.resolve_topic_name(topic)
-                offered = []
-                try:
-                    offered = [self.BagQos.from_profile(i.qos_profile)
-                               for i in self.get_publishers_info_by_topic(full) if i.topic_type == type_name]
-                except Exception:
-                    offered = []
-                if not offered:
-                    offered = [self.BagQos.from_profile(reliable_qos(100))] if rel == "reliable" else None
-                w.add_topic(full, type_name, qos=offered or None)
-            w.add_topic(TRIAL_TOPIC, "std_msgs/msg/String", qos=[self.BagQos.from_profile(reliable_qos(10))])
-            return Trial(w, name, meta)
-
-        def write_trial_msg(self, tr, t_ns, payload):
-            data = self.ser(self.String(data=json.dumps(payload, sort_keys=True)))
-            tr.writer.write(TRIAL_TOPIC, data, t_ns, time.time_ns())
-
-        # ------------------------------------------------------------ services
-        def spin_for(self, pred, timeout, what):
-            t_end = time.monotonic() + timeout
-            while self.rclpy.ok():
-                if pred():
-                    return
-                if time.monotonic() > t_end:
-                    raise UserError(what)
-                self.rclpy.spin_once(self, timeout_sec=0.02)
-            raise KeyboardInterrupt
-
-        def call(self, client, req, name):
-            fut = client.call_async(req)
-            self.spin_for(fut.done, self.v["service_timeout_s"],
-                          f"service {name} did not answer within {self.v['service_timeout_s']:.0f} s; "
-                          "is the sim running (mike-ros sim --ros-args -p time_mode:=lockstep)?")
-            resp = fut.result()
-            if not resp.success:
-                raise UserError(f"{name} refused: {resp.message}")
-            return resp
-
-        def wait_for_graph(self):
-            tmo = self.v["startup_timeout_s"]
-            for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_step, "sim/inject_step_down"),
-                              (self.cli_pressure, "sim/set_pressure")):
-                self.spin_for(cli.service_is_ready, tmo,
-                              f"no {name} service after {tmo:.0f} s: start the sim first "
-                              "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
-            js = self.resolve_topic_name("joint_states")
-            self.spin_for(lambda: self.seen.get(js, 0) > 0, tmo,
-                          f"no messages on {js} after {tmo:.0f} s: is the controller running "
-                          "(the sim holds the walker until one subscribes)?")
-
-        # ------------------------------------------------------------ trials
-        def run_trial(self, protocol, pressure, n_steps, height=None, edge_x=None, label=None):
-            """Reset at ``pressure`` (set before), optionally inject a step-down, record until ``n_steps``
-            heel strikes or a fall. Returns the trial's result dict."""
-            v = self.v
-            name = bag_name(protocol, pressure, height)
-            meta = dict(protocol=protocol, pressure_mpa=pressure, step_down_m=height or 0.0,
-                        step_down_x_m=edge_x, steps_before=v["steps_before"] if height is not None else None,
-                        steps_target=n_steps, bag=name)
-            wall0 = time.monotonic()
-            self.finish_trial()
-            tr, t_reset = self.prepared_reset(pressure, name, meta)
-            tr.t_start_ns = int(t_reset * 1e9) - 1000  # the answer prints microseconds
-            pending, tr.pending = tr.pending, []
-            for item in pending:
-                self.take(tr, *item)
-            if height:
-                self.call(self.cli_step, self.types["InjectStepDown"].Request(position=float(edge_x),
-                                                                              height=float(height)),
-                          "sim/inject_step_down")
-            self.write_trial_msg(tr, tr.t_start_ns + 1000, dict(meta, event="start", reset_time_s=t_reset))
-            tr.last_event_wall = time.monotonic()
-
-            def done():
-                if tr.fall is not None or len(tr.heel) >= n_steps:
-                    return True
-                if time.monotonic() - tr.last_event_wall > v["stall_timeout_s"]:
-                    raise UserError(f"no heel strike or fall for {v['stall_timeout_s']:.0f} s of wall time "
-                                    "in a trial; is the controller running?")
-                return False
-
-            self.spin_for(done, 1e9, "")
-            if tr.fall is not None:
-                t_end = tr.fall["time"]
-            else:
-                t_end = tr.heel[n_steps - 1][0]
-                tr.heel = tr.heel[:n_steps]
-            tr.t_end_ns = int(round(t_end * 1e9)) + 1_000_000  # + 1 ms: the sample at the same instant
-            # let messages stamped up to the end arrive (the sim runs on meanwhile)
-            t_wait = time.monotonic() + 0.05
-            while time.monotonic() < t_wait:
-                self.rclpy.spin_once(self, timeout_sec=0.01)
-            res = dict(meta, walked=tr.fall is None, steps=len(tr.heel), fall=tr.fall,
-                       theta=[h[2][0] for h in tr.heel], wall_s=time.monotonic() - wall0,
-                       t_start_s=t_reset, t_end_s=t_end)
-            self.write_trial_msg(tr, tr.t_end_ns, dict(meta, event="end", walked=res["walked"], steps=res["steps"],
-                                                      fall=tr.fall))
-            self.n_trials += 1
-            self.results["trials"].append(res)
-            if not self.quiet:
-                what = "level floor" if not height else f"step-down {height * 1e3:.3f} mm at x = {edge_x:.3f} m"
-                out = (f"walks ({res['steps']} steps)" if res["walked"] else
-                       f"falls ({tr.fall['mode']}) after {tr.fall['step']} steps")
-                progress(f"[{self.n_trials:3d} {time.monotonic() - self.t0:6.1f} s] {protocol} {pressure:.3f} MPa "
-                         f"{label or what}: {out}")
-            res["_trial"] = tr
-            return res
-
-        def finish_trial(self):
-            if self.trial is not None:
-                self.trial.writer.close()
-                self.trial = None
-
-        def prepared_reset(self, pressure, name, meta):
-            """Reset the sim for a trial at ``pressure``; returns (trial, launch time [s]).
-
-            A sim reset lifts the walker, holds it for the sim's ``launch_hold_s`` and puts it down: the
-            controller re-arms on the lift, so every trial's launch is the same whatever the previous trial
-            left in the controller (tested in test_control_core / test_experiment)."""
-            tr = self.open_trial(name, meta)
-            tr.pending = []
-            # the pressure first, answered before the reset is asked for (services of a node are not
-            # served in the order they were called)
-            self.set_pressure(pressure)
-            self.trial = tr
-            return tr, self.sim_reset()
-
-        def sim_reset(self):
-            return self._reset_time(self.call(self.cli_reset, self.types["Reset"].Request(preset=""), "sim/reset"))
-
-        def _reset_time(self, resp):
-            if not resp.success:
-                raise UserError(f"sim/reset refused: {resp.message}")
-            try:
-                return float(resp.message.split("=")[1].split()[0])
-            except (IndexError, ValueError):
-                raise UserError(f"cannot read the reset time from the sim's answer {resp.message!r}") from None
-
-        def edge_position(self, ref):
-            """Floor position the swing foot crosses mid-way through step steps_before + 1 of ``ref``:
-            the stance foot at heel strike k is half a step length ahead of the hip (level floor, equal
-            legs), the next landing one step further; take the midpoint = hip_x(t_k) + L_k."""
-            tr = ref["_trial"]
-            k = self.v["steps_before"]
-            t_k, _, _, L_k, _ = tr.heel[k - 1]
-            ws = sorted(tr.walker)
-            for (ta, xa), (tb, xb) in zip(ws, ws[1:]):
-                if ta <= t_k <= tb and tb > ta:
-                    return xa + (xb - xa) * (t_k - ta) / (tb - ta) + L_k
-            return sum(h[3] for h in tr.heel[:k]) + 0.5 * L_k  # no walker samples: cumulative lengths
-
-        def set_pressure(self, p):
-            self.call(self.cli_pressure, self.types["SetPressure"].Request(pressure=p * 1e6), "sim/set_pressure")
-
-        def protocol_launch(self):
-            for p in self.v["pressures_mpa"]:
-                self.run_trial("launch", p, self.v["launch_steps"], label="hand launch")
-
-        def reference(self, protocol, p):
-            v = self.v
-            n = v["steps_before"] + 1 + v["steps_after"]
-            return self.run_trial(protocol, p, n, height=0.0, label="level floor (reference)"), n
-
-        def survives(self, protocol, p, h, x_edge, n):
-            r = self.run_trial(protocol, p, n, height=h, edge_x=x_edge)
-            return r["walked"]
-
-        def protocol_step_down(self):
-            v = self.v
-            for p in v["pressures_mpa"]:
-                ref, n = self.reference("step-down", p)
-                if not ref["walked"]:
-                    self.results["sweep"].append(dict(pressure_mpa=p, walks=False, step_down_m=v["height_m"],
-                                                      survived=None))
-                    continue
-                x = self.edge_position(ref)
-                ok = self.survives("step-down", p, v["height_m"], x, n)
-                self.results["sweep"].append(dict(pressure_mpa=p, walks=True, step_down_m=v["height_m"],
-                                                  step_down_x_m=x, survived=ok))
-
-        def protocol_sweep(self):
-            v = self.v
-            for p in v["pressures_mpa"]:
-                ref, n = self.reference("step-down-sweep", p)
-                row = dict(pressure_mpa=p, walks=ref["walked"], max_step_down_m=None, first_fall_m=None,
-                           resolution_m=v["resolution_m"], at_upper_bound=False, trials=1)
-                if ref["walked"]:
-                    x = self.edge_position(ref)
-                    row["step_down_x_m"] = x
-                    lo, hi = 0.0, v["max_height_m"]
-                    row["trials"] += 1
-                    if self.survives("step-down-sweep", p, hi, x, n):
-                        lo, row["at_upper_bound"] = hi, True
-                    else:
-                        while hi - lo > v["resolution_m"] * (1 + 1e-9):
-                            mid = 0.5 * (lo + hi)
-                            row["trials"] += 1
-                            if self.survives("step-down-sweep", p, mid, x, n):
-                                lo = mid
-                            else:
-                                hi = mid
-                        row["first_fall_m"] = hi
-                    row["max_step_down_m"] = lo
-                if not self.quiet:
-                    progress(f"  -> {p:.3f} MPa: " + (f"largest step-down survived {row['max_step_down_m'] * 1e3:.3f} mm"
-                                                      if ref["walked"] else "no walking on level floor"))
-                self.results["sweep"].append(row)
+            self.rig = RosRig(self, v["out_dir"], record_markers=v["record_markers"], compression=v["compression"],
+                              service_timeout_s=v["service_timeout_s"], stall_timeout_s=v["stall_timeout_s"],
+                              startup_timeout_s=v["startup_timeout_s"])
 
         def spin(self):
-            self.wait_for_graph()
-            proto = self.v["protocol"]
-            if not self.quiet:
-                progress(f"experiment {proto}: pressures {', '.join(f'{p:.3f}' for p in self.v['pressures_mpa'])} MPa, "
-                         f"bags in {self.v['out_dir']}/")
+            self.rig.wait_for_graph()
+            s, v = self.settings, self.v
+            say = None if self.quiet else progress
+            if say:
+                say(f"experiment {s.protocol}: pressures {', '.join(f'{p:.3f}' for p in s.pressures_mpa)} MPa, "
+                    f"bags in {v['out_dir']}/")
+            t0 = time.monotonic()
             try:
-                {"launch": self.protocol_launch, "step-down": self.protocol_step_down,
-                 "step-down-sweep": self.protocol_sweep}[proto]()
+                results = run_protocol(self.rig, s, progress=say)
             finally:
-                self.finish_trial()
-            self.results["wall_s"] = time.monotonic() - self.t0
-            self.results["trials"] = [{k: val for k, val in t.items() if not k.startswith("_")}
-                                      for t in self.results["trials"]]
-            path = os.path.join(self.v["out_dir"], "results.json")
+                self.rig.close()
+            results = json_ready(results)
+            results["parameters"] = {k: v[k] for k in v}
+            results["wall_s"] = time.monotonic() - t0
+            path = os.path.join(v["out_dir"], "results.json")
             tmp = path + ".tmp"
             with open(tmp, "w", encoding="utf-8") as f:
-                json.dump(self.results, f, indent=1)
+                json.dump(results, f, indent=1)
             os.replace(tmp, path)
-            if not self.quiet:
-                progress(f"experiment {proto}: {self.n_trials} trials in {self.results['wall_s']:.1f} s; "
-                         f"results in {path}")
+            if say:
+                say(f"experiment {s.protocol}: {len(results['trials'])} trials in {results['wall_s']:.1f} s; "
+                    f"results in {path}")
 
         def close(self):
-            self.finish_trial()
+            self.rig.close()
 
     return ExperimentNode()
-
-
-def _resolve(type_name):
-    import importlib
-
-    pkg, ns, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
 
 
 def add_arguments(p):

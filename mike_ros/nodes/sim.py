@@ -108,7 +108,7 @@ def make_node():
                                                    reliability=ReliabilityPolicy.BEST_EFFORT))
             self.pub_hs = self.create_publisher(HeelStrike, "sim/heel_strike", rel)
             self.pub_mus = self.create_publisher(MuscleState, "sim/muscles", 10)
-            self.pub_walker = self.create_publisher(WalkerState, "sim/walker", 10)
+            self.pub_walker = self.create_publisher(WalkerState, "sim/walker", rel)  # experiments read every one
             self.pub_fall = self.create_publisher(Fall, "sim/fall", rel)
             self.pub_markers = self.create_publisher(MarkerArray, "sim/markers", 10)
             self.create_subscription(ValveCommand, v["valve_command_topic"], self.on_command, rel)
@@ -173,7 +173,7 @@ def make_node():
             self.fall_published = False
             self.launch_pending = True
             self.lift_t = lift_t
-            resp.success, resp.message = True, f"reset: launched at t = {self.plant.t:.6f} s (lifted at {lift_t:.6f} s)"
+            resp.success, resp.message = True, f"reset: launched at t = {self.plant.t!r} s (lifted at {lift_t!r} s)"
             self.get_logger().info(resp.message)
             return resp
 
@@ -235,7 +235,8 @@ def make_node():
                                             effort=[0.0] * len(pos))
                 js.header.stamp = stamp
                 self.pub_js.publish(js)
-            if force or t >= self.next_pub["truth"]:
+            # also at every heel strike: the walker's hip position there places the experiments' step-downs
+            if force or t >= self.next_pub["truth"] or (res is not None and res.heel_strikes):
                 self.next_pub["truth"] = t + 1.0 / v["truth_rate_hz"]
                 mus = self.msg["MuscleState"](**self.plant.muscles())
                 mus.header.stamp = stamp

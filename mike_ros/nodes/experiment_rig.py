@@ -1,0 +1,311 @@
+"""The ROS graph rig: a :class:`mike_ros.experiments.Rig` that drives a running ``sim`` (best in
+``time_mode:=lockstep``) and ``controller`` through the sim's services and topics, and records each trial
+into its own MCAP bag. The protocols (:mod:`mike_ros.experiments.protocols`) are pure; this is the
+translation to the graph.
+
+- ``set_pressure`` -> ``sim/set_pressure``; ``reset`` -> ``sim/reset`` (its answer carries the launch time);
+  ``inject_step_down`` -> ``sim/inject_step_down``; ``run`` spins until ``sim/heel_strike`` has given the
+  heel strikes or ``sim/fall`` the fall. The hip position at a heel strike comes from the ``sim/walker``
+  sample stamped at that instant (the sim publishes one at every heel strike; else interpolated).
+- Recording (raw subscriptions, :class:`mike_ros.bag.BagWriter`): ``foot_switches``, ``valve_command``,
+  ``joint_states``, ``/clock``, ``sim/heel_strike``, ``sim/muscles``, ``sim/walker``, ``sim/fall`` (+
+  ``sim/markers`` with ``record_markers``), full schemas and the publishers' offered QoS, plus
+  ``/experiment/trial`` (std_msgs/String, JSON: the trial's description at the start, the outcome at the
+  end). ``log_time`` = the message's header stamp (simulation time), ``publish_time`` = the publisher's
+  source timestamp (wall clock). A trial is the messages stamped from its launch on (the sim's clock runs
+  on across resets; its step counter restarts) up to its last heel strike or its fall.
+"""
+
+import json
+import os
+import struct
+import time
+
+from mike_ros.errors import UserError
+from mike_ros.experiments.protocols import FallEvent, HeelStrikeEvent, Observation
+from mike_ros.nodes._common import reliable_qos
+
+# (topic, type, subscription reliability) -- the sim's and controller's outputs (see nodes/sim.py)
+TOPICS = [
+    ("foot_switches", "mike_ros/msg/FootSwitches", "reliable"),
+    ("valve_command", "mike_ros/msg/ValveCommand", "reliable"),
+    ("joint_states", "sensor_msgs/msg/JointState", "reliable"),
+    ("/clock", "rosgraph_msgs/msg/Clock", "best_effort"),
+    ("sim/heel_strike", "mike_ros/msg/HeelStrike", "reliable"),
+    ("sim/fall", "mike_ros/msg/Fall", "reliable"),
+    ("sim/muscles", "mike_ros/msg/MuscleState", "reliable"),
+    ("sim/walker", "mike_ros/msg/WalkerState", "reliable"),
+]
+MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
+TRIAL_TOPIC = "/experiment/trial"
+
+
+def stamp_ns_of(data, offset=4):
+    """Header stamp [ns] of a raw CDR message whose first field is a builtin_interfaces/Time (a Header or
+    rosgraph_msgs/Clock); ``offset`` = byte offset of the stamp (4: after the encapsulation header)."""
+    if len(data) < offset + 8:
+        return None
+    endian = "<" if data[1] & 1 else ">"
+    sec, nsec = struct.unpack_from(endian + "iI", data, offset)
+    return sec * 1_000_000_000 + nsec
+
+
+def _resolve(type_name):
+    import importlib
+
+    pkg, ns, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{ns}"), name)
+
+
+class _Trial:
+    """One launch-to-end recording."""
+
+    def __init__(self, writer, name, meta):
+        self.writer = writer
+        self.name = name
+        self.meta = meta
+        self.t_start_ns = None  # launch time; messages stamped before belong to the previous trial
+        self.t_end_ns = None
+        self.t_launch = None  # [s]
+        self.heel = []  # HeelStrikeEvent
+        self.fall = None
+        self.walker = []  # (t [s], hip_x [m])
+        self.pending = []  # messages received before the launch time was known
+        self.last_event_wall = time.monotonic()
+
+    def accept(self, stamp_ns):
+        if stamp_ns is None or stamp_ns < self.t_start_ns:
+            return False
+        return self.t_end_ns is None or stamp_ns <= self.t_end_ns
+
+
+class RosRig:
+    """The graph behind ``node`` (an rclpy Node this rig adds its clients and subscriptions to)."""
+
+    def __init__(self, node, out_dir, record_markers=False, compression="zstd", service_timeout_s=10.0,
+                 stall_timeout_s=20.0, startup_timeout_s=30.0):
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.serialization import deserialize_message, serialize_message
+        from std_msgs.msg import String
+
+        from mike_ros.bag import BagWriter, QosProfile as BagQos
+        from mike_ros.msg import Fall, HeelStrike, WalkerState
+        from mike_ros.srv import InjectStepDown, Reset, SetPressure
+
+        self.node, self.rclpy = node, rclpy
+        self.out_dir = out_dir
+        self.compression = compression
+        self.service_timeout_s, self.stall_timeout_s, self.startup_timeout_s = \
+            service_timeout_s, stall_timeout_s, startup_timeout_s
+        os.makedirs(out_dir, exist_ok=True)
+        self.cli_reset = node.create_client(Reset, "sim/reset")
+        self.cli_step = node.create_client(InjectStepDown, "sim/inject_step_down")
+        self.cli_pressure = node.create_client(SetPressure, "sim/set_pressure")
+        self.srv = dict(Reset=Reset, InjectStepDown=InjectStepDown, SetPressure=SetPressure)
+        self.msgcls = dict(HeelStrike=HeelStrike, Fall=Fall, WalkerState=WalkerState)
+        self.deser, self.ser, self.String = deserialize_message, serialize_message, String
+        self.BagWriter, self.BagQos = BagWriter, BagQos
+        self.topics = list(TOPICS) + ([MARKERS] if record_markers else [])
+        self.trial = None
+        self.opened = None
+        self.seen = {}
+        self.walker_ns = -1  # latest sim/walker stamp received
+        self.subs = []
+        for topic, type_name, rel in self.topics:
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if rel == "reliable"
+                             else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
+            self.subs.append(node.create_subscription(_resolve(type_name), topic, self._make_cb(topic), qos, raw=True))
+
+    # ------------------------------------------------------------ recording
+    def _make_cb(self, topic):
+        full = self.node.resolve_topic_name(topic)
+        offset = 8 if topic == "sim/markers" else 4
+        is_walker = topic == "sim/walker"
+
+        def cb(data, info=None):
+            self.seen[full] = self.seen.get(full, 0) + 1
+            if is_walker:
+                self.walker_ns = max(self.walker_ns, stamp_ns_of(data, offset) or 0)
+            tr = self.trial
+            if tr is None:
+                return
+            if tr.t_start_ns is None:  # the reset's answer is still on its way: decide later
+                tr.pending.append((full, offset, data, info))
+                return
+            self._take(tr, full, offset, data, info)
+
+        return cb
+
+    def _take(self, tr, full, offset, data, info):
+        stamp = stamp_ns_of(data, offset)
+        if not tr.accept(stamp):
+            return
+        pub = None
+        if info is not None:
+            try:
+                pub = info["source_timestamp"]
+            except (KeyError, TypeError):
+                pub = getattr(info, "source_timestamp", None)
+        tr.writer.write(full, data, stamp, pub or stamp)
+        if full.endswith("sim/heel_strike"):
+            m = self.deser(data, self.msgcls["HeelStrike"])
+            tr.heel.append(HeelStrikeEvent(time=m.time, step=int(m.step), stance_leg=m.stance_leg,
+                                           section=list(m.section), step_length=m.step_length,
+                                           step_period=m.step_period))
+            tr.last_event_wall = time.monotonic()
+        elif full.endswith("sim/fall"):
+            m = self.deser(data, self.msgcls["Fall"])
+            tr.fall = FallEvent(mode=m.mode, step=int(m.step), time=m.time, detail=m.detail)
+            tr.last_event_wall = time.monotonic()
+        elif full.endswith("sim/walker"):
+            m = self.deser(data, self.msgcls["WalkerState"])
+            tr.walker.append((m.time, m.hip_x))
+
+    def _write_trial_msg(self, tr, t_ns, payload):
+        data = self.ser(self.String(data=json.dumps(payload, sort_keys=True)))
+        tr.writer.write(TRIAL_TOPIC, data, t_ns, time.time_ns())
+
+    # ------------------------------------------------------------ services
+    def spin_for(self, pred, timeout, what):
+        t_end = time.monotonic() + timeout
+        while self.rclpy.ok():
+            if pred():
+                return
+            if time.monotonic() > t_end:
+                raise UserError(what)
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+        raise KeyboardInterrupt
+
+    def _call(self, client, req, name):
+        fut = client.call_async(req)
+        self.spin_for(fut.done, self.service_timeout_s,
+                      f"service {name} did not answer within {self.service_timeout_s:.0f} s; "
+                      "is the sim running (mike-ros sim --ros-args -p time_mode:=lockstep)?")
+        resp = fut.result()
+        if not resp.success:
+            raise UserError(f"{name} refused: {resp.message}")
+        return resp
+
+    def wait_for_graph(self):
+        """Wait until the sim's services are there and the walker walks (a controller subscribed)."""
+        tmo = self.startup_timeout_s
+        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_step, "sim/inject_step_down"),
+                          (self.cli_pressure, "sim/set_pressure")):
+            self.spin_for(cli.service_is_ready, tmo,
+                          f"no {name} service after {tmo:.0f} s: start the sim first "
+                          "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
+        js = self.node.resolve_topic_name("joint_states")
+        self.spin_for(lambda: self.seen.get(js, 0) > 0, tmo,
+                      f"no messages on {js} after {tmo:.0f} s: is the controller running "
+                      "(the sim holds the walker until one subscribes)?")
+
+    # ------------------------------------------------------------ the Rig interface
+    def begin_trial(self, name, meta):
+        self.close()
+        path = os.path.join(self.out_dir, name)
+        if os.path.exists(path):
+            os.remove(path)  # a re-run replaces its own trial bags
+        comp = self.compression
+        w = self.BagWriter(path, compression=None if comp == "none" else comp)
+        for topic, type_name, rel in self.topics:
+            full = self.node.resolve_topic_name(topic)
+            try:
+                offered = [self.BagQos.from_profile(i.qos_profile)
+                           for i in self.node.get_publishers_info_by_topic(full) if i.topic_type == type_name]
+            except Exception:
+                offered = []
+            if not offered:
+                offered = [self.BagQos.from_profile(reliable_qos(100))] if rel == "reliable" else None
+            w.add_topic(full, type_name, qos=offered or None)
+        w.add_topic(TRIAL_TOPIC, "std_msgs/msg/String", qos=[self.BagQos.from_profile(reliable_qos(10))])
+        self.opened = _Trial(w, name, dict(meta))
+
+    def set_pressure(self, hip_mpa, knee_mpa=None):
+        if knee_mpa is not None and knee_mpa != hip_mpa:
+            raise UserError("the sim's sim/set_pressure sets one regulator for hips and knees; "
+                            f"a separate knee pressure ({knee_mpa} MPa) is not available over the graph")
+        # answered before the reset is asked for (services of a node are not served in call order)
+        self._call(self.cli_pressure, self.srv["SetPressure"].Request(pressure=hip_mpa * 1e6), "sim/set_pressure")
+
+    def reset(self):
+        """``sim/reset``: the sim lifts the walker, holds it ``launch_hold_s`` and puts it down; the controller
+        re-arms on the lift, so every trial's launch is the same whatever the previous trial left."""
+        tr = self.opened
+        if tr is None:
+            raise UserError("RosRig.reset outside a trial (call begin_trial first)")
+        self.trial = tr
+        resp = self._call(self.cli_reset, self.srv["Reset"].Request(preset=""), "sim/reset")
+        try:
+            t_launch = float(resp.message.split("=")[1].split()[0])
+        except (IndexError, ValueError):
+            raise UserError(f"cannot read the reset time from the sim's answer {resp.message!r}") from None
+        tr.t_start_ns = int(t_launch * 1e9) - 1000  # the answer prints microseconds
+        pending, tr.pending = tr.pending, []
+        for item in pending:
+            self._take(tr, *item)
+        tr.t_launch = t_launch
+        self._write_trial_msg(tr, tr.t_start_ns + 1000, dict(tr.meta, event="start", reset_time_s=t_launch))
+        tr.last_event_wall = time.monotonic()
+        return t_launch
+
+    def inject_step_down(self, position_m, height_m):
+        self._call(self.cli_step, self.srv["InjectStepDown"].Request(position=float(position_m), height=float(height_m)),
+                   "sim/inject_step_down")
+
+    def run(self, n_steps):
+        tr = self.trial
+        if tr is None or tr.t_start_ns is None:
+            raise UserError("RosRig.run needs a reset first")
+        tr.last_event_wall = time.monotonic()
+
+        def done():
+            if tr.fall is not None or len(tr.heel) >= n_steps:
+                return True
+            if time.monotonic() - tr.last_event_wall > self.stall_timeout_s:
+                raise UserError(f"no heel strike or fall for {self.stall_timeout_s:.0f} s of wall time "
+                                "in a trial; is the controller running?")
+            return False
+
+        self.spin_for(done, 1e9, "")
+        if tr.fall is None:
+            tr.heel = tr.heel[:n_steps]
+        t_end = tr.fall.time if tr.fall is not None else tr.heel[-1].time
+        tr.t_end_ns = int(round(t_end * 1e9)) + 1_000_000  # + 1 ms: the samples at the same instant
+        # the hip positions: the sim publishes sim/walker at every heel strike (and on after a fall); one
+        # stamped at or after the end means all of the trial's have arrived (one topic keeps its order)
+        t_end_walker = int(round(t_end * 1e9)) - 1000
+        self.spin_for(lambda: self.walker_ns >= t_end_walker, self.stall_timeout_s,
+                      f"no sim/walker message after t = {t_end:.3f} s within {self.stall_timeout_s:.0f} s")
+        # let the other messages stamped up to the end arrive (the sim runs on meanwhile)
+        t_wait = time.monotonic() + 0.05
+        while time.monotonic() < t_wait:
+            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+        for h in tr.heel:
+            h.hip_x = self._hip_x_at(tr, h.time)
+        return Observation(launch_time=tr.t_launch, heel_strikes=list(tr.heel), fall=tr.fall)
+
+    @staticmethod
+    def _hip_x_at(tr, t):
+        ws = sorted(tr.walker)
+        for tw, x in ws:
+            if tw == t:
+                return x
+        for (ta, xa), (tb, xb) in zip(ws, ws[1:]):
+            if ta <= t <= tb and tb > ta:
+                return xa + (xb - xa) * (t - ta) / (tb - ta)
+        return float("nan")
+
+    def end_trial(self, result):
+        tr = self.trial
+        if tr is not None and tr.t_end_ns is not None:
+            self._write_trial_msg(tr, tr.t_end_ns, dict(tr.meta, event="end", walked=result["walked"],
+                                                        steps=result["steps"], fall=result["fall"]))
+        self.close()
+
+    def close(self):
+        for tr in (self.trial, self.opened):
+            if tr is not None:
+                tr.writer.close()  # safe twice
+        self.trial = self.opened = None

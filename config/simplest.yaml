@@ -5,6 +5,8 @@ model:
   phi_sp: 0.3         # hip-spring setpoint, rad IN FRONT of the stance leg (Sec. III-C, below eq. (10)); model coordinates use -phi_sp (DESIGN.md sign trap)
   k: 0.0              # hip stiffness scaled with foot mass (eq. (10)); 0 = passive walker (Sec. III-C)
   c: null             # hip damping; null = critical damping c = 2 sqrt(k), eq. (11)
+  foot_radius: 0.0    # PAPER Sec. II-A: point feet. Circular feet of radius R leg lengths (--foot-radius); plausible 0-0.5
+                      # (McGeer 1990: ~0.3 l; Mike: 0.2 l, mike.yaml foot_radius_frac)
   k_values: [25, 50, 100]   # the three stiffnesses of Fig. 7
 rimless:
   alpha: 0.15         # spoke half-angle: interspoke angle 2*alpha = 0.3 rad (Sec. III-B, Fig. 6)

@@ -78,8 +78,9 @@ class Grid:
         return [self.theta_min, self.theta_max, self.theta_dot_min, self.theta_dot_max]
 
 
-def make_grid(n, window=None):
-    """n x n cells over window (theta_min, theta_max, theta_dot_min, theta_dot_max); checks memory."""
+def make_grid(n, window=None, foot_radius=0.0):
+    """n x n cells over window (theta_min, theta_max, theta_dot_min, theta_dot_max; default: the feasible
+    region's bounding box for feet of radius ``foot_radius``); checks memory."""
     if not isinstance(n, (int, np.integer)) or n < 4:
         raise UserError(f"grid must be an integer >= 4 cells per axis (got {n})")
     need = n * n * BYTES_PER_CELL
@@ -88,13 +89,13 @@ def make_grid(n, window=None):
         fit = int(min(MAX_GRID, math.sqrt(0.8 * avail / BYTES_PER_CELL)))
         raise UserError(f"grid {n}x{n} needs about {need / 1e9:.1f} GB of memory ({avail / 1e9:.1f} GB available); "
                         f"use --grid {fit} or less")
-    w = fz.default_window() if window is None else tuple(float(v) for v in window)
+    w = fz.default_window(foot_radius) if window is None else tuple(float(v) for v in window)
     if len(w) != 4 or not (w[0] < w[1] and w[2] < w[3]) or not all(math.isfinite(v) for v in w):
         raise UserError(f"window must be theta_min theta_max theta_dot_min theta_dot_max, increasing (got {w})")
     return Grid(n, n, *w)
 
 
-def images(grid, code, th1, thd1, gamma):
+def images(grid, code, th1, thd1, gamma, foot_radius=0.0):
     """Image cell of each cell: >= 0 a cell, -1-s sink s. Walking images outside the window are judged by
     the start-of-step checks (theta_dot >= 0 -> backward, f_v < 0 -> running, below Line 1 -> backward)."""
     img = np.full(code.shape, -1 - SINK_OF[BACKWARD], dtype=np.int64)
@@ -106,8 +107,13 @@ def images(grid, code, th1, thd1, gamma):
     if out.any():
         tho, thdo = th1[w][out], thd1[w][out]
         sink = np.full(tho.shape, -1 - SINK_NAMES.index("outside"), dtype=np.int64)
-        fv = -np.cos(tho) * (thdo ** 2 - np.cos(tho - gamma))
-        back = (thdo >= 0) | (np.abs(thdo) <= fz.line1(tho))
+        if foot_radius == 0.0:
+            fv = -np.cos(tho) * (thdo ** 2 - np.cos(tho - gamma))
+        else:
+            from mike_ros.models.simplest import contact_force_r
+
+            fv = np.array([contact_force_r(a, b, gamma, foot_radius) for a, b in zip(tho, thdo)])
+        back = (thdo >= 0) | (np.abs(thdo) <= fz.line1(tho, foot_radius))
         sink[back] = -1 - SINK_OF[BACKWARD]
         sink[fv < 0] = -1 - SINK_OF[RUNNING]
         cell[out] = sink
@@ -295,18 +301,19 @@ def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6, iterate
     return merged
 
 
-def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None):
-    """Run the cell mapping with ``step_fn(theta, theta_dot) -> (code, theta+, theta_dot+, t)``."""
+def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None, foot_radius=0.0):
+    """Run the cell mapping with ``step_fn(theta, theta_dot) -> (code, theta+, theta_dot+, t)``; the feasible
+    region (the fraction's reference) is that of feet of radius ``foot_radius``."""
     t0 = time.perf_counter()
     th_c, thd_c = grid.centres()
     if progress:
         progress(f"mapping {grid.n} cells")
     code, th1, thd1, _ = step_fn(th_c, thd_c)
-    img = images(grid, code, th1, thd1, gamma)
+    img = images(grid, code, th1, thd1, gamma, foot_radius)
     if progress:
         progress("following sequences")
     group, cyc_start, cyc_cells = hsu_label(img, N_SINKS)
-    feas = fz.feasible(th_c, thd_c)
+    feas = fz.feasible(th_c, thd_c, foot_radius)
     raw = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=10 ** 9)
     atts = refine_attractors(raw, step_fn, iterate_fn=iterate_fn)[:20]
     secs = time.perf_counter() - t0
@@ -316,10 +323,12 @@ def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None
 
 
 def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
-    """Basin of attraction of the simplest walker (k = 0 passive, k > 0 hip spring), Figs. 4, 5, 7."""
+    """Basin of attraction of the simplest walker (k = 0 passive, k > 0 hip spring), Figs. 4, 5, 7; with
+    circular feet if ``params.foot_radius`` > 0 (fraction of that walker's feasible region)."""
     from mike_ros.analysis import stepmap
 
-    grid = make_grid(n, window)
+    R = float(params.foot_radius)
+    grid = make_grid(n, window, R)
     rt = stepmap.BASIN_RTOL if rtol is None else rtol
     at = stepmap.BASIN_ATOL if atol is None else atol
 
@@ -330,7 +339,9 @@ def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
         return stepmap.iterate_batch(th, thd, n_iter, n_keep, params, rt, at)
 
     meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
-    return cell_map(grid, fn, params.gamma, "simplest", meta, progress, iterate_fn=it)
+    if R:
+        meta["foot_radius"] = R
+    return cell_map(grid, fn, params.gamma, "simplest", meta, progress, iterate_fn=it, foot_radius=R)
 
 
 def rimless_basin(n, gamma, alpha, window=None, progress=None):

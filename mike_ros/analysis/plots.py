@@ -59,6 +59,13 @@ def basin_axes(ax, res, fixed_point=None, regions=True, lines=False, title=None)
                   cmap=ListedColormap(["#1a1a1a"]), vmin=0, vmax=1, zorder=3)
     if lines:
         _lines(ax)
+        R = (res.params or {}).get("foot_radius", 0.0)
+        if R:  # the round-foot walker's own Lines (1), (2), dashed (the solid ones: point feet)
+            th = np.linspace(1e-6, 0.5 * np.pi, 400)
+            l1, l2 = fz.line1(th, R), fz.line2(th, R)
+            ok = l2 > l1
+            ax.plot(th[ok], -l1[ok], "k--", lw=1.0)
+            ax.plot(th[ok], -l2[ok], "k--", lw=1.0)
     if fixed_point is not None:
         ax.plot([fixed_point[0]], [fixed_point[1]], "r+", ms=12, mew=2)
     ax.set_xlim(ext[0], ext[1])

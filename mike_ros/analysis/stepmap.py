@@ -38,13 +38,13 @@ class StepResult:
 
 
 def _pars(params):
-    return params.gamma, params.k, params.damping, params.phi_sp_model
+    return params.gamma, params.k, params.damping, params.phi_sp_model, float(params.foot_radius)
 
 
 def step_map(theta, theta_dot, params=SimplestParams(), rtol=FIXED_RTOL, atol=FIXED_ATOL, t_max=T_MAX):
     """S of eq. (3) for one initial condition -> :class:`StepResult`."""
-    g, k, c, ph = _pars(params)
-    code, th, thd, t = sm.step_map_scalar(float(theta), float(theta_dot), g, k, c, ph, rtol, atol, t_max)
+    g, k, c, ph, R = _pars(params)
+    code, th, thd, t = sm.step_map_scalar(float(theta), float(theta_dot), g, k, c, ph, rtol, atol, t_max, R)
     return StepResult(int(code), float(th), float(thd), float(t))
 
 
@@ -57,8 +57,8 @@ def step_map_batch(theta, theta_dot, params=SimplestParams(), rtol=BASIN_RTOL, a
     th1 = np.empty(n)
     thd1 = np.empty(n)
     t1 = np.empty(n)
-    g, k, c, ph = _pars(params)
-    sm.step_map_batch_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, code, th1, thd1, t1)
+    g, k, c, ph, R = _pars(params)
+    sm.step_map_batch_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, R, code, th1, thd1, t1)
     return code, th1, thd1, t1
 
 
@@ -72,8 +72,8 @@ def iterate_batch(theta, theta_dot, n_iter, n_keep, params=SimplestParams(), rto
     alive = np.zeros(theta.size, dtype=np.bool_)
     hth = np.full((n_keep, theta.size), np.nan)
     hthd = np.full((n_keep, theta.size), np.nan)
-    g, k, c, ph = _pars(params)
-    sm.iterate_batch_kernel(theta, theta_dot, n_iter, g, k, c, ph, rtol, atol, t_max, alive, hth, hthd)
+    g, k, c, ph, R = _pars(params)
+    sm.iterate_batch_kernel(theta, theta_dot, n_iter, g, k, c, ph, rtol, atol, t_max, R, alive, hth, hthd)
     return alive, hth, hthd
 
 
@@ -99,13 +99,17 @@ def reference_step(theta, theta_dot, params=SimplestParams(), rtol=1e-11, atol=1
 def _reference(theta, theta_dot, params, rtol, atol, t_max, dense, max_step=0.02):
     from scipy.integrate import solve_ivp
 
-    gamma, k, c, phsp = _pars(params)
+    gamma, k, c, phsp, R = _pars(params)
     if theta_dot >= 0.0:
         return StepResult(BACKWARD, theta, theta_dot, 0.0), None
-    if sm.contact_force(theta, theta_dot, gamma) < 0.0:
+    if sm.contact_force_r(theta, theta_dot, gamma, R) < 0.0:
         return StepResult(RUNNING, theta, theta_dot, 0.0), None
 
     def f(t, y):
+        if R:  # circular feet: the compiled right-hand side (derived in tools/derive_simplest_round_feet.py)
+            out = np.empty(4)
+            sm._rhs(np.asarray(y, dtype=float), gamma, k, c, phsp, R, out)
+            return out
         s = math.sin(y[0] - gamma)
         return [y[1], s, y[3], math.sin(y[2]) * (y[1] ** 2 - math.cos(y[0] - gamma)) + s
                 - k * (y[2] - phsp) - c * y[3]]
@@ -128,12 +132,17 @@ def _reference(theta, theta_dot, params, rtol, atol, t_max, dense, max_step=0.02
     ev_fwd.terminal = True
 
     def ev_run(t, y):
-        return sm.contact_force(y[0], y[1], gamma)
+        return sm.contact_force_r(y[0], y[1], gamma, R)
 
     ev_run.direction = -1.0
 
     c2 = math.cos(2.0 * theta)
     y0 = np.array([theta, theta_dot, 2.0 * theta, (1.0 - c2) * theta_dot])
+    if R:  # swing rate from the impact map that gives (theta, theta_dot): theta_dot+ is linear in theta_dot-
+        ratio = sm.impact_r(-theta, 1.0, R)[1]
+        if ratio == 0.0:
+            return StepResult(BACKWARD, theta, theta_dot, 0.0), None
+        y0[3] = sm.impact_r(-theta, theta_dot / ratio, R)[2]
     t0 = 0.0
     ran = False
     pieces = []
@@ -154,10 +163,10 @@ def _reference(theta, theta_dot, params, rtol, atol, t_max, dense, max_step=0.02
             te = sol.t_events[0][0]
             ye = sol.y_events[0][0]
             if ye[2] < 0.0:
-                if sm.contact_force(ye[0], ye[1], gamma) < 0.0:
+                if sm.contact_force_r(ye[0], ye[1], gamma, R) < 0.0:
                     ran = True
-                out = (StepResult(RUNNING, ye[0], ye[1], te) if ran else
-                       StepResult(WALK, -ye[0], math.cos(2.0 * ye[0]) * ye[1], te))
+                th_p, thd_p, _ = sm.impact_r(ye[0], ye[1], R)
+                out = (StepResult(RUNNING, ye[0], ye[1], te) if ran else StepResult(WALK, th_p, thd_p, te))
                 return out, _join(pieces)
             # crossing with phi >= 0 (scuffing side): restart just after it
             t0 = te

@@ -45,17 +45,26 @@ def add_model_args(p, cfg, with_k=True):
         p.add_argument("--c", type=float, default=m.get("c"), help="hip damping (default 2 sqrt(k), eq. (11))")
 
 
+def add_foot_radius(p, cfg):
+    p.add_argument("--foot-radius", type=float, default=cfg.get("model", {}).get("foot_radius", 0.0) or 0.0,
+                   help="radius R of circular feet in leg lengths, 0 <= R < 1 (default 0: the paper's point feet; "
+                        "Mike's arc feet: 0.2)")
+
+
 def params_from(args):
     from mike_ros.models.simplest import SimplestParams
 
-    for n in ("gamma", "k", "phi_sp", "c"):
+    for n in ("gamma", "k", "phi_sp", "c", "foot_radius"):
         finite(n.replace("_", "-"), getattr(args, n, None))
     if args.k < 0:
         raise UserError(f"hip stiffness k must be >= 0 (got {args.k}); k = 0 is the passive walker")
     from mike_ros.analysis.fixed_point import check_gamma
 
     check_gamma(args.gamma)
-    return SimplestParams(gamma=args.gamma, k=args.k, phi_sp=args.phi_sp, c=args.c)
+    R = getattr(args, "foot_radius", 0.0) or 0.0
+    if not 0.0 <= R < 1.0:
+        raise UserError(f"--foot-radius must be in [0, 1) leg lengths (got {R}); 0 = point feet")
+    return SimplestParams(gamma=args.gamma, k=args.k, phi_sp=args.phi_sp, c=args.c, foot_radius=float(R))
 
 
 def emit_json(obj):

@@ -29,6 +29,7 @@ def main(argv, prog="mike-ros fixed-point"):
                         "the eigenvalues of the Jacobian (eq. (4)). Dimensionless units, time in sqrt(l/g).")
     p.add_argument("--model", choices=["simplest", "rimless", "mike"], default="simplest")
     sa.add_model_args(p, cfg)
+    sa.add_foot_radius(p, cfg)
     p.add_argument("--gait", choices=["long", "short"], default="long",
                    help="long-period (stable at small slopes) or short-period gait")
     p.add_argument("--alpha", type=float, default=cfg.get("rimless", {}).get("alpha", 0.15),

@@ -122,13 +122,15 @@ class SimplestParams:
     """Parameters of the simplest walker (dimensionless, Section II-A and III-C).
 
     gamma: slope (rad); k: hip stiffness (eq. (10), scaled with foot mass); phi_sp: setpoint, positive =
-    in front of the stance leg (paper convention, see module docstring); c: hip damping (None -> eq. (11)).
+    in front of the stance leg (paper convention, see module docstring); c: hip damping (None -> eq. (11));
+    foot_radius: radius R of circular feet in leg lengths (0 = the paper's point feet; 0 <= R < 1).
     """
 
     gamma: float = 0.004
     k: float = 0.0
     phi_sp: float = 0.3
     c: float = None
+    foot_radius: float = 0.0
 
     def __post_init__(self):
         if not (isinstance(self.gamma, (int, float)) and math.isfinite(self.gamma)) or self.gamma <= 0:
@@ -139,6 +141,9 @@ class SimplestParams:
             raise UserError(f"hip stiffness k must be >= 0 (got {self.k}); k = 0 is the passive walker")
         if not math.isfinite(self.phi_sp) or abs(self.phi_sp) >= 1.5:
             raise UserError(f"phi_sp must be an angle in rad with |phi_sp| < 1.5 (got {self.phi_sp}); paper: 0.3")
+        if not (isinstance(self.foot_radius, (int, float)) and math.isfinite(self.foot_radius)
+                and 0.0 <= self.foot_radius < 1.0):
+            raise UserError(f"foot radius must be in [0, 1) leg lengths (got {self.foot_radius}); 0 = point feet")
         if self.c is not None and (not math.isfinite(self.c) or self.c < 0):
             raise UserError(f"hip damping c must be >= 0 (got {self.c}); omit it for critical damping 2 sqrt(k)")
 
@@ -158,13 +163,28 @@ class SimplestParams:
 # ----------------------------------------------------------------------------------------------------
 
 @njit(cache=True, fastmath=False)
-def _rhs(y, gamma, k, c, phsp, out):
-    """Eqs. (1), (9), (10): y = (theta, theta_dot, phi, phi_dot); phsp in model coordinates."""
-    s = math.sin(y[0] - gamma)
+def _rhs(y, gamma, k, c, phsp, R, out):
+    """Eqs. (1), (9), (10): y = (theta, theta_dot, phi, phi_dot); phsp in model coordinates.
+
+    ``R`` > 0: circular feet of radius R (leg lengths), derived in tools/derive_simplest_round_feet.py
+    (rolling stance foot, foot masses -> 0; see the module docstring). R = 0 runs the paper's equations
+    unchanged (the very same floating-point operations as before feet had a radius)."""
+    if R == 0.0:
+        s = math.sin(y[0] - gamma)
+        out[0] = y[1]
+        out[1] = s
+        out[2] = y[3]
+        out[3] = math.sin(y[2]) * (y[1] * y[1] - math.cos(y[0] - gamma)) + s - k * (y[2] - phsp) - c * y[3]
+        return
+    rho = 1.0 - R
+    st, ct = math.sin(y[0]), math.cos(y[0])
+    d2 = R * R + rho * rho + 2.0 * R * rho * ct  # squared distance contact point - hip
+    thdd = (R * rho * st * y[1] * y[1] - math.sin(gamma) * (R + rho * ct) + rho * math.cos(gamma) * st) / d2
     out[0] = y[1]
-    out[1] = s
+    out[1] = thdd
     out[2] = y[3]
-    out[3] = math.sin(y[2]) * (y[1] * y[1] - math.cos(y[0] - gamma)) + s - k * (y[2] - phsp) - c * y[3]
+    out[3] = (thdd * (1.0 - R * math.cos(y[0] - y[2]) - rho * math.cos(y[2])) + math.sin(y[0] - y[2] - gamma)
+              + rho * y[1] * y[1] * math.sin(y[2]) - k * (y[2] - phsp) - c * y[3])
 
 
 @njit(cache=True, fastmath=False)
@@ -174,28 +194,57 @@ def contact_force(theta, theta_dot, gamma):
 
 
 @njit(cache=True, fastmath=False)
-def _dp_step(y, h, gamma, k, c, phsp, K, ynew, ytmp):
+def contact_force_r(theta, theta_dot, gamma, R):
+    """Contact force normal to the slope (scaled by M g) with feet of radius R: cos gamma + y_hip'';
+    eq. (7) at R = 0."""
+    if R == 0.0:
+        return contact_force(theta, theta_dot, gamma)
+    rho = 1.0 - R
+    st, ct = math.sin(theta), math.cos(theta)
+    d2 = R * R + rho * rho + 2.0 * R * rho * ct
+    thdd = (R * rho * st * theta_dot * theta_dot - math.sin(gamma) * (R + rho * ct) + rho * math.cos(gamma) * st) / d2
+    return math.cos(gamma) - rho * (st * thdd + ct * theta_dot * theta_dot)
+
+
+@njit(cache=True, fastmath=False)
+def impact_r(theta_m, theta_dot_m, R):
+    """Heel strike with feet of radius R and the leg switch: pre-impact (theta, theta_dot) at phi = 2 theta
+    -> (theta+, theta_dot+, phi_dot+). Angular momentum about the new contact point (hip mass) and of the
+    old stance leg about the hip are conserved; eq. (2) at R = 0."""
+    c2 = math.cos(2.0 * theta_m)
+    if R == 0.0:
+        return -theta_m, c2 * theta_dot_m, c2 * (1.0 - c2) * theta_dot_m
+    rho = 1.0 - R
+    ct = math.cos(theta_m)
+    base = R * R + 2.0 * R * rho * ct
+    thd_p = theta_dot_m * (base + rho * rho * c2) / (base + rho * rho)
+    phd_p = thd_p * (1.0 - R * ct - rho * c2) - theta_dot_m * R * (1.0 - ct)
+    return -theta_m, thd_p, phd_p
+
+
+@njit(cache=True, fastmath=False)
+def _dp_step(y, h, gamma, k, c, phsp, R, K, ynew, ytmp):
     """One Dormand-Prince step from y (K[0] = f(y) must hold). Writes ynew and K[1..6] (K[6] = f(ynew))
     and returns the RMS-free raw error vector into K[7]."""
     for i in range(4):
         ytmp[i] = y[i] + h * _A21 * K[0, i]
-    _rhs(ytmp, gamma, k, c, phsp, K[1])
+    _rhs(ytmp, gamma, k, c, phsp, R, K[1])
     for i in range(4):
         ytmp[i] = y[i] + h * (_A31 * K[0, i] + _A32 * K[1, i])
-    _rhs(ytmp, gamma, k, c, phsp, K[2])
+    _rhs(ytmp, gamma, k, c, phsp, R, K[2])
     for i in range(4):
         ytmp[i] = y[i] + h * (_A41 * K[0, i] + _A42 * K[1, i] + _A43 * K[2, i])
-    _rhs(ytmp, gamma, k, c, phsp, K[3])
+    _rhs(ytmp, gamma, k, c, phsp, R, K[3])
     for i in range(4):
         ytmp[i] = y[i] + h * (_A51 * K[0, i] + _A52 * K[1, i] + _A53 * K[2, i] + _A54 * K[3, i])
-    _rhs(ytmp, gamma, k, c, phsp, K[4])
+    _rhs(ytmp, gamma, k, c, phsp, R, K[4])
     for i in range(4):
         ytmp[i] = y[i] + h * (_A61 * K[0, i] + _A62 * K[1, i] + _A63 * K[2, i] + _A64 * K[3, i]
                               + _A65 * K[4, i])
-    _rhs(ytmp, gamma, k, c, phsp, K[5])
+    _rhs(ytmp, gamma, k, c, phsp, R, K[5])
     for i in range(4):
         ynew[i] = y[i] + h * (_B1 * K[0, i] + _B3 * K[2, i] + _B4 * K[3, i] + _B5 * K[4, i] + _B6 * K[5, i])
-    _rhs(ynew, gamma, k, c, phsp, K[6])
+    _rhs(ynew, gamma, k, c, phsp, R, K[6])
     for i in range(4):
         K[7, i] = h * (_E1 * K[0, i] + _E3 * K[2, i] + _E4 * K[3, i] + _E5 * K[4, i] + _E6 * K[5, i]
                        + _E7 * K[6, i])
@@ -253,7 +302,7 @@ def _first_upward_bracket(g0, d0, g1, d1):
 
 
 @njit(cache=True, fastmath=False)
-def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, lo, hi):
+def _locate_heel_strike(y, h, gamma, k, c, phsp, R, K, ynew, ytmp, yev, lo, hi):
     """Heel strike inside the accepted step [0, h] from y to ynew: returns s in (0, h], yev = state.
 
     Bracket with the cubic Hermite interpolant of g = phi - 2 theta, then Newton on g of true RK steps
@@ -280,7 +329,7 @@ def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, lo, hi):
     for _ in range(8):
         for i in range(4):
             K[0, i] = kf[i]
-        _dp_step(y, s, gamma, k, c, phsp, K, yev, ytmp)
+        _dp_step(y, s, gamma, k, c, phsp, R, K, yev, ytmp)
         g = yev[2] - 2.0 * yev[0]
         dg = yev[3] - 2.0 * yev[1]
         if dg == 0.0:
@@ -297,19 +346,19 @@ def _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, lo, hi):
             break
     for i in range(4):
         K[0, i] = kf[i]
-    _dp_step(y, s, gamma, k, c, phsp, K, yev, ytmp)
+    _dp_step(y, s, gamma, k, c, phsp, R, K, yev, ytmp)
     return s
 
 
 @njit(cache=True, fastmath=False)
-def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, K, ynew, ytmp, yev):
+def _integrate(y, t0, t_end, h, gamma, k, c, phsp, R, rtol, atol, stop_on_running, K, ynew, ytmp, yev):
     """Integrate y (in place) from t0 up to t_end or the first event.
 
     Returns (code, t, h_next, ran): code one of _EV_*; on _EV_HEEL, y is the pre-impact state at the
     located heel strike; ``ran`` is True if f_v < 0 was seen at an accepted step (or at the event)."""
     t = t0
     ran = False
-    _rhs(y, gamma, k, c, phsp, K[0])
+    _rhs(y, gamma, k, c, phsp, R, K[0])
     if h <= 0.0:
         h = 0.05
     n_reject = 0
@@ -318,7 +367,7 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
             h = t_end - t
             if h <= 1e-15:
                 break
-        _dp_step(y, h, gamma, k, c, phsp, K, ynew, ytmp)
+        _dp_step(y, h, gamma, k, c, phsp, R, K, ynew, ytmp)
         err = 0.0
         for i in range(4):
             sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
@@ -351,13 +400,13 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
         else:
             ulo, uhi = -1.0, -1.0
         if ulo >= 0.0:
-            s = _locate_heel_strike(y, h, gamma, k, c, phsp, K, ynew, ytmp, yev, ulo, uhi)
+            s = _locate_heel_strike(y, h, gamma, k, c, phsp, R, K, ynew, ytmp, yev, ulo, uhi)
             # swing foot in front (phi < 0), coming down (g increasing): heel strike
             if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9 and yev[3] - 2.0 * yev[1] >= 0.0:
                 for i in range(4):
                     y[i] = yev[i]
                 t += s
-                if contact_force(y[0], y[1], gamma) < 0.0:
+                if contact_force_r(y[0], y[1], gamma, R) < 0.0:
                     ran = True
                 return _EV_HEEL, t, h, ran
             fsal = False  # the swing foot emerging behind (end of scuffing): not a heel strike
@@ -368,8 +417,8 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
             for i in range(4):
                 K[0, i] = K[6, i]
         else:
-            _rhs(y, gamma, k, c, phsp, K[0])
-        if contact_force(y[0], y[1], gamma) < 0.0:
+            _rhs(y, gamma, k, c, phsp, R, K[0])
+        if contact_force_r(y[0], y[1], gamma, R) < 0.0:
             ran = True
             if stop_on_running:
                 return _EV_RUNNING, t, h, ran
@@ -383,10 +432,13 @@ def _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, stop_on_running, 
 
 
 @njit(cache=True, fastmath=False)
-def _step_one(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew, ytmp, yev):
-    """Step map S (eq. (3)) of one initial condition; returns (outcome, theta+, theta_dot+, step_time)."""
+def _step_one(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev):
+    """Step map S (eq. (3)) of one initial condition; returns (outcome, theta+, theta_dot+, step_time).
+    ``R``: foot radius (0: the paper's point feet, unchanged)."""
     if theta_dot >= 0.0:
         return BACKWARD, theta, theta_dot, 0.0
+    if R != 0.0:
+        return _step_one_round(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev)
     if contact_force(theta, theta_dot, gamma) < 0.0:
         return RUNNING, theta, theta_dot, 0.0
     # The stance equation theta_dd = sin(theta - gamma) (eq. (1)) does not depend on phi, so its energy
@@ -399,7 +451,8 @@ def _step_one(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew
     y[1] = theta_dot
     y[2] = 2.0 * theta
     y[3] = (1.0 - c2) * theta_dot  # eq. (2): phi_dot+ = (1 - cos 2 theta) theta_dot+
-    code, t, h, ran = _integrate(y, 0.0, t_max, 0.05, gamma, k, c, phsp, rtol, atol, False, K, ynew, ytmp, yev)
+    code, t, h, ran = _integrate(y, 0.0, t_max, 0.05, gamma, k, c, phsp, 0.0, rtol, atol, False, K, ynew, ytmp,
+                                 yev)
     if code == _EV_HEEL:
         if ran:
             return RUNNING, y[0], y[1], t
@@ -412,18 +465,52 @@ def _step_one(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew
 
 
 @njit(cache=True, fastmath=False)
-def step_map_scalar(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max):
+def _step_one_round(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev):
+    """:func:`_step_one` with feet of radius R > 0 (theta_dot < 0 checked by the caller).
+
+    The section state (theta, theta_dot) is taken just after a heel strike, as for point feet: the swing
+    rate follows from the impact map (:func:`impact_r`) of the pre-impact state that gives it, whose
+    theta_dot- = theta_dot D1 / D2. Where D2 < 0 (theta beyond ~pi/4) no forward step ends in that state;
+    the same formula still defines the start, continuous with the point-foot convention phi_dot+ =
+    (1 - cos 2 theta) theta_dot+ as R -> 0; D2 = 0 exactly (theta_dot- infinite) counts as backward."""
+    if contact_force_r(theta, theta_dot, gamma, R) < 0.0:
+        return RUNNING, theta, theta_dot, 0.0
+    rho = 1.0 - R
+    ct = math.cos(theta)
+    c2 = math.cos(2.0 * theta)
+    base = R * R + 2.0 * R * rho * ct
+    d2 = base + rho * rho * c2
+    if d2 == 0.0:
+        return BACKWARD, theta, theta_dot, 0.0
+    thd_m = theta_dot * (base + rho * rho) / d2
+    y[0] = theta
+    y[1] = theta_dot
+    y[2] = 2.0 * theta
+    y[3] = theta_dot * (1.0 - R * ct - rho * c2) - thd_m * R * (1.0 - ct)
+    code, t, h, ran = _integrate(y, 0.0, t_max, 0.05, gamma, k, c, phsp, R, rtol, atol, False, K, ynew, ytmp, yev)
+    if code == _EV_HEEL:
+        if ran:
+            return RUNNING, y[0], y[1], t
+        th_p, thd_p, _ = impact_r(y[0], y[1], R)
+        return WALK, th_p, thd_p, t
+    if code == _EV_FORWARD:
+        return FORWARD, y[0], y[1], t
+    return BACKWARD, y[0], y[1], t
+
+
+@njit(cache=True, fastmath=False)
+def step_map_scalar(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, R):
     """Compiled scalar step map; see :func:`mike_ros.analysis.stepmap.step_map`."""
     K = np.empty((8, 4))
     y = np.empty(4)
     ynew = np.empty(4)
     ytmp = np.empty(4)
     yev = np.empty(4)
-    return _step_one(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew, ytmp, yev)
+    return _step_one(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev)
 
 
 @njit(cache=True, parallel=True, fastmath=False)
-def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max,
+def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, R,
                           out_code, out_theta, out_theta_dot, out_time):
     """Batched step map over many initial conditions, parallel (prange) over interleaved groups of cells.
 
@@ -438,7 +525,7 @@ def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max
         ytmp = np.empty(4)
         yev = np.empty(4)
         for i in range(ch, n, nch):
-            code, th1, thd1, t = _step_one(theta[i], theta_dot[i], gamma, k, c, phsp, rtol, atol, t_max,
+            code, th1, thd1, t = _step_one(theta[i], theta_dot[i], gamma, k, c, phsp, R, rtol, atol, t_max,
                                            K, y, ynew, ytmp, yev)
             out_code[i] = code
             out_theta[i] = th1
@@ -447,7 +534,7 @@ def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max
 
 
 @njit(cache=True, parallel=True, fastmath=False)
-def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol, t_max, alive, hist_th, hist_thd):
+def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol, t_max, R, alive, hist_th, hist_thd):
     """Iterate S n_iter times from each start (prange over starts); keep the last hist_th.shape[0] iterates."""
     n = theta.size
     n_keep = hist_th.shape[0]
@@ -461,7 +548,7 @@ def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol
         thd = theta_dot[i]
         ok = True
         for it in range(n_iter):
-            code, th1, thd1, t = _step_one(th, thd, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew, ytmp, yev)
+            code, th1, thd1, t = _step_one(th, thd, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev)
             if code != WALK:
                 ok = False
                 break
@@ -480,7 +567,7 @@ def _advance_kernel(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol):
     ynew = np.empty(4)
     ytmp = np.empty(4)
     yev = np.empty(4)
-    return _integrate(y, t0, t_end, h, gamma, k, c, phsp, rtol, atol, True, K, ynew, ytmp, yev)
+    return _integrate(y, t0, t_end, h, gamma, k, c, phsp, 0.0, rtol, atol, True, K, ynew, ytmp, yev)
 
 
 # ----------------------------------------------------------------------------------------------------

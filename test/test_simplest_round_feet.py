@@ -81,10 +81,10 @@ def _energy(theta, theta_dot, gamma, R):
             + math.sin(gamma) * (R * theta + rho * np.sin(theta)))
 
 
-@pytest.mark.parametrize("R,k", [(0.2, 0.0), (0.35, 25.0), (0.5, 100.0)])
-def test_stance_phase_conserves_energy_with_the_slope_work(R, k):
+@pytest.mark.parametrize("R,k,theta0,theta_dot0", [(0.2, 0.0, 0.19, -0.18), (0.35, 25.0, 0.2, -0.25),
+                                                    (0.5, 100.0, 0.2, -0.25)])
+def test_stance_phase_conserves_energy_with_the_slope_work(R, k, theta0, theta_dot0):
     p = SimplestParams(gamma=0.004, k=k, foot_radius=R)
-    theta0, theta_dot0 = 0.2, -0.25
     # along a whole step (scipy DOP853 dense output)
     t, y = stepmap.step_trajectory(theta0, theta_dot0, p, n_points=400)
     E = _energy(y[0], y[1], p.gamma, R)

@@ -102,7 +102,7 @@ def plot(out, path):
         ax.set_xlabel("foot radius R (leg lengths)")
         ax.grid(alpha=0.3)
         ax.legend()
-    axes[0].set_yscale("symlog", linthresh=1.0)
+    axes[0].set_yscale("log")
     fig.suptitle(f"simplest walker with circular feet, gamma = {out['gamma']}, phi_sp = {out['phi_sp']}, "
                  f"grid {out['grid']}$^2$")
     fig.tight_layout()
@@ -137,7 +137,12 @@ def main(argv=None):
     ap.add_argument("--plot", help="PNG: fractions against R")
     ap.add_argument("--maps", help="PNG: basins at R = 0, 0.2, 0.4 for each k")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--replot", metavar="JSON", help="only redraw --plot from a previous run's JSON output")
     a = ap.parse_args(argv)
+    if a.replot:
+        with open(a.replot, encoding="utf-8") as f:
+            plot(json.load(f), a.plot)
+        return 0
     say = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     out, maps = study(a.grid, progress=say)
     if a.plot:

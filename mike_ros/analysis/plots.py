@@ -25,9 +25,9 @@ def _lines(ax, style="k-", lw=1.2, label=True):
     ax.plot(th, -fz.line2(th), style, lw=lw)
     ax.plot([0, 0], [-1.0, 0.0], style, lw=lw)
     if label:
-        ax.text(0.45, -2 * np.sin(0.225) + 0.03, "(1)", fontsize=9)
-        ax.text(0.45, -np.sqrt(np.cos(0.45)) - 0.05, "(2)", fontsize=9)
-        ax.text(0.01, -0.5, "(3)", fontsize=9)
+        ax.text(0.45, -2 * np.sin(0.225) + 0.03, "(1)", fontsize=9, clip_on=True)
+        ax.text(0.45, -np.sqrt(np.cos(0.45)) - 0.05, "(2)", fontsize=9, clip_on=True)
+        ax.text(0.01, -0.5, "(3)", fontsize=9, clip_on=True)
 
 
 def _letters(ax, res):

@@ -31,6 +31,26 @@ Equations
   phi+ = 2 theta+, phi_d+ = cos(2 theta)(1 - cos(2 theta)) theta_d-
 - eq. (7): vertical contact force f_v = -cos(theta) (theta_d^2 - cos(theta - gamma))
 
+Circular feet (``foot_radius`` R > 0, leg lengths)
+-------------------------------------------------
+Each leg ends in an arc of radius R centred 1 - R from the hip (McGeer 1990, IJRR 9(2); Mike's feet),
+rolling without slip: the contact point moves by R theta. Derived with sympy in
+``tools/derive_simplest_round_feet.py`` (Lagrange with foot masses m, then m / M -> 0 with T scaled by
+m; its ``--check`` compares these kernels with the derivation). With rho = 1 - R and
+d^2 = R^2 + rho^2 + 2 R rho cos(theta) (contact point to hip):
+
+- theta_dd = (R rho sin(theta) theta_d^2 - sin(gamma) (R + rho cos(theta)) + rho cos(gamma) sin(theta)) / d^2
+- phi_dd = theta_dd (1 - R cos(theta - phi) - rho cos(phi)) + sin(theta - phi - gamma) + rho theta_d^2 sin(phi) + T
+- contact force N = cos(gamma) - rho (sin(theta) theta_dd + cos(theta) theta_d^2)
+- heel strike still at phi = 2 theta (the swing arc's centre as high as the stance arc's); impact
+  (angular momentum about the new contact point, and of the old stance leg about the hip):
+  theta_d+ = theta_d- (R^2 + 2 R rho c + rho^2 cos 2theta) / (R^2 + 2 R rho c + rho^2), c = cos(theta-),
+  phi_d+ = theta_d+ (1 - R c - rho cos 2theta) - theta_d- R (1 - c).
+
+At R = 0 every kernel runs the point-foot expressions above, unchanged (same floating-point operations:
+the basin label for label and the step map bit for bit, ``test/test_simplest_round_feet.py``).
+``SimplestWalker`` (the simulator's per-step object) has point feet only.
+
 Heel strike and failure classification of one step
 --------------------------------------------------
 The swing-foot height above the slope is ``2 sin((phi - 2 theta)/2) sin(phi/2)``; it is zero at

@@ -52,8 +52,8 @@ def feasible_area(R):
     return float(np.sum(0.5 * (gap[1:] + gap[:-1]) * np.diff(th)))
 
 
-def study(grid, radii=RADII, ks=KS, gamma=0.004, phi_sp=0.3, progress=None):
-    big = fz.default_window(max(radii))
+def study(grid, radii=RADII, ks=KS, gamma=0.004, phi_sp=0.3, progress=None, big=None):
+    big = fz.default_window(max(RADII)) if big is None else big
     point_area = fz.feasible_area()
     rows, maps = [], {}
     for k in ks:

@@ -32,7 +32,6 @@ with scipy's DOP853 integrating the sympy expressions (an independent integrator
 
 import argparse
 import json
-import math
 import os
 import sys
 

@@ -109,6 +109,7 @@ class RosRig:
         self.topics = list(TOPICS) + ([MARKERS] if record_markers else [])
         self.trial = None
         self.opened = None
+        self.bag_paths = set()  # every bag of this rig: no two trials may share one
         self.seen = {}
         self.walker_ns = -1  # latest sim/walker stamp received
         self.subs = []
@@ -205,8 +206,11 @@ class RosRig:
     def begin_trial(self, name, meta):
         self.close()
         path = os.path.join(self.out_dir, name)
-        if os.path.exists(path):
-            os.remove(path)  # a re-run replaces its own trial bags
+        if path in self.bag_paths or os.path.lexists(path):
+            # recorded data is never overwritten (the node's resolution rule keeps names apart; this is the net)
+            raise UserError(f"bag {path} already exists; two trials would share one bag file (choose "
+                            f"another --out or a coarser --resolution)")
+        self.bag_paths.add(path)
         comp = self.compression
         w = self.BagWriter(path, compression=None if comp == "none" else comp)
         for topic, type_name, rel in self.topics:

@@ -25,7 +25,7 @@ MAX_PERIOD = 16
 
 
 @njit(cache=True, parallel=True)
-def iterate_until_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_max, tol, spread_tol,
+def iterate_until_kernel(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_max, n_max, tol, spread_tol,
                          code_out, steps_out, period_out, th_out, thd_out):
     """Iterate S from each start until the orbit repeats (period <= MAX_PERIOD within tol) or fails.
 
@@ -46,7 +46,7 @@ def iterate_until_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max,
         period_out[i] = 0
         steps_out[i] = n_max
         for it in range(n_max):
-            code, th1, thd1, _t = _step_one(th, thd, gamma, k, c, phsp, rtol, atol, t_max, K, y, ynew, ytmp, yev)
+            code, th1, thd1, _t = _step_one(th, thd, gamma, k, c, phsp, R, rtol, atol, t_max, K, y, ynew, ytmp, yev)
             if code != WALK:
                 code_out[i] = code
                 steps_out[i] = it + 1
@@ -94,8 +94,8 @@ def iterate_until(theta, theta_dot, params, n_max=400, tol=1e-7, rtol=None, atol
     period = np.empty(n, np.int32)
     th = np.empty(n)
     thd = np.empty(n)
-    g, k, c, ph = stepmap._pars(params)
-    iterate_until_kernel(theta, theta_dot, g, k, c, ph, stepmap.BASIN_RTOL if rtol is None else rtol,
+    g, k, c, ph, R = stepmap._pars(params)  # R: foot radius (0: point feet)
+    iterate_until_kernel(theta, theta_dot, g, k, c, ph, R, stepmap.BASIN_RTOL if rtol is None else rtol,
                          stepmap.BASIN_ATOL if atol is None else atol, stepmap.T_MAX, int(n_max), float(tol), 1e3 * float(tol),
                          code, steps, period, th, thd)
     return code, steps, period, th, thd
@@ -130,10 +130,11 @@ def direct_basin(n, params, window=None, n_max=400, tol=1e-7, progress=None):
     Returns a :class:`~mike_ros.analysis.cellmap.BasinResult` (group: sink index for failures, N_SINKS + a for
     attractor a) with ``unresolved`` (cells still walking without convergence after ``n_max`` steps,
     counted as not in the basin) and ``method = "direct"``."""
-    grid = make_grid(n, window)
+    R = float(getattr(params, "foot_radius", 0.0))
+    grid = make_grid(n, window, R)
     t0 = time.perf_counter()
     th_c, thd_c = grid.centres()
-    feas = fz.feasible(th_c, thd_c)
+    feas = fz.feasible(th_c, thd_c, R)
     if progress:
         progress(f"direct simulation of {int(feas.sum())} feasible cell centres")
     code, steps, period, th_e, thd_e = iterate_until(th_c, thd_c, params, n_max, tol)
@@ -149,6 +150,8 @@ def direct_basin(n, params, window=None, n_max=400, tol=1e-7, progress=None):
     group[unresolved] = N_SINKS - 1
     secs = time.perf_counter() - t0
     meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
+    if R:
+        meta["foot_radius"] = R
     attractors = [{"period": a["period"], "theta": min(a["states"])[0], "theta_dot": min(a["states"])[1],
                    "orbit": [list(s) for s in sorted(a["states"])], "converged": True,
                    "basin_cells": a["basin_cells"], "basin_cells_feasible": int((feas & (lab == i)).sum())}

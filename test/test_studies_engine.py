@@ -167,3 +167,19 @@ def test_uncertainty_study_reports_bands_and_a_ranking(tmp_path):
     th = ana["outputs"]["threshold_mpa"]
     assert 0.1 <= th["p5"] <= th["p95"] <= 0.55
     assert {s["parameter"] for s in ana["outputs"]["theta"]["sensitivity"]} == set(meta["problem"]["names"])
+
+
+def test_tiled_cell_mapping_of_round_feet_equals_the_single_process_result(tmp_path):
+    from mike_ros.analysis import cellmap
+    from mike_ros.models.simplest import SimplestParams
+    from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
+
+    if "foot_radius" not in SimplestParams.__dataclass_fields__:
+        pytest.skip("this model has point feet only")
+    p = SimplestParams(gamma=0.004, k=25.0, foot_radius=0.2)
+    single = cellmap.simplest_basin(100, p)
+    tiled, _ = simplest_basin_tiled(100, p, str(tmp_path / "t"), executor="inprocess", quiet=True, tile_cells=1700)
+    assert np.array_equal(single.group, tiled.group)
+    s1, s2 = single.summary(), tiled.summary()
+    s1.pop("seconds"), s2.pop("seconds")
+    assert s1 == s2 and s1["foot_radius"] == 0.2

@@ -27,8 +27,8 @@ def require_regular_file(path, what="file"):
         raise UserError(f"{what} {path} is a directory, not a file")
     if not stat.S_ISREG(st.st_mode):
         kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(st.st_mode) else "a socket" if stat.S_ISSOCK(st.st_mode)
-                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "not a regular file")
-        raise UserError(f"{what} {path} is {kind}; give a regular file")
+                else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode) else "something else")
+        raise UserError(f"{what} {path} is not a regular file but {kind}; give a regular file")
     if not os.access(path, os.R_OK):
         raise UserError(f"cannot read {what} {path}: permission denied")
     return path

@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from mike_ros.models.mike_eom_generated import stance_forces, stance_knee_moment, stance_mass, stance_points
-from mike_ros.models.pneumatics import hip_torque, knee_extension_torque, pressure_rate
+from mike_ros.models.pneumatics import dry_friction, hip_torque, knee_extension_torque, pressure_rate
 
 # indices into C
 C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
@@ -55,6 +55,12 @@ Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (strai
 7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives).
 """
 
+# separately accounted mechanical powers [W] returned by joint_forces (their sum is the total power on the
+# mechanism, integrated in y[11]): elastic/pressure work of hip group A, of hip group B, of the knee
+# extensors + passive knee springs, all viscous damping, all dry friction
+POW_HIP_A, POW_HIP_B, POW_KNEE_EXT, POW_DAMP, POW_FRICTION = 0, 1, 2, 3, 4
+NPOW = 5
+
 EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
 NEV = 6  # number of event functions
 
@@ -67,7 +73,8 @@ def floor_height(x, fx, fh):
 
 @njit(cache=True)
 def joint_forces(y, C):
-    """Generalized joint torques Q (3) and the mechanical power of the muscles/dampers [W]."""
+    """Generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
+    indices POW_*; their sum is the total power of muscles, springs, dampers and friction)."""
     q1, q2, q3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
     pA, pB, pC, pD = y[6], y[7], y[8], y[9]
     outer_stance = C[C_OUTER_STANCE] > 0.5
@@ -77,8 +84,19 @@ def joint_forces(y, C):
     else:
         phi = q2 - q1
         dphi = u2 - u1
-    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP], C[C_BETA],
-                    C[C_FHIP], C[C_FVS])
+    powers = np.zeros(NPOW)
+    # hip: spring parts of group B (setpoint +phi_sp) and A (-phi_sp), damping, dry friction
+    kh = C[C_KHIP]
+    sp = C[C_PHISP]
+    tB = -kh * pB * (phi - sp)
+    tA = -kh * pA * (phi + sp)
+    tf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
+    tdamp = hip_torque(phi, dphi, pA, pB, kh, C[C_CHIP], C[C_CHIP0], sp, C[C_BETA], 0.0, 1.0) - tA - tB
+    th = tA + tB + tdamp + tf
+    powers[POW_HIP_A] = tA * dphi
+    powers[POW_HIP_B] = tB * dphi
+    powers[POW_DAMP] = tdamp * dphi
+    powers[POW_FRICTION] = tf * dphi
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -91,10 +109,14 @@ def joint_forces(y, C):
     dpsi = u2 - u3
     tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC],
                                C[C_FKNEE], C[C_FVS])
+    tkd = C[C_KC] * dpsi
+    tkf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
     Q[2] += tk
     Q[1] -= tk
-    power = th * dphi - tk * dpsi
-    return Q, power
+    powers[POW_KNEE_EXT] = -(tk - tkd - tkf) * dpsi
+    powers[POW_DAMP] += -tkd * dpsi
+    powers[POW_FRICTION] += -tkf * dpsi
+    return Q, powers
 
 
 @njit(cache=True)
@@ -121,7 +143,8 @@ def accelerations(y, locked, P, C, need_free=False):
     u = y[3:6]
     M = stance_mass(q, P)
     h = stance_forces(q, u, P)
-    Q, power = joint_forces(y, C)
+    Q, powers = joint_forces(y, C)
+    power = powers.sum()
     f = h + Q
     if locked and not need_free:
         free = np.zeros(3)

@@ -3,7 +3,8 @@
 
 The pure model (mike_ros.models.mike) with the feet-forward controller in the loop, on level floor at
 0.55 MPa, from the config's hand launch, for 60 s of simulated time. Numba compilation is excluded (a
-warm-up walk runs first; compiled code is cached on disk anyway).
+warm-up walk runs first; compiled code is cached on disk anyway). Also reports the factor over the
+process's CPU time (``real_time_factor_cpu``), which a loaded shared machine does not dilute.
 Usage: bench/mike_sim.py [--duration S] [--pressure MPA] [--sample-dt S]
   --sample-dt: also stop the integrator every S seconds (like the ROS sim node publishing joint states).
 """
@@ -26,6 +27,7 @@ def run(params, pressure, duration, sample_dt):
     ctl = start_closed_loop(m, InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"],
                                                 swing_rate=L["swing_rate_rad_s"]))
     t0 = time.perf_counter()
+    c0 = time.process_time()
     if sample_dt:
         t = 0.0
         while t < duration and not m.fallen:
@@ -35,6 +37,7 @@ def run(params, pressure, duration, sample_dt):
     else:
         run_closed_loop(m, ctl, t_end=duration)
     wall = time.perf_counter() - t0
+    m.bench_cpu_s = time.process_time() - c0
     return m, wall
 
 
@@ -47,7 +50,10 @@ def main():
     params = load_params()
     run(params, a.pressure, 2.0, a.sample_dt)  # warm-up (JIT)
     m, wall = run(params, a.pressure, a.duration, a.sample_dt)
-    out = {"real_time_factor": m.t / wall, "simulated_s": m.t, "wall_s": wall, "steps": m.steps,
+    # real_time_factor_cpu: the same over this process's CPU time, i.e. without the time the shared machine
+    # gave to other processes (on a loaded 2-core VM the wall-clock figure mostly measures the others)
+    out = {"real_time_factor": m.t / wall, "real_time_factor_cpu": m.t / m.bench_cpu_s, "cpu_s": m.bench_cpu_s,
+           "simulated_s": m.t, "wall_s": wall, "steps": m.steps,
            "fell": m.fallen, "integrator_steps": m.nsteps_integrator, "pressure_mpa": a.pressure,
            "sample_dt": a.sample_dt}
     json.dump(out, sys.stdout)

@@ -33,82 +33,91 @@ environment:
   g: 9.81                  # m/s^2
   slope_rad: 0.0           # PAPER IV-A: Mike walks on a level floor ("no slope!")
 
+# Estimates (EST) in the hip:, knee:, muscles: and pneumatics: sections are written {value: v, range: [lo, hi]}:
+# the value used, and the plausible range that uncertainty studies sample (mike.est_ranges() collects them).
+# Sources searched for Mike's own muscle, valve and hose data (2026-12, the search tool): Mike's design paper is
+# M. Wisse, J. van Frankenhuyzen, "Design and construction of MIKE; a 2-D autonomous biped based on passive
+# dynamic walking", in Adaptive Motion of Animals and Machines (Springer, 2006), pp. 143-154 (cited by
+# later papers); its text is not reachable here, so no muscle dimension, valve or hose figure of Mike is
+# known and every such value below is an EST. Shadow Robot's air-muscle pages (web.archive.org 2007 copy)
+# give: contraction "up to 40 %" of the rest length, force falling as it contracts, "first few percent ...
+# very powerful", 0-5 bar operation, 6 bar rating, muscles "as little as 10 grammes" (consistent with the
+# braid law below: eps_max = 39 % at a 20 deg braid); no Festo or Shadow dimension table was found.
+
 hip:
-  # PAPER IV-B: regulator 0.1-0.6 MPa "resulting in a hip joint stiffness up to 5 Nm/rad". Stiffness is
-  # proportional to pressure (ref. [2]), so k = (5 N m/rad) * p / 0.6 MPa per filled hip muscle group.
+  # PAPER IV-B: regulator 0.1-0.6 MPa "resulting in a hip joint stiffness up to 5 Nm/rad". The calibration
+  # point of the hip GEOMETRY: the moment arm r_h of the hip muscles is DERIVED so that one filled group at
+  # 0.6 MPa gives 5 N m/rad at its setpoint (pneumatics.py: k = n r_h^2 dF/dL at maximum contraction).
   stiffness_at_max_nm_per_rad: 5.0
   max_pressure_mpa: 0.6
-  # EST: the setpoint that one filled muscle group gives the hip. Not published; 0.3 rad is the setpoint
-  # the paper uses in its simulations (Section III-C), the inter-leg angle of a natural step.
-  setpoint_rad: 0.30
+  # EST: the hip angle at which a filled group reaches its maximum contraction (its setpoint, eq. (10)).
+  # Not published; 0.3 rad is the setpoint the paper uses in its simulations (Section III-C).
+  setpoint_rad: {value: 0.30, range: [0.2, 0.4]}
   # PAPER IV-B: "a damping somewhat less than critical damping (estimated by observation)". EST: damping
-  # ratio 0.7 at 0.6 MPa with respect to the swing leg's inertia about the hip (0.097 kg m^2 with the
-  # masses above); the braid friction of a McKibben muscle grows with pressure [2], so the damping
-  # coefficient is taken proportional to pressure (ratio ~ 0.7 sqrt(p / 0.6 MPa)).
-  damping_ratio_at_max: 0.7
-  # PAPER V-D: damping/friction "strongly dependent on the muscle length, providing much more resistance
-  # when the muscle is close to its maximal extension": weight 1 - beta with the swing leg far behind,
-  # 1 + beta at the setpoint (see mike_ros/models/pneumatics.py). EST: beta = 0.8 ("much more": 9x).
-  damping_length_dependence: 0.8
-  bearing_damping_nms: 0.01   # EST: ball-bearing hip axle, small compared with the muscles (~1 N m s/rad)
-  # Pressure-INDEPENDENT dry (Coulomb) friction of the hip [N m], smooth: -f tanh(dphi/dt / v_s).
-  # EST 0.05 N m (range 0.02-0.1), NOT applied by default (0.0): it gives no pressure threshold (below).
-  #  - bearing: the hip axle carries ~50 N (4.7 kg hip mass + dynamic load) on a ~5 mm journal radius:
-  #    ball bearings (mu ~0.005) 0.001 N m, plastic bushings (mu ~0.1) 0.025 N m;
-  #  - braid/bladder: the part of the McKibben hysteresis that does not scale with pressure (fibre-on-
-  #    fibre friction of the unloaded braid, rubber hysteresis; the pressure-proportional part is the
-  #    damping above): ~1 N per muscle, the force it takes to stretch a vented 10 mm muscle; moment arm
-  #    ~1.1 cm (two 10 x 100 mm muscles, braid angle 20 deg, give 5 N m/rad at 0.6 MPa with
-  #    dF/dL ~ 19 kN/m each by the Chou-Hannaford law); four hip muscles change length -> ~0.045 N m.
-  # (The friction results here and under knee: were measured with the always-locked stance knee, before
-  # knee.stance_knee_can_buckle; with it the gait ends at ~0.15 MPa by the stance knee buckling.)
-  # Result (tools/mike_study.py "sensitivity"): 0.02-0.2 N m keep a stable level gait from 0.55 MPa down
-  # to ~0.10 MPa (largest |lambda| 0.79-0.81 at 0.55 MPa, 0.64-0.69 at the low end; the step-down at
-  # 0.55 MPa falls from 1.37 to 0.59 mm); 0.3 N m: no gait at 0.55 MPa either. No pressure threshold.
-  dry_friction_nm: 0.0
+  # ratio 0.7 at 0.6 MPa with respect to the swing leg's inertia about the hip, averaged over the hip's
+  # range (length weight 1). It fixes the muscle viscous coefficients (muscles: below).
+  damping_ratio_at_max: {value: 0.7, range: [0.4, 0.95]}
+  bearing_damping_nms: {value: 0.01, range: [0.0, 0.03]}   # EST: hip axle bearing (viscous)
+  # Pressure-INDEPENDENT dry (Coulomb) friction of the hip bearing [N m], smooth: -f tanh(dphi/dt / v_s).
+  # EST ~0.025 N m for plastic bushings (~50 N on a ~5 mm journal, mu ~0.1), 0.001 N m for ball bearings;
+  # NOT applied by default (0.0). The braid friction of the muscles is muscles.dry_friction_n.
+  # (Earlier results with the linear hip spring: 0.02-0.2 N m gave no pressure threshold.)
+  dry_friction_nm: {value: 0.0, range: [0.0, 0.05]}
+
+muscles:
+  # McKibben muscles, Tondu & Lopez 2000 / Chou & Hannaford 1996 braid law (mike_ros/models/mckibben.py).
+  # Eight muscles (PAPER IV-A, Fig. 8): two per valve group A, B (hip), C, D (knee extensors).
+  muscles_per_group: 2
+  # EST: Mike-sized muscles (a 7 kg, 0.7 m robot; hobby/Shadow-type 10 mm muscles): rest radius r0 5 mm,
+  # rest length L0 100 mm (spanning the hip or knee over ~1/6 of the 0.6 m leg), rest braid angle 20 deg
+  # (typical braided sleeve; eps_max = 1 - 1/(sqrt(3) cos 20 deg) = 0.386).
+  hip_rest_radius_mm: {value: 5.0, range: [3.0, 8.0]}
+  hip_rest_length_mm: {value: 100.0, range: [70.0, 150.0]}
+  knee_rest_radius_mm: {value: 5.0, range: [3.0, 8.0]}
+  knee_rest_length_mm: {value: 100.0, range: [70.0, 150.0]}
+  rest_braid_angle_deg: {value: 20.0, range: [15.0, 30.0]}
+  # EST: the bladder must be stretched onto the braid before the muscle contracts; a 10 mm latex bladder
+  # needs a few tens of kPa (Chou & Hannaford 1996 Sec. III-C describe the threshold; no Mike figure).
+  threshold_pressure_mpa: {value: 0.03, range: [0.01, 0.06]}
+  # EST: knee extensors pull over the knee on a constant moment arm (a patella-like pulley), pre-stretched
+  # by knee_precontraction (eps_max - eps) with the knee straight, so that they hold it against its stop.
+  # With these values the straight-knee holding torque is ~3.3 N m/MPa per pair and rises by ~10 N m/(rad
+  # MPa) with flexion (the previous linear law's estimates, now DERIVED from the geometry).
+  knee_moment_arm_mm: {value: 15.0, range: [10.0, 25.0]}
+  knee_precontraction: {value: 0.05, range: [0.02, 0.08]}
+  # Losses (PAPER V-D: "damping and friction losses are strongly dependent on the muscle length, providing
+  # much more resistance when the muscle is close to its maximal extension"): viscous tension
+  # (c_p p + c_v) w dL/dt, w from 1 - beta at the short end of the muscle's working range to 1 + beta at the
+  # long end (hip: its own setpoint .. the antagonist's; knee: straight .. knee_loss_reference_flexion_rad).
+  # EST beta = 0.8 ("much more": 9x). c_p and c_v are DERIVED from hip.damping_ratio_at_max; the share of
+  # the pressure-independent part (braid/bladder of a vented, elongating muscle -- "slowed down by the
+  # elongating hip muscle") in the hip damping at 0.6 MPa is EST vented_damping_share.
+  loss_length_dependence: {value: 0.8, range: [0.4, 1.0]}
+  vented_damping_share: {value: 0.5, range: [0.2, 0.8]}
+  knee_loss_reference_flexion_rad: {value: 1.0, range: [0.6, 1.5]}
+  # EST: braid fibre-on-fibre / bladder friction that does not scale with pressure, ~1 N per muscle (the
+  # force to stretch a vented 10 mm muscle); NOT applied by default (0.0).
+  dry_friction_n: {value: 0.0, range: [0.0, 2.0]}
+  # DERIVED with the values above (mike.params_from_config): hip moment arm r_h = 14.2 mm; a 10 mm muscle
+  # pulls F(eps = 0) = 631 N at 0.6 MPa (a Festo MAS-10 is rated ~630 N at 6 bar: recalled, not verified
+  # here); gas volume 27.5 cm^3 per muscle at maximum contraction (the braid balloons from 10 to 24 mm); hip stiffness 4.56 N m/rad at 0.55 MPa,
+  # 2.81 at 0.35 (k ~ p - p_th); knee holding torque with the knee straight 3.31 N m/MPa x (p - p_th) per
+  # pair; muscle viscous c_p = 2.0e-3 N s/(m Pa), c_v = 606 N s/m.
 
 knee:
-  # EST: the knee extensors (C outer, D inner) hold the knee against its stop with about 2 N m per leg pair
-  # at 0.6 MPa and pull harder when the knee is bent (the muscle is longer): 3.3 and 10 N m/(rad MPa).
-  # Two 10 mm McKibben muscles on a ~1.5 cm moment arm give this order (Chou-Hannaford force law).
-  extensor_torque_nm_per_mpa: 3.3
-  extensor_stiffness_nm_per_rad_mpa: 10.0
   # PAPER IV-A: "counteracted by weak passive springs". EST: 0.1 N m at extension + 0.2 N m/rad,
   # weak compared with the shank's own gravity torque (~0.6 N m at 1 rad).
-  passive_preload_nm: 0.1
-  passive_stiffness_nm_per_rad: 0.2
-  damping_nms: 0.01        # EST: knee bearing friction (viscous, opposes the flexion rate; sign fixed 2026-12-12)
-  # Pressure-INDEPENDENT dry (Coulomb) friction of the knee [N m], smooth f tanh(dpsi/dt / v_s) against
-  # the flexion rate.
-  # EST 0.03 N m (range 0.01-0.06), NOT applied by default (0.0): it gives no pressure threshold.
-  #  - bearing: the knee hinge carries only the shank pair (~5 N): < 0.005 N m;
-  #  - the two vented extensors of a pair are stretched as the knee flexes during the 400 ms release:
-  #    ~1 N braid/bladder friction each (as at the hip) on a ~1.5 cm moment arm -> ~0.03 N m.
-  # Result: 0.01-0.1 N m keep a stable level gait down to ~0.10 MPa (|lambda| 0.63-0.79 at the low end);
-  # 0.3 N m: the fixed point survives but the hand launch fails at every pressure. No pressure threshold.
-  # Both at their estimates (0.05 hip, 0.03 knee): stable down to ~0.10 MPa, |lambda| 0.81 at 0.55 MPa
-  # and 0.67 at 0.1 MPa, step-down at 0.55 MPa 1.07 mm (1.37 mm without); insensitive to v_s (0.02-0.1).
-  dry_friction_nm: 0.0
-  # PAPER IV-A: the knees "are actively extended with McKibben muscles (C) and (D) which are counteracted by
-  # weak passive springs": nothing but the extensor keeps the STANCE knee straight against its
-  # hyperextension stop. true: the stance knee stays locked only while the extending torque the locked leg
-  # needs at the knee (generated stance_knee_moment, upper-body angular-momentum balance about the knee)
-  # is at most what the extensor gives at full extension, p_stance x extensor_torque - passive_preload
-  # (+ dry_friction as stiction); beyond it the knee buckles = a fall (the load's flexing moment grows by
-  # ~W l_t ~ 17 N m/rad, the extensor's by 10 p N m/(rad MPa) only). false: the idealised always-locked knee.
-  # Result (tools/mike_knee_buckling.py): the extending demand peaks just after heel strike (round foot
-  # ahead of the knee, ground reaction behind it): 0.59 N m at 0.55 MPa, 0.39 N m at 0.15 MPa, against
-  # 1.61 and 0.39 N m of extensor -> THRESHOLD 0.152 MPa (paper: 0.35 MPa; always-locked knee: 0.10 MPa,
-  # where the gait ends by a scuff). It is set by extensor_torque_nm_per_mpa (x0.5: 0.378 MPa; x1.5: no
-  # buckle, 0.10), foot_radius_frac (x0.5: 0.10; x1.5: 0.227), passive_preload_nm (x0.5/x1.5: 0.136/0.173),
-  # a McKibben threshold pressure of 20 kPa at the knee (0.180, modelled as a preload larger by T0 p0),
-  # knee dry friction 0.03 N m as stiction (0.136); hardly by tau_fill (0.153-0.155). Also the step-down
-  # at 0.55 MPa: 1.27 mm (1.37 mm always locked): the knee after the step-down buckles, its extensor
-  # not yet refilled (0.18 MPa) at the early heel strike.
-  # Heel strike: the locked-knee impulse asks the knee for an EXTENDING angular impulse (-0.004 N m s),
-  # which neither the stop (it only pushes towards flexion) nor a finite muscle force can give: the real
-  # knee yields ~0.45 rad/s at impact, ~1 mJ, absorbed by the holding margin within ~0.001-0.006 rad
-  # above 0.2 MPa (estimate only: the stance phase has no flexing-knee coordinate).
+  passive_preload_nm: {value: 0.1, range: [0.05, 0.2]}
+  passive_stiffness_nm_per_rad: {value: 0.2, range: [0.1, 0.4]}
+  damping_nms: {value: 0.01, range: [0.0, 0.03]}   # EST: knee bearing (viscous, opposes the flexion rate)
+  # Pressure-INDEPENDENT dry (Coulomb) friction of the knee bearing [N m]; EST < 0.005 N m (the hinge
+  # carries only the shank pair, ~5 N); NOT applied by default (0.0).
+  dry_friction_nm: {value: 0.0, range: [0.0, 0.03]}
+  # PAPER IV-A: nothing but the extensor keeps the STANCE knee straight against its hyperextension stop.
+  # true: the stance knee stays locked only while the extending torque the locked leg needs at the knee
+  # (generated stance_knee_moment) is at most what its extensor group gives straight (muscle tension x
+  # moment arm - passive preload, + dry friction as stiction); beyond it the knee buckles.
+  # false: the idealised always-locked knee.
   stance_knee_can_buckle: true
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
@@ -117,16 +126,22 @@ pneumatics:
   regulator_min_mpa: 0.1   # PAPER IV-B: "manually adjustable between 0.1 and 0.6 MPa"
   regulator_max_mpa: 0.6   # PAPER IV-B
   muscle_limit_mpa: 0.55   # PAPER IV-C: "The muscles prohibit pressures higher than 0.55 MPa"
-  # EST (free parameters, no published values): first-order fill/vent time constants of a small solenoid
-  # valve + tubing + muscle; the paper only says the air flow dynamics are "significant".
-  tau_fill_s: 0.05
-  tau_vent_s: 0.05
-  # EST: a 10 mm x 100 mm muscle has ~7 cm^3 inside the bladder (hip), the knee muscles ~5 cm^3;
-  # each valve group feeds 2 muscles (Fig. 8: two A, two B, two C, two D = eight muscles).
-  hip_muscle_volume_cm3: 7.0
-  knee_muscle_volume_cm3: 5.0
-  muscles_per_group: 2
-  gas_temperature_k: 293.0
+  # Two second-stage regulators (hip and knee groups), ideal pressure sources (EST: their flow capacity is
+  # ample against one valve's orifice; no droop modelled). Same pressure by default (--pressure sets both).
+  # EST: 3/2 solenoid valves of a small robot (miniature valves have 0.8-2.5 mm nominal orifices), the same
+  # passage for filling (regulator -> muscles) and venting (muscles -> atmosphere); the effective area is
+  # C_d pi d^2 / 4 and includes the hose restriction. No Mike valve data found.
+  valve_orifice_diameter_mm: {value: 1.5, range: [0.8, 2.5]}
+  discharge_coefficient: {value: 0.8, range: [0.6, 0.9]}
+  # EST: hose (2.5 mm bore, ~0.3 m per group) + fittings + valve cavity per valve group.
+  hip_dead_volume_cm3: {value: 2.5, range: [1.0, 6.0]}
+  knee_dead_volume_cm3: {value: 2.5, range: [1.0, 6.0]}
+  gas_temperature_k: {value: 293.0, range: [278.0, 303.0]}   # EST: room temperature, isothermal muscles
+  atmosphere_kpa: 101.325  # standard atmosphere
+  # CO2 (PAPER IV-B: the muscles are fuelled from a CO2 container): R = 8.314462 / 0.04401 kg/mol,
+  # gamma = cp/cv of CO2 near 293 K (1.29-1.30).
+  gas_constant_j_per_kg_k: 188.92
+  gas_gamma: 1.29
   paper_co2_g_per_s: 0.4   # PAPER IV-A: "it uses 0.4 g of compressed CO2 per second" (for comparison)
 
 simulation:
@@ -148,8 +163,10 @@ simulation:
 launch:
   # EST: a hand launch like Fig. 9's: Mike is held on the inner leg pair with the legs 0.4 rad apart and
   # pushed forward, both legs rotating together (trailing-leg rate = stance-leg rate), then released.
-  # From this state the closed-loop walker converges to its level-floor gait within about ten steps at
-  # 0.55 MPa; launches with much more or much less energy fall (the basin is a band, cf. Fig. 7).
+  # The launches that walk form a narrow diagonal band in (theta, theta_dot) (cf. Fig. 7; 9.6 % of the
+  # 12 x 13 grid theta 0.08-0.30 rad x theta_dot -0.3..-1.5 rad/s at 0.55 MPa with the McKibben muscles and
+  # valve flows); this launch lies in the middle of the band at theta = 0.2 rad (re-chosen 2026-12 when the
+  # muscles and flows replaced the linear springs and the 50 ms lag, which had the band at -0.8 rad/s).
   theta_rad: 0.20
-  theta_dot_rad_s: -0.80
-  swing_rate_rad_s: -0.80
+  theta_dot_rad_s: -0.90
+  swing_rate_rad_s: -0.90

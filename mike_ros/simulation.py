@@ -55,11 +55,12 @@ class MikePlant:
     model_name = "mike"
     joint_names = ["hip", "knee_inner", "knee_outer"]
 
-    def __init__(self, config="mike.yaml", pressure_mpa=0.55):
+    def __init__(self, config="mike.yaml", pressure_mpa=0.55, hip_pressure_mpa=None, knee_pressure_mpa=None):
         from mike_ros.models.mike import MikeModel, load_params
 
         self.params = load_params(config)
         self.model = MikeModel(self.params, pressure_mpa=pressure_mpa)
+        self.model.set_pressure(hip_mpa=hip_pressure_mpa, knee_mpa=knee_pressure_mpa)
         self._step_downs = []
         self._last_heel_t = None
         self.reset()
@@ -102,12 +103,19 @@ class MikePlant:
     def set_valves(self, valves):
         self.model.set_valves(valves)
 
-    def set_pressure(self, pressure_pa):
-        self.model.set_pressure(pressure_pa / 1e6)
+    def set_pressure(self, pressure_pa=None, hip_pa=None, knee_pa=None):
+        """Set the regulators [Pa]: ``pressure_pa`` both, ``hip_pa`` / ``knee_pa`` one each (they win)."""
+        mpa = (lambda v: None if v is None else v / 1e6)
+        self.model.set_pressure(mpa(pressure_pa), hip_mpa=mpa(hip_pa), knee_mpa=mpa(knee_pa))
 
     @property
     def pressure_pa(self):
+        """The hip regulator [Pa] (Fig. 11's axis)."""
         return float(self.model.pressure)
+
+    @property
+    def knee_pressure_pa(self):
+        return float(self.model.knee_pressure)
 
     def inject_step_down(self, position, height):
         from mike_ros.models.terrain import Floor
@@ -157,6 +165,8 @@ class MikePlant:
         return [float(v) for v in pos], [float(v) for v in vel]
 
     def muscles(self):
+        from mike_ros.models.pneumatics import hip_stiffness
+
         pr = self.model.pressures()
         p = self.params
         active = max(pr["a"], pr["b"])
@@ -165,8 +175,11 @@ class MikePlant:
             setpoint = p.phi_sp
         elif pr["a"] > pr["b"]:
             setpoint = -p.phi_sp
+        hip = self.model.joint_state()["hip"]
+        # the active group's stiffness at the current hip angle (measured towards its setpoint)
+        k = hip_stiffness(p, active, hip if setpoint >= 0 else -hip) if setpoint != 0.0 else 0.0
         return dict(regulator_pressure=self.pressure_pa, pressure_a=pr["a"], pressure_b=pr["b"],
-                    pressure_c=pr["c"], pressure_d=pr["d"], hip_stiffness=float(p.hip_k_per_pa * active),
+                    pressure_c=pr["c"], pressure_d=pr["d"], hip_stiffness=float(k),
                     hip_setpoint=float(setpoint), co2_used=float(self.model.co2_used_kg))
 
     def walker(self):
@@ -236,7 +249,7 @@ class SimplestPlant:
         side = (1 if valves.b else 0) - (1 if valves.a else 0)
         self.walker_model.set_setpoint_side(side)
 
-    def set_pressure(self, pressure_pa):
+    def set_pressure(self, pressure_pa=None, hip_pa=None, knee_pa=None):
         raise UserError("the simplest walker has no pneumatics; set its hip stiffness with the parameter 'k'")
 
     pressure_pa = 0.0
@@ -308,7 +321,8 @@ def make_plant(model, warm_up=True, **kw):
     """A plant by name. ``warm_up`` runs the compiled integrator once (numba compiles or loads its cache
     on the first call, which can take seconds) so that a simulation never stalls after its launch."""
     if model == "mike":
-        plant = MikePlant(config=kw.get("config", "mike.yaml"), pressure_mpa=kw.get("pressure_mpa", 0.55))
+        plant = MikePlant(config=kw.get("config", "mike.yaml"), pressure_mpa=kw.get("pressure_mpa", 0.55),
+                          hip_pressure_mpa=kw.get("hip_pressure_mpa"), knee_pressure_mpa=kw.get("knee_pressure_mpa"))
     elif model == "simplest":
         plant = SimplestPlant(gamma=kw.get("gamma", 0.004), k=kw.get("k", 25.0), phi_sp=kw.get("phi_sp", 0.3),
                               leg_length_m=kw.get("leg_length_m", 1.0))

@@ -58,7 +58,7 @@ def test_knee_moment_balances_the_stance_shank(params, fp55):
         mk_shank = cross(contact - K, F) - cross(k0[i, 2:4] - K, k0[i, 0] * (acc[i] - g)) - k0[i, 1] * alpha[i]
         demand, supply = m.stance_knee_hold()
         assert demand == pytest.approx(-mk_shank, abs=1e-6)
-        assert supply == pytest.approx(m.y[9] * params.knee_T0 - params.knee_kp0, rel=1e-12)
+        assert supply == pytest.approx(core.knee_hold_torque(m.y[9], m._C), rel=1e-12)
         checked += (not m.locked)
     assert checked >= 1  # at least one sample with the swing knee free
 
@@ -104,11 +104,12 @@ def test_buckles_below_threshold_not_above(params):
 
 
 def test_threshold_and_its_sensitivity_to_the_extensor(params):
-    """The threshold (~0.15 MPa with the estimated extensor, paper: 0.35 MPa) is set by knee buckling and
-    scales with the extensor's torque: half the extensor moves it above 0.35 MPa."""
+    """The threshold (~0.158 MPa with the estimated extensor, paper: 0.35 MPa) is set by knee buckling and
+    scales with the extensor's force: half the extensor cross-section (half its force and volume) moves it
+    to ~0.39 MPa."""
     thr = pressure_threshold(params, tol=0.005)
     assert 0.13 < thr["threshold_mpa"] < 0.17 and "stance knee buckled" in thr["reason"]
-    weak = pressure_threshold(replace(params, knee_T0=0.5 * params.knee_T0, knee_Tk=params.knee_Tk), tol=0.005)
+    weak = pressure_threshold(replace(params, mus_knee_r0=params.mus_knee_r0 * 0.5 ** 0.5), tol=0.005)
     assert 0.34 < weak["threshold_mpa"] < 0.42 and "stance knee buckled" in weak["reason"]
 
 

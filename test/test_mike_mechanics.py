@@ -10,9 +10,7 @@ from mike_ros.models.mike_eom_generated import float_kinematics, float_mass
 def passive(p):
     """Actuation and damping off (all muscle, spring and damper torques zero); the stance knee idealised as
     always locked (with no extensor it would buckle at once)."""
-    return replace(p, knee_buckling=False, hip_k_per_pa=0.0, hip_c_per_pa=0.0, hip_c0=0.0, knee_T0=0.0, knee_Tk=0.0, knee_kp0=0.0,
-                   knee_kp=0.0, knee_c=0.0, hip_f_dry=0.0, knee_f_dry=0.0, scuff_tol=-1.0, rtol=1e-12,
-                   atol=1e-14)
+    return replace(p.without_actuation(), knee_buckling=False, scuff_tol=-1.0, rtol=1e-12, atol=1e-14)
 
 
 def angular_momentum(P, p, pd, about, bodies=range(5)):

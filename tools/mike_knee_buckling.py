@@ -146,14 +146,14 @@ def main():
                             branch=[(b[0], round(b[1], 4)) for b in thr["branch"]])
     out["threshold_always_locked_knee"] = pressure_threshold(replace(base, knee_buckling=False))["threshold_mpa"]
     variants = {
-        "knee_extensor_T0": ("knee_T0",),
+        "knee_extensor_precontraction": ("knee_precontraction",),
         "knee_passive_preload": ("knee_kp0",),
-        "knee_extensor_stiffness_Tk": ("knee_Tk",),
-        "tau_fill_vent": ("tau_fill", "tau_vent"),
+        "knee_moment_arm": ("knee_moment_arm",),
+        "valve_orifice_area": ("valve_ae_fill", "valve_ae_vent"),
         "knee_release_s": ("knee_release_s",),
         "foot_radius": ("R",),
         "hip_setpoint": ("phi_sp",),
-        "hip_damping": ("hip_c_per_pa",),
+        "muscle_damping": ("mus_c_p", "mus_c_v"),
     }
     sens = {}
     for name, keys in variants.items():
@@ -166,13 +166,12 @@ def main():
             except Exception as exc:  # noqa: BLE001 - report whatever ended it
                 row[f"x{f}"] = f"error: {exc}"
         sens[name] = row
-    # a McKibben threshold pressure p0 (bladder elasticity) lowers the extensor torque to T0 (p - p0): at the
-    # stance knee that is the same as a passive preload larger by T0 p0
-    for p0 in (0.02, 0.04):
-        v = replace(base, knee_kp0=base.knee_kp0 + base.knee_T0 * p0 * MPA)
+    # the McKibben threshold pressure (bladder elasticity) of every muscle, the geometry kept
+    for p0 in (0.01, 0.06):
+        v = replace(base, mus_p_th=p0 * MPA)
         r = pressure_threshold(v)
-        sens[f"mckibben_threshold_{p0}MPa_at_knee"] = (r["threshold_mpa"] if r["threshold_mpa"] is not None
-                                                       else f"no gait at 0.55: {r['reason']}")
+        sens[f"mckibben_threshold_{p0}MPa"] = (r["threshold_mpa"] if r["threshold_mpa"] is not None
+                                               else f"no gait at 0.55: {r['reason']}")
     sens["knee_dry_friction_0.03Nm"] = pressure_threshold(replace(base, knee_f_dry=0.03))["threshold_mpa"]
     out["sensitivity"] = sens
     out["paper_threshold_mpa"] = 0.35

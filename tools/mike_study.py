@@ -63,14 +63,16 @@ def main():
     variants = {
         "knee_release_0.3s": dict(knee_release_s=0.3),
         "knee_release_0.5s": dict(knee_release_s=0.5),
-        "tau_fill_vent_0.025s": dict(tau_fill=0.025, tau_vent=0.025),
-        "tau_fill_vent_0.1s": dict(tau_fill=0.1, tau_vent=0.1),
-        "knee_extensor_x0.5": dict(knee_T0=base.knee_T0 * 0.5, knee_Tk=base.knee_Tk * 0.5),
-        "knee_extensor_x2": dict(knee_T0=base.knee_T0 * 2, knee_Tk=base.knee_Tk * 2),
+        # valve orifice area x2 / x0.5 (the flows replaced the first-order 50 ms lag)
+        "valve_orifice_area_x2": dict(valve_ae_fill=base.valve_ae_fill * 2, valve_ae_vent=base.valve_ae_vent * 2),
+        "valve_orifice_area_x0.5": dict(valve_ae_fill=base.valve_ae_fill * 0.5, valve_ae_vent=base.valve_ae_vent * 0.5),
+        # knee extensor force x0.5 / x2 (muscle cross-section; its volume scales with it)
+        "knee_extensor_x0.5": dict(mus_knee_r0=base.mus_knee_r0 * 0.5 ** 0.5),
+        "knee_extensor_x2": dict(mus_knee_r0=base.mus_knee_r0 * 2 ** 0.5),
         "phi_sp_0.25": dict(phi_sp=0.25),
         "phi_sp_0.35": dict(phi_sp=0.35),
-        "hip_damping_x0.5": dict(hip_c_per_pa=base.hip_c_per_pa * 0.5),
-        "hip_damping_uniform": dict(hip_beta=0.0),
+        "muscle_damping_x0.5": dict(mus_c_p=base.mus_c_p * 0.5, mus_c_v=base.mus_c_v * 0.5),
+        "muscle_damping_uniform": dict(mus_beta=0.0),
         "foot_radius_0.06": dict(R=0.06),
         "knee_passive_spring_x0.5": dict(knee_kp0=base.knee_kp0 * 0.5, knee_kp=base.knee_kp * 0.5),
         "knee_passive_spring_x2": dict(knee_kp0=base.knee_kp0 * 2, knee_kp=base.knee_kp * 2),
@@ -87,7 +89,7 @@ def main():
         "knee_dry_friction_0.01": dict(knee_f_dry=0.01),
         "knee_dry_friction_0.1": dict(knee_f_dry=0.1),
         "knee_dry_friction_0.3": dict(knee_f_dry=0.3),
-        "dry_friction_estimate_tau_0.1s": dict(hip_f_dry=0.05, knee_f_dry=0.03, tau_fill=0.1, tau_vent=0.1),
+        "muscle_dry_friction_1N": dict(mus_f_dry=1.0),
     }
     if a.quick:
         variants = dict(list(variants.items())[:2])

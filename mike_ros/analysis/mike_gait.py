@@ -88,17 +88,21 @@ def ic_from_section(x, pressure_pa, stance="inner", t=0.0, xpos=0.0):
                             pressures=tuple(pr), t=t, x=xpos)
 
 
-def default_section_guess(pressure_pa, theta=0.12, theta_dot=-0.6, swing_rate=-0.57):
-    return np.array([theta, theta_dot, swing_rate, 0.0, pressure_pa, pressure_pa, pressure_pa])
+def default_section_guess(pressure_pa, theta=0.12, theta_dot=-0.6, swing_rate=-0.57, knee_pressure_pa=None):
+    pk = pressure_pa if knee_pressure_pa is None else knee_pressure_pa
+    return np.array([theta, theta_dot, swing_rate, 0.0, pressure_pa, pk, pk])
 
 
 class StepMap:
-    """The heel-strike Poincare map S(x) of the closed-loop walker at one regulator pressure."""
+    """The heel-strike Poincare map S(x) of the closed-loop walker at one hip (and knee) regulator pressure
+    (``knee_pressure_mpa`` None = the same as the hip's)."""
 
-    def __init__(self, params, pressure_mpa, floor=None):
+    def __init__(self, params, pressure_mpa, floor=None, knee_pressure_mpa=None):
         self.params = params
-        self.model = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa)
+        self.model = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa,
+                               knee_pressure_mpa=knee_pressure_mpa)
         self.pressure = self.model.pressure
+        self.knee_pressure = self.model.knee_pressure
         self.last = None
 
     def __call__(self, x):
@@ -111,14 +115,18 @@ class StepMap:
         return np.array(heels[0].data["section"], dtype=float)
 
 
-def _scales(pressure_pa):
-    return np.array([0.01, 0.05, 0.05, pressure_pa * 0.01, pressure_pa * 0.01, pressure_pa * 0.01,
-                     pressure_pa * 0.01])
+def _scales(pressure_pa, knee_pressure_pa=None):
+    """Scales of the section coordinates for convergence tests and finite differences. The pressures are
+    scaled by the regulator pressure itself: the valve flows make them a strongly contracting part of the
+    map, known to the integrator's pressure accuracy (~1e-3 Pa) only, so a finer scale would make Newton
+    and the Jacobian chase integration noise."""
+    pk = pressure_pa if knee_pressure_pa is None else knee_pressure_pa
+    return np.array([0.01, 0.05, 0.05, pressure_pa, pressure_pa, pk, pk])
 
 
 def jacobian(S, x, rel=1e-5):
     """Central-difference Jacobian of the map S at x (perturbations scaled per coordinate)."""
-    sc = _scales(S.pressure)
+    sc = _scales(S.pressure, S.knee_pressure)
     n = len(x)
     J = np.zeros((n, n))
     for j in range(n):
@@ -130,15 +138,16 @@ def jacobian(S, x, rel=1e-5):
     return J
 
 
-def fixed_point(params, pressure_mpa, x0=None, tol=1e-10, max_iter=30, converge_steps=60):
+def fixed_point(params, pressure_mpa, x0=None, tol=1e-10, max_iter=30, converge_steps=60, knee_pressure_mpa=None):
     """Period-1 fixed point of the closed-loop gait on level floor.
 
     Strategy: iterate the map (the gait is attracting where it is stable) to get close, then Newton on
     S(x) - x with a finite-difference Jacobian. Returns a dict with the section state, eigenvalues, step
     time/length, speed, CO2 use; raises :class:`Fell` if no gait is found from x0."""
-    S = StepMap(params, pressure_mpa)
-    x = default_section_guess(S.pressure) if x0 is None else np.array(x0, dtype=float)
-    sc = _scales(S.pressure)
+    S = StepMap(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
+    x = (default_section_guess(S.pressure, knee_pressure_pa=S.knee_pressure) if x0 is None
+         else np.array(x0, dtype=float))
+    sc = _scales(S.pressure, S.knee_pressure)
     # forward iteration: cheap and robust for an attracting gait
     for _ in range(converge_steps):
         xn = S(x)
@@ -156,8 +165,11 @@ def fixed_point(params, pressure_mpa, x0=None, tol=1e-10, max_iter=30, converge_
         dx = np.linalg.solve(J - np.eye(len(x)), -fx)
         x = x + dx
     if not converged:
+        # the map's noise floor: with the valve flows and the pull-only muscles the right-hand side has
+        # kinks (a muscle going slack, the end of a fill), so the integrator (rtol 1e-9) repeats a step only
+        # to ~1e-9 rad; a residual of 1e-6 scaled units (1e-8 rad, 0.5 Pa) is a converged gait
         fx = S(x) - x
-        converged = bool(np.max(np.abs(fx / sc)) < 1e-7)
+        converged = bool(np.max(np.abs(fx / sc)) < 1e-6)
     J = jacobian(S, x)
     eig = np.linalg.eigvals(J)
     eig = eig[np.argsort(-np.abs(eig))]
@@ -172,31 +184,36 @@ def fixed_point(params, pressure_mpa, x0=None, tol=1e-10, max_iter=30, converge_
         step_time=float(step_time), step_length=float(d["step_length"]),
         speed=float(d["step_length"] / step_time), co2_g_per_s=float(d["co2_kg"] * 1e3 / step_time),
         energy_loss_heel=float(d["energy_loss"]), pressure_mpa=S.pressure / MPA,
+        hip_pressure_mpa=S.pressure / MPA, knee_pressure_mpa=S.knee_pressure / MPA,
+        co2_vented_g_per_s=float(e.gas_vented_kg * 1e3 / step_time),
+        hip_angle_at_heel_strike=float(d["pre"]["q"][1] - d["pre"]["q"][0]),
         knee_timer_pending=bool(step_time < params.knee_release_s), jacobian=J,
     )
 
 
-def fixed_point_continued(params, pressure_mpa, p_start=0.55, step=0.025):
+def fixed_point_continued(params, pressure_mpa, p_start=0.55, step=0.025, knee_pressure_mpa=None):
     """:func:`fixed_point`, and where the default guess falls (near the buckling threshold the first step
     from it can buckle the knee while the gait itself exists), by continuation along the gait branch
     from ``p_start`` down to ``pressure_mpa``, each fixed point the guess for the next pressure."""
     try:
-        return fixed_point(params, pressure_mpa)
+        return fixed_point(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
     except Fell:
         if pressure_mpa >= p_start:
             raise
     n = int(math.ceil((p_start - pressure_mpa) / step - 1e-9))
     x = None
     for pr in [p_start - step * i for i in range(n)] + [pressure_mpa]:
-        fp = fixed_point(params, pr, x0=x)
+        fp = fixed_point(params, pr, x0=x, knee_pressure_mpa=knee_pressure_mpa)
         x = fp["x"]
     return fp
 
 
-def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, record=False, dt_record=0.01):
-    """Closed-loop walk of ``n_steps`` steps; returns a dict with the heel strikes (and a sampled trajectory
+def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, record=False, dt_record=0.01,
+         knee_pressure_mpa=None):
+    """Closed-loop walk of ``n_steps`` steps at hip regulator ``pressure_mpa`` (and knee regulator
+    ``knee_pressure_mpa``, None = the same); returns a dict with the heel strikes (and a sampled trajectory
     when ``record``)."""
-    model = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa)
+    model = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
     if ic is None:
         L = params.launch or {}
         ic = InitialCondition(stance="inner", theta=L.get("theta_rad", 0.15), theta_dot=L.get("theta_dot_rad_s", -0.6),
@@ -227,18 +244,19 @@ def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, 
                           step_time=float(d["step_time"]), step_length=float(d["step_length"]), x=d["x"],
                           floor=d["floor"], energy_loss=d["energy_loss"], co2_kg=d["co2_kg"]))
     return dict(steps=steps, fell=model.fallen, fall_reason=model.fall_reason, t=model.t,
-                co2_kg=model.co2_used_kg, trajectory=traj, model=model)
+                co2_kg=model.co2_used_kg, gas_vented_kg=model.gas_vented_kg, trajectory=traj, model=model)
 
 
-def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, steps_after=12):
+def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, steps_after=12,
+                       knee_pressure_mpa=None):
     """Walk from the level-floor fixed point, meet a step-down of ``height`` [m] after ``steps_before``
     steps, and report whether the walker is still walking ``steps_after`` steps later."""
     if x_fp is None:
-        x_fp = fixed_point(params, pressure_mpa)["x"]
-    model = MikeModel(params, pressure_mpa=pressure_mpa)
+        x_fp = fixed_point(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)["x"]
+    model = MikeModel(params, pressure_mpa=pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
     ic = ic_from_section(x_fp, model.pressure)
     # place the edge mid-stride of step `steps_before`: estimate the position from the fixed-point step length
-    S = StepMap(params, pressure_mpa)
+    S = StepMap(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
     S(np.asarray(x_fp))
     L = S.last.data["step_length"]
     x_edge = (steps_before + 0.5) * L
@@ -250,17 +268,18 @@ def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, 
     return (not model.fallen) and stepped, model.fall_reason, heels
 
 
-def max_step_down(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4):
+def max_step_down(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4, knee_pressure_mpa=None):
     """Largest survivable step-down [m] at a pressure (bisection on the height)."""
+    kp = dict(knee_pressure_mpa=knee_pressure_mpa)
     if x_fp is None:
-        x_fp = fixed_point(params, pressure_mpa)["x"]
+        x_fp = fixed_point(params, pressure_mpa, **kp)["x"]
     lo, hi = 0.0, h_hi
-    ok, _, _ = survives_step_down(params, pressure_mpa, hi, x_fp)
+    ok, _, _ = survives_step_down(params, pressure_mpa, hi, x_fp, **kp)
     if ok:
         return hi
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        ok, _, _ = survives_step_down(params, pressure_mpa, mid, x_fp)
+        ok, _, _ = survives_step_down(params, pressure_mpa, mid, x_fp, **kp)
         if ok:
             lo = mid
         else:
@@ -278,10 +297,9 @@ def simplest_limit_params(base, mu=1e-4, gamma=0.004):
     mass at each foot (m/M -> 0 is the simplest walker's limit), no actuation, slope ``gamma``."""
     from dataclasses import replace
 
-    return replace(base, M_h=1.0, m_t=0.0, m_s=mu, l_t=0.5, l_s=0.5, c_t=0.0, c_s=0.5, I_t=0.0, I_s=0.0, R=0.0,
-                   g=1.0, gamma=gamma, hip_k_per_pa=0.0, hip_c_per_pa=0.0, hip_c0=0.0, knee_T0=0.0, knee_Tk=0.0,
-                   knee_kp0=0.0, knee_kp=0.0, knee_c=0.0, knees_locked=True, scuff_tol=-1.0, max_step_time=20.0,
-                   fall_angle=1.4, rtol=1e-11, atol=1e-13, h_max=0.05)
+    return replace(base.without_actuation(), M_h=1.0, m_t=0.0, m_s=mu, l_t=0.5, l_s=0.5, c_t=0.0, c_s=0.5,
+                   I_t=0.0, I_s=0.0, R=0.0, g=1.0, gamma=gamma, knees_locked=True, scuff_tol=-1.0,
+                   max_step_time=20.0, fall_angle=1.4, rtol=1e-11, atol=1e-13, h_max=0.05)
 
 
 def simplest_limit_fixed_point(base, mu=1e-4, gamma=0.004, x0=(0.1534, -0.1561)):

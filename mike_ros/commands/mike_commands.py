@@ -24,7 +24,11 @@ def _finite(name, v):
 def _common(p):
     p.add_argument("--model", choices=["mike"], default="mike", help="the model (only 'mike' here)")
     p.add_argument("--pressure", type=float, default=0.55,
-                   help="regulator pressure in MPa, 0.1-0.6 (paper IV-B); default 0.55 as in Fig. 9")
+                   help="both regulators' pressure in MPa, 0.1-0.6 (paper IV-B); default 0.55 as in Fig. 9")
+    p.add_argument("--hip-pressure", type=float, default=None,
+                   help="hip regulator (muscle groups A, B) in MPa, Fig. 11's axis (default: --pressure)")
+    p.add_argument("--knee-pressure", type=float, default=None,
+                   help="knee regulator (extensor groups C, D) in MPa (default: --pressure)")
     p.add_argument("--config", default="mike.yaml", help="parameter file (default config/mike.yaml)")
     p.add_argument("--gamma", type=float, default=None, help="floor slope [rad] (Mike: level floor, 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -38,6 +42,13 @@ def _params(args):
     params = load_params(args.config)
     _finite("--pressure", args.pressure)
     check_pressure(args.pressure, params)
+    for name, v in (("--hip-pressure", args.hip_pressure), ("--knee-pressure", args.knee_pressure)):
+        if v is not None:
+            _finite(name, v)
+            check_pressure(v, params, name)
+    # the two regulators [MPa]: each defaults to --pressure
+    args.hip = args.pressure if args.hip_pressure is None else args.hip_pressure
+    args.knee = args.pressure if args.knee_pressure is None else args.knee_pressure
     if args.gamma is not None:
         _finite("--gamma", args.gamma)
         if abs(args.gamma) >= 0.2:
@@ -61,17 +72,24 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
     from mike_ros.analysis.mike_gait import Fell, eig_json, fixed_point_continued
 
     try:
-        fp = fixed_point_continued(params, args.pressure)
+        fp = fixed_point_continued(params, args.hip, knee_pressure_mpa=args.knee)
     except Fell as exc:
-        raise UserError(f"no gait found at --pressure {args.pressure} MPa: the walker {exc}; "
+        raise UserError(f"no gait found at hip {args.hip} / knee {args.knee} MPa: the walker {exc}; "
                         "try a higher pressure") from None
+    from mike_ros.models.pneumatics import hip_stiffness
+
     out = {
-        "model": "mike", "pressure_mpa": args.pressure, "theta": fp["theta"], "theta_dot": fp["theta_dot"],
+        "model": "mike", "pressure_mpa": args.hip, "hip_pressure_mpa": args.hip, "knee_pressure_mpa": args.knee,
+        "theta": fp["theta"], "theta_dot": fp["theta_dot"],
         "step_time": fp["step_time"], "eigenvalues": eig_json(fp["eigenvalues"]), "stable": fp["stable"],
         "max_abs_eigenvalue": fp["max_abs_eig"], "section": fp["section"], "section_state": [float(v) for v in fp["x"]],
         "section_units": ["rad", "rad/s", "rad/s", "Pa", "Pa", "Pa", "Pa"], "converged": fp["converged"],
         "residual": fp["residual"], "step_length": fp["step_length"], "speed": fp["speed"],
-        "co2_g_per_s": fp["co2_g_per_s"], "heel_strike_energy_loss": fp["energy_loss_heel"],
+        "co2_g_per_s": fp["co2_g_per_s"], "gas_vented_g_per_s": fp["co2_vented_g_per_s"],
+        "heel_strike_energy_loss": fp["energy_loss_heel"],
+        "hip_angle_at_heel_strike": fp["hip_angle_at_heel_strike"], "hip_setpoint": params.phi_sp,
+        "hip_stiffness_at_setpoint": hip_stiffness(params, args.hip * 1e6),
+        "hip_stiffness_at_heel_strike": hip_stiffness(params, args.hip * 1e6, fp["hip_angle_at_heel_strike"]),
         "knee_timer_pending_at_heel_strike": fp["knee_timer_pending"], "units": "SI (rad, s, m, Pa)",
         "paper": PAPER,
     }
@@ -79,7 +97,7 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
         _emit(out)
     else:
         ev = ", ".join(f"{e['re']:+.5f}{e['im']:+.5f}i" for e in out["eigenvalues"][:3])
-        print(f"Mike at {args.pressure} MPa: theta={fp['theta']:.6f} rad theta_dot={fp['theta_dot']:.6f} rad/s "
+        print(f"Mike at hip {args.hip} / knee {args.knee} MPa: theta={fp['theta']:.6f} rad theta_dot={fp['theta_dot']:.6f} rad/s "
               f"step_time={fp['step_time']:.4f} s step_length={fp['step_length']:.4f} m speed={fp['speed']:.3f} m/s "
               f"CO2={fp['co2_g_per_s']:.3f} g/s (paper 0.4)")
         print(f"largest eigenvalues: {ev}  |lambda|max={fp['max_abs_eig']:.4f} "
@@ -124,22 +142,25 @@ def walk_main(argv, prog="mike-ros walk"):
         swing_rate=_finite("--swing-rate", args.swing_rate if args.swing_rate is not None else L["swing_rate_rad_s"]))
     if not (0.0 < ic.theta < 0.8):
         raise UserError(f"--theta {ic.theta} rad must be in (0, 0.8): the stance foot starts in front of the hip")
-    res = walk(params, args.pressure, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot))
+    res = walk(params, args.hip, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot),
+               knee_pressure_mpa=args.knee)
     steps = res["steps"]
     t_total = res["t"]
     dist = (steps[-1]["x"] - 0.0) if steps else 0.0
     out = {
-        "model": "mike", "pressure_mpa": args.pressure, "steps_requested": args.steps, "steps_taken": len(steps),
+        "model": "mike", "pressure_mpa": args.hip, "hip_pressure_mpa": args.hip, "knee_pressure_mpa": args.knee,
+        "steps_requested": args.steps, "steps_taken": len(steps),
         "fell": res["fell"], "fall_reason": res["fall_reason"], "time": t_total, "distance": dist,
         "speed": dist / t_total if t_total > 0 else 0.0,
         "co2_g": res["co2_kg"] * 1e3, "co2_g_per_s": res["co2_kg"] * 1e3 / t_total if t_total > 0 else 0.0,
+        "gas_vented_g": res["gas_vented_kg"] * 1e3,
         "launch": {"theta": ic.theta, "theta_dot": ic.theta_dot, "swing_rate": ic.swing_rate},
         "step_downs": [{"x": x, "height": h} for x, h in floor.step_downs],
         "section": ["theta", "theta_dot", "swing_rate"],
         "heel_strikes": steps, "units": "SI (rad, s, m)", "paper": PAPER,
     }
     if args.plot:
-        _plot_walk(res, args.plot, args.pressure)
+        _plot_walk(res, args.plot, args.hip if args.hip == args.knee else f"hip {args.hip} / knee {args.knee}")
         out["plot"] = args.plot
     if args.json:
         _emit(out)

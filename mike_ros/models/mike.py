@@ -28,11 +28,15 @@ swing leg forward (B when the outer pair swings), the opposite hip group, the sw
 stance-knee extensors. On level floor the swing leg angle at heel strike is -theta (both soles on the
 floor), so it is not a section coordinate; with a step-down it is reported separately.
 
-Actuation (:mod:`mike_ros.models.pneumatics`): the only input is the state of the four valves (A, B hip
-pairs, C outer / D inner knee extensors, ``set_valves``); each group's pressure follows the valve with a
-first-order lag, the hip torque is an eq. (10)-like spring with stiffness proportional to pressure and
-setpoint +-phi_sp, damping proportional to pressure and growing towards the muscle's extension
-(Section V-D); the knee extensors hold the swing knee against weak passive flexion springs.
+Actuation (:mod:`mike_ros.models.mckibben`, :mod:`mike_ros.models.pneumatics`): the only input is the
+state of the four valves (A, B hip pairs, C outer / D inner knee extensors, ``set_valves``) and the two
+regulator pressures (hip groups A, B; knee groups C, D; ``set_pressure``). Each group is two McKibben
+muscles (braid force law, pull-only, threshold pressure, losses strongest near maximal extension) plus the
+dead volume of its hose; its gas fills from its regulator and vents to the atmosphere through the valve
+orifice (choked/subsonic compressible flow), the muscle volume changing with its contraction. A filled hip
+group pulls the swing leg to the angle where it reaches its maximum contraction (the setpoint +-phi_sp),
+with the paper's 5 N m/rad at 0.6 MPa there; the knee extensors hold the knee against weak passive
+flexion springs. CO2 use = gas taken from the regulators.
 
 Stance knee: Mike's stance knee is straight only because its extensor (C or D) pulls it against the
 hyperextension stop. The moment the locked stance leg must transmit at the knee is computed from the
@@ -58,7 +62,8 @@ from mike_ros.errors import UserError
 from mike_ros.models import mike_core as core
 from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_energy,
                                                 stance_mass, stance_points)
-from mike_ros.models.pneumatics import R_CO2, co2_per_fill
+from mike_ros.models import mckibben
+from mike_ros.models.mckibben import braid_constants, eps_max, hip_moment_arm_for_stiffness
 from mike_ros.models.terrain import Floor
 
 MPA = 1.0e6
@@ -83,13 +88,34 @@ class MikeParams:
     R: float
     g: float = 9.81
     gamma: float = 0.0
-    hip_k_per_pa: float = 5.0 / (0.6 * MPA)
-    hip_c_per_pa: float = 0.0
     hip_c0: float = 0.0
-    hip_beta: float = 0.0
     phi_sp: float = 0.3
-    knee_T0: float = 0.0
-    knee_Tk: float = 0.0
+    # McKibben muscles (mckibben.py): rest radius r0 [m], rest length L0 [m], rest braid angle alpha0 [rad]
+    mus_hip_r0: float = 0.0
+    mus_hip_L0: float = 0.1
+    mus_hip_alpha0: float = 0.349
+    hip_moment_arm: float = 0.0
+    mus_knee_r0: float = 0.0
+    mus_knee_L0: float = 0.1
+    mus_knee_alpha0: float = 0.349
+    knee_moment_arm: float = 0.0
+    knee_precontraction: float = 0.05  # eps_max - eps with the knee straight
+    knee_psi_ref: float = 1.0  # flexion [rad] at the long end of the knee muscles' loss weighting
+    mus_p_th: float = 0.0  # threshold pressure [Pa]
+    mus_c_p: float = 0.0  # viscous tension per Pa [N s/m/Pa]
+    mus_c_v: float = 0.0  # pressure-independent viscous tension [N s/m]
+    mus_f_dry: float = 0.0  # dry friction [N]
+    mus_beta: float = 0.0  # length dependence of the losses (0 = uniform)
+    muscles_per_group: float = 2.0
+    # valves, hoses, gas
+    dead_volume_hip: float = 0.0  # [m^3] per group
+    dead_volume_knee: float = 0.0
+    valve_ae_fill: float = 1.0e-6  # effective orifice area [m^2]
+    valve_ae_vent: float = 1.0e-6
+    gas_R: float = 188.92
+    gas_T: float = 293.0
+    gas_gamma: float = 1.29
+    p_atm: float = 101325.0
     knee_kp0: float = 0.0
     knee_kp: float = 0.0
     knee_c: float = 0.0
@@ -98,9 +124,6 @@ class MikeParams:
     friction_v_s: float = 0.05
     knee_release_s: float = 0.4
     psi_max: float = 2.0
-    tau_fill: float = 0.05
-    tau_vent: float = 0.05
-    co2_per_pa: tuple = (0.0, 0.0, 0.0, 0.0)  # kg of CO2 per Pa of fill, groups A-D
     p_min: float = 0.1 * MPA
     p_max: float = 0.6 * MPA
     muscle_limit: float = 0.55 * MPA
@@ -144,6 +167,14 @@ class MikeParams:
         rhs = m * c * (self.leg_length - c)
         return I_cm, rhs, I_cm < rhs
 
+    def without_actuation(self):
+        """A copy with every muscle, spring, damper and friction off (the pneumatics still run on the dead
+        volumes, with no mechanical effect): the passive mechanism of the invariant tests."""
+        return replace(self, mus_hip_r0=0.0, mus_knee_r0=0.0, hip_moment_arm=0.0, knee_moment_arm=0.0,
+                       mus_c_p=0.0, mus_c_v=0.0, mus_f_dry=0.0, hip_c0=0.0, knee_kp0=0.0, knee_kp=0.0,
+                       knee_c=0.0, hip_f_dry=0.0, knee_f_dry=0.0,
+                       dead_volume_hip=max(self.dead_volume_hip, 1e-6), dead_volume_knee=max(self.dead_volume_knee, 1e-6))
+
     def validate(self):
         def need(cond, key, msg):
             if not cond:
@@ -152,12 +183,24 @@ class MikeParams:
         for key in ("M_h", "l_t", "l_s", "g"):
             v = getattr(self, key)
             need(np.isfinite(v) and v > 0, key, f"must be a positive number, got {v}")
-        for key in ("m_t", "m_s", "I_t", "I_s", "R", "c_t", "c_s", "tau_fill", "tau_vent", "hip_k_per_pa",
-                    "hip_c_per_pa", "hip_c0", "knee_T0", "knee_Tk", "knee_kp0", "knee_kp", "knee_c",
-                    "hip_f_dry", "knee_f_dry"):
+        for key in ("m_t", "m_s", "I_t", "I_s", "R", "c_t", "c_s", "hip_c0", "knee_kp0", "knee_kp", "knee_c",
+                    "hip_f_dry", "knee_f_dry", "mus_hip_r0", "hip_moment_arm", "mus_knee_r0", "knee_moment_arm",
+                    "mus_p_th", "mus_c_p", "mus_c_v", "mus_f_dry", "dead_volume_hip", "dead_volume_knee",
+                    "valve_ae_fill", "valve_ae_vent", "knee_precontraction"):
             v = getattr(self, key)
             need(np.isfinite(v) and v >= 0, key, f"must be a non-negative number, got {v}")
-        need(self.tau_fill > 0 and self.tau_vent > 0, "tau_fill/tau_vent", "must be > 0 s")
+        for key in ("mus_hip_L0", "mus_knee_L0", "gas_R", "gas_T", "p_atm", "knee_psi_ref", "muscles_per_group"):
+            v = getattr(self, key)
+            need(np.isfinite(v) and v > 0, key, f"must be a positive number, got {v}")
+        for key in ("mus_hip_alpha0", "mus_knee_alpha0"):
+            v = getattr(self, key)
+            need(0.05 < v < 0.9, key, f"(rest braid angle {v} rad) must be in (0.05, 0.9) rad (below 54.7 deg)")
+        need(1.0 < self.gas_gamma < 1.7, "gas_gamma", f"must be in (1, 1.7), got {self.gas_gamma}")
+        need(0.0 <= self.mus_beta <= 1.0, "mus_beta", f"(length dependence of the muscle losses) must be in [0, 1], got {self.mus_beta}")
+        need(self.dead_volume_hip > 0 or self.mus_hip_r0 > 0, "dead_volume_hip",
+             "and the hip muscle radius cannot both be zero (a valve group needs a volume)")
+        need(self.dead_volume_knee > 0 or self.mus_knee_r0 > 0, "dead_volume_knee",
+             "and the knee muscle radius cannot both be zero (a valve group needs a volume)")
         need(self.c_t <= self.l_t, "c_t", f"(thigh CoM {self.c_t} m) must lie on the thigh (<= l_t = {self.l_t} m)")
         need(self.c_s <= self.l_s, "c_s", f"(shank CoM {self.c_s} m) must lie on the shank (<= l_s = {self.l_s} m)")
         need(self.R <= self.l_s, "R", f"(foot radius {self.R} m) must not exceed the shank length {self.l_s} m "
@@ -168,7 +211,6 @@ class MikeParams:
         need(np.isfinite(self.friction_v_s) and self.friction_v_s > 0, "friction_v_s",
              f"(velocity scale of the dry friction) must be > 0 rad/s, got {self.friction_v_s}")
         need(self.knee_release_s > 0, "knee_release_s", "must be > 0 s")
-        need(0.0 <= self.hip_beta <= 1.0, "hip_beta", f"(length dependence of the hip damping) must be in [0, 1], got {self.hip_beta}")
         if not self.knees_locked:
             need(self.m_s > 0 and (self.I_s > 0 or self.c_s > 0), "m_s",
                  "and the shank inertia must be positive for a free knee (else set knees_locked)")
@@ -181,6 +223,10 @@ def _get(d, path):
         if not isinstance(cur, dict) or k not in cur:
             raise UserError(f"config/mike.yaml: missing key '{path}'; restore it from the repository")
         cur = cur[k]
+    if isinstance(cur, dict):  # an estimate written {value: v, range: [lo, hi]}
+        if "value" not in cur:
+            raise UserError(f"config/mike.yaml: key '{path}' is a mapping without 'value'")
+        cur = cur["value"]
     try:
         v = float(cur)
     except (TypeError, ValueError):
@@ -188,6 +234,20 @@ def _get(d, path):
     if not np.isfinite(v):
         raise UserError(f"config/mike.yaml: key '{path}' must be finite, got {cur!r}")
     return v
+
+
+def est_ranges(cfg, prefix=""):
+    """{'section.key': (value, lo, hi)} of every estimate written {value: v, range: [lo, hi]} in the parsed
+    config (the plausible ranges that uncertainty studies sample)."""
+    out = {}
+    for k, v in (cfg or {}).items():
+        path = f"{prefix}{k}"
+        if isinstance(v, dict) and "value" in v and "range" in v:
+            lo, hi = (float(x) for x in v["range"])
+            out[path] = (float(v["value"]), lo, hi)
+        elif isinstance(v, dict):
+            out.update(est_ranges(v, path + "."))
+    return out
 
 
 def params_from_config(cfg):
@@ -215,21 +275,57 @@ def params_from_config(cfg):
     R = _get(cfg, "geometry.foot_radius_frac") * L
     p_max_hip = _get(cfg, "hip.max_pressure_mpa") * MPA
     k_max = _get(cfg, "hip.stiffness_at_max_nm_per_rad")
-    if k_max < 0 or p_max_hip <= 0:
+    if k_max <= 0 or p_max_hip <= 0:
         raise UserError("config/mike.yaml: keys 'hip.stiffness_at_max_nm_per_rad' / 'hip.max_pressure_mpa' must be positive")
     zeta = _get(cfg, "hip.damping_ratio_at_max")
     if zeta < 0:
         raise UserError(f"config/mike.yaml: key 'hip.damping_ratio_at_max' must be >= 0, got {zeta}")
     p = MikeParams(M_h=M * (1 - 2 * (ft + fs)), m_t=m_t, m_s=m_s, l_t=l_t, l_s=l_s, c_t=c_t, c_s=c_s, I_t=I_t,
                    I_s=I_s, R=R, g=_get(cfg, "environment.g"), gamma=_get(cfg, "environment.slope_rad"))
-    I_sw = p.leg_inertia_about_hip()
-    p.hip_k_per_pa = k_max / p_max_hip
-    p.hip_c_per_pa = zeta * 2.0 * math.sqrt(k_max * I_sw) / p_max_hip
     p.hip_c0 = _get(cfg, "hip.bearing_damping_nms")
-    p.hip_beta = _get(cfg, "hip.damping_length_dependence")
     p.phi_sp = _get(cfg, "hip.setpoint_rad")
-    p.knee_T0 = _get(cfg, "knee.extensor_torque_nm_per_mpa") / MPA
-    p.knee_Tk = _get(cfg, "knee.extensor_stiffness_nm_per_rad_mpa") / MPA
+    # muscles
+    n = _get(cfg, "muscles.muscles_per_group")
+    alpha0 = math.radians(_get(cfg, "muscles.rest_braid_angle_deg"))
+    if not (3.0 < math.degrees(alpha0) < 50.0):
+        raise UserError("config/mike.yaml: key 'muscles.rest_braid_angle_deg' must be in (3, 50) deg")
+    if n <= 0:
+        raise UserError("config/mike.yaml: key 'muscles.muscles_per_group' must be positive")
+    p.muscles_per_group = n
+    p.mus_hip_alpha0 = p.mus_knee_alpha0 = alpha0
+    p.mus_hip_r0 = _get(cfg, "muscles.hip_rest_radius_mm") * 1e-3
+    p.mus_hip_L0 = _get(cfg, "muscles.hip_rest_length_mm") * 1e-3
+    p.mus_knee_r0 = _get(cfg, "muscles.knee_rest_radius_mm") * 1e-3
+    p.mus_knee_L0 = _get(cfg, "muscles.knee_rest_length_mm") * 1e-3
+    p.mus_p_th = _get(cfg, "muscles.threshold_pressure_mpa") * MPA
+    for key, v in (("muscles.hip_rest_radius_mm", p.mus_hip_r0), ("muscles.hip_rest_length_mm", p.mus_hip_L0),
+                   ("muscles.knee_rest_radius_mm", p.mus_knee_r0), ("muscles.knee_rest_length_mm", p.mus_knee_L0)):
+        if v <= 0:
+            raise UserError(f"config/mike.yaml: key '{key}' must be positive, got {v * 1e3}")
+    if not (0 <= p.mus_p_th < p_max_hip):
+        raise UserError("config/mike.yaml: key 'muscles.threshold_pressure_mpa' must be in [0, hip.max_pressure_mpa)")
+    a, b, _c2, _s2 = braid_constants(alpha0)
+    area_h = math.pi * p.mus_hip_r0 ** 2
+    # DERIVED: the hip moment arm from the paper's 5 N m/rad at 0.6 MPa
+    p.hip_moment_arm = hip_moment_arm_for_stiffness(k_max, p_max_hip, n, area_h, a, b, p.mus_hip_L0, alpha0, p.mus_p_th)
+    p.knee_moment_arm = _get(cfg, "muscles.knee_moment_arm_mm") * 1e-3
+    p.knee_precontraction = _get(cfg, "muscles.knee_precontraction")
+    if not (0 <= p.knee_precontraction < eps_max(alpha0)):
+        raise UserError("config/mike.yaml: key 'muscles.knee_precontraction' must be in [0, eps_max)")
+    p.knee_psi_ref = _get(cfg, "muscles.knee_loss_reference_flexion_rad")
+    p.mus_beta = _get(cfg, "muscles.loss_length_dependence")
+    share = _get(cfg, "muscles.vented_damping_share")
+    if not (0 <= share <= 1):
+        raise UserError("config/mike.yaml: key 'muscles.vented_damping_share' must be in [0, 1]")
+    p.mus_f_dry = _get(cfg, "muscles.dry_friction_n")
+    # DERIVED: muscle viscous coefficients from the hip damping ratio at 0.6 MPa: mean hip damping (weight 1)
+    # with one group filled = n r_h^2 (c_p p_max + 2 c_v) = zeta 2 sqrt(k_max I_swing); the vented share
+    # 2 c_v of it is muscles.vented_damping_share
+    I_sw = p.leg_inertia_about_hip()
+    c_rot = zeta * 2.0 * math.sqrt(k_max * I_sw)
+    c_lin = c_rot / (n * p.hip_moment_arm ** 2)
+    p.mus_c_v = 0.5 * share * c_lin
+    p.mus_c_p = (1.0 - share) * c_lin / p_max_hip
     p.knee_kp0 = _get(cfg, "knee.passive_preload_nm")
     p.knee_kp = _get(cfg, "knee.passive_stiffness_nm_per_rad")
     p.knee_c = _get(cfg, "knee.damping_nms")
@@ -241,17 +337,21 @@ def params_from_config(cfg):
     p.p_min = _get(cfg, "pneumatics.regulator_min_mpa") * MPA
     p.p_max = _get(cfg, "pneumatics.regulator_max_mpa") * MPA
     p.muscle_limit = _get(cfg, "pneumatics.muscle_limit_mpa") * MPA
-    p.tau_fill = _get(cfg, "pneumatics.tau_fill_s")
-    p.tau_vent = _get(cfg, "pneumatics.tau_vent_s")
-    n = _get(cfg, "pneumatics.muscles_per_group")
-    T = _get(cfg, "pneumatics.gas_temperature_k")
-    vh = _get(cfg, "pneumatics.hip_muscle_volume_cm3") * 1e-6
-    vk = _get(cfg, "pneumatics.knee_muscle_volume_cm3") * 1e-6
-    if n < 0 or T <= 0 or vh < 0 or vk < 0:
-        raise UserError("config/mike.yaml: keys 'pneumatics.muscles_per_group', 'gas_temperature_k', '*_volume_cm3' "
-                        "must be positive")
-    ch, ck = co2_per_fill(vh, n, 1.0, T), co2_per_fill(vk, n, 1.0, T)
-    p.co2_per_pa = (ch, ch, ck, ck)
+    d = _get(cfg, "pneumatics.valve_orifice_diameter_mm") * 1e-3
+    cd = _get(cfg, "pneumatics.discharge_coefficient")
+    if d <= 0 or not (0 < cd <= 1):
+        raise UserError("config/mike.yaml: keys 'pneumatics.valve_orifice_diameter_mm' (> 0) and "
+                        "'pneumatics.discharge_coefficient' (0-1] are out of range")
+    p.valve_ae_fill = p.valve_ae_vent = cd * math.pi * d * d / 4.0
+    p.dead_volume_hip = _get(cfg, "pneumatics.hip_dead_volume_cm3") * 1e-6
+    p.dead_volume_knee = _get(cfg, "pneumatics.knee_dead_volume_cm3") * 1e-6
+    p.gas_T = _get(cfg, "pneumatics.gas_temperature_k")
+    p.gas_R = _get(cfg, "pneumatics.gas_constant_j_per_kg_k")
+    p.gas_gamma = _get(cfg, "pneumatics.gas_gamma")
+    p.p_atm = _get(cfg, "pneumatics.atmosphere_kpa") * 1e3
+    if p.gas_T <= 0 or p.gas_R <= 0 or p.p_atm <= 0:
+        raise UserError("config/mike.yaml: keys 'pneumatics.gas_temperature_k', 'gas_constant_j_per_kg_k', "
+                        "'atmosphere_kpa' must be positive")
     p.rtol = _get(cfg, "simulation.rtol")
     p.atol = _get(cfg, "simulation.atol")
     p.h_max = _get(cfg, "simulation.max_step_s")
@@ -285,16 +385,16 @@ def load_params(path="mike.yaml"):
     return params_from_config(load_yaml(path))
 
 
-def check_pressure(p_mpa, params=None):
-    """Validate a regulator pressure given in MPa; returns Pa."""
+def check_pressure(p_mpa, params=None, name="--pressure"):
+    """Validate a regulator pressure given in MPa (``name`` is the option in the message); returns Pa."""
     lo = params.p_min / MPA if params else 0.1
     hi = params.p_max / MPA if params else 0.6
     try:
         v = float(p_mpa)
     except (TypeError, ValueError):
-        raise UserError(f"--pressure must be a number in MPa, got {p_mpa!r}") from None
+        raise UserError(f"{name} must be a number in MPa, got {p_mpa!r}") from None
     if not (np.isfinite(v) and lo - 1e-12 <= v <= hi + 1e-12):
-        raise UserError(f"--pressure {p_mpa} MPa is outside the regulator range {lo}-{hi} MPa (paper IV-B); "
+        raise UserError(f"{name} {p_mpa} MPa is outside the regulator range {lo}-{hi} MPa (paper IV-B); "
                         f"give a value in that range")
     return v * MPA
 
@@ -356,27 +456,21 @@ class MikeModel:
         events = m.advance(t_target)   # stops early at a foot-switch change (stop_at_switch=True)
     """
 
-    def __init__(self, params=None, floor=None, pressure_mpa=0.55):
+    def __init__(self, params=None, floor=None, pressure_mpa=0.55, knee_pressure_mpa=None):
         self.params = (params or load_params()).validate()
         self.floor = floor if floor is not None else Floor()
         self._P = self.params.P()
         self._C = np.zeros(core.NC)
         self._fill_C()
-        self.set_pressure(pressure_mpa)
+        self.set_pressure(pressure_mpa, knee_mpa=knee_pressure_mpa)
         self.reset(InitialCondition())
 
     # ---------------------------------------------------------------- configuration
     def _fill_C(self):
         p, C = self.params, self._C
-        C[core.C_KHIP] = p.hip_k_per_pa
-        C[core.C_CHIP] = p.hip_c_per_pa
         C[core.C_CHIP0] = p.hip_c0
         C[core.C_PHISP] = p.phi_sp
-        C[core.C_BETA] = p.hip_beta
-        C[core.C_KT0], C[core.C_KTK], C[core.C_KP0], C[core.C_KP], C[core.C_KC] = (
-            p.knee_T0, p.knee_Tk, p.knee_kp0, p.knee_kp, p.knee_c)
-        C[core.C_TAUF], C[core.C_TAUV] = p.tau_fill, p.tau_vent
-        C[core.C_CO2A:core.C_CO2D + 1] = p.co2_per_pa
+        C[core.C_KP0], C[core.C_KP], C[core.C_KC] = p.knee_kp0, p.knee_kp, p.knee_c
         C[core.C_PHIMIN] = p.phi_min
         C[core.C_SCUFF] = p.scuff_tol
         C[core.C_FALL] = p.fall_angle
@@ -385,11 +479,37 @@ class MikeModel:
         C[core.C_KLAND] = p.knee_land_tol
         C[core.C_FHIP], C[core.C_FKNEE], C[core.C_FVS] = p.hip_f_dry, p.knee_f_dry, p.friction_v_s
         C[core.C_BUCKLE] = 1.0 if (p.knee_buckling and not p.knees_locked) else 0.0  # rigid legs cannot buckle
+        # McKibben muscles (mckibben.py)
+        for o, r0, L0, al in ((core.C_HM_AREA, p.mus_hip_r0, p.mus_hip_L0, p.mus_hip_alpha0),
+                              (core.C_KM_AREA, p.mus_knee_r0, p.mus_knee_L0, p.mus_knee_alpha0)):
+            a, b, c2, s2 = braid_constants(al)
+            C[o:o + 6] = (math.pi * r0 * r0, L0, a, b, c2, s2)
+        C[core.C_HM_R] = p.hip_moment_arm
+        C[core.C_HM_EPS0] = eps_max(p.mus_hip_alpha0)
+        C[core.C_KM_R] = p.knee_moment_arm
+        C[core.C_KM_EPS0] = eps_max(p.mus_knee_alpha0) - p.knee_precontraction
+        C[core.C_KM_EPSLO] = C[core.C_KM_EPS0] - p.knee_moment_arm * p.knee_psi_ref / p.mus_knee_L0
+        C[core.C_PTH], C[core.C_MCP], C[core.C_MCV] = p.mus_p_th, p.mus_c_p, p.mus_c_v
+        C[core.C_MFD], C[core.C_MBETA], C[core.C_NMUS] = p.mus_f_dry, p.mus_beta, p.muscles_per_group
+        C[core.C_VDEAD_H], C[core.C_VDEAD_K] = p.dead_volume_hip, p.dead_volume_knee
+        C[core.C_AE_FILL], C[core.C_AE_VENT] = p.valve_ae_fill, p.valve_ae_vent
+        C[core.C_RT], C[core.C_GAMMA], C[core.C_PATM] = p.gas_R * p.gas_T, p.gas_gamma, p.p_atm
+        C[core.C_OR_RCR:core.C_OR_S + 1] = mckibben.orifice_constants(p.gas_R * p.gas_T, p.gas_gamma)
 
-    def set_pressure(self, pressure_mpa):
-        """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""
-        self.pressure = check_pressure(pressure_mpa, self.params)
+    def set_pressure(self, pressure_mpa=None, hip_mpa=None, knee_mpa=None):
+        """Set the regulator outputs [MPa] (each validated against 0.1-0.6 MPa); take effect now.
+
+        ``pressure_mpa`` sets both regulators; ``hip_mpa`` / ``knee_mpa`` set one each (and win over it).
+        ``self.pressure`` is the hip regulator (Fig. 11's axis), ``self.knee_pressure`` the knee's."""
+        hip = hip_mpa if hip_mpa is not None else pressure_mpa
+        knee = knee_mpa if knee_mpa is not None else pressure_mpa
+        if hip is not None:
+            self.pressure = check_pressure(hip, self.params, "--hip-pressure" if hip_mpa is not None else "--pressure")
+        if knee is not None:
+            self.knee_pressure = check_pressure(knee, self.params,
+                                                "--knee-pressure" if knee_mpa is not None else "--pressure")
         self._C[core.C_PREG] = self.pressure
+        self._C[core.C_PREG_KNEE] = self.knee_pressure
 
     def set_floor(self, floor):
         self.floor = floor
@@ -414,15 +534,15 @@ class MikeModel:
         swing = -ic.theta if ic.swing is None else ic.swing
         if ic.knee < 0:
             raise UserError(f"initial knee flexion {ic.knee} rad must be >= 0 (0 = straight)")
-        y = np.zeros(12)
+        y = np.zeros(core.NY)
         y[0], y[1], y[2] = ic.theta, swing, swing - ic.knee
         y[3], y[4], y[5] = ic.theta_dot, ic.swing_rate, ic.swing_rate - ic.knee_rate
         if ic.pressures is None:
             sw, st, ks, kst = mirrored_pressure_indices(ic.stance)
             pr = np.zeros(4)
             pr[st] = self.pressure  # the hip group that put this (new stance) leg forward
-            pr[ks] = self.pressure
-            pr[kst] = self.pressure
+            pr[ks] = self.knee_pressure
+            pr[kst] = self.knee_pressure
         else:
             pr = np.asarray(ic.pressures, dtype=float)
         y[6:10] = pr
@@ -522,7 +642,7 @@ class MikeModel:
         """dict(kinetic, potential, total, work [J]); work = energy put in by muscles and dampers so far."""
         y = self.y if y is None else y
         T, V = stance_energy(y[0:3], y[3:6], self.x0, self.h_st, self._P)
-        return dict(kinetic=T, potential=V, total=T + V, work=float(y[11]))
+        return dict(kinetic=T, potential=V, total=T + V, work=float(y[core.Y_WORK]))
 
     def foot_switches(self):
         """Contact of each leg pair: the stance pair is on the floor (True), the swing pair is not."""
@@ -563,7 +683,33 @@ class MikeModel:
 
     @property
     def co2_used_kg(self):
-        return float(self.y[10])
+        """Gas taken from the regulators (the CO2 bottle) since the reset [kg]."""
+        return float(self.y[core.Y_CO2])
+
+    @property
+    def gas_vented_kg(self):
+        """Gas vented to the atmosphere (net of air drawn back in) and relieved through the regulators [kg]."""
+        return float(self.y[core.Y_VENT])
+
+    def gas_stored_kg(self, y=None):
+        """Gas mass in the four groups now [kg]: (p + p_atm) V / (R T) with the braid and dead volumes."""
+        y = self.y if y is None else y
+        eps, _de = core.muscle_geometry(y, self._C)
+        C, p = self._C, self.params
+        total = 0.0
+        for g in range(4):
+            o = core.C_HM_AREA if g < 2 else core.C_KM_AREA
+            emax = 1.0 - math.sqrt(C[o + 3] / C[o + 2])
+            e = min(eps[g], emax)
+            V = p.muscles_per_group * mckibben.volume(e, C[o], C[o + 1], C[o + 4], C[o + 5])
+            V += p.dead_volume_hip if g < 2 else p.dead_volume_knee
+            total += (y[6 + g] + p.p_atm) * V / (p.gas_R * p.gas_T)
+        return float(total)
+
+    def powers(self, y=None):
+        """The separately accounted mechanical powers [W] now (mike_core.POW_* indices)."""
+        y = self.y if y is None else y
+        return core.joint_forces(y, self._C)[1]
 
     def points(self):
         """Hip, swing knee, swing foot arc centre, stance foot arc centre: world (x, y) [m]."""

@@ -6,8 +6,12 @@ State vector y (12 entries, SI units):
     0-2  q = (q1 stance leg, q2 swing thigh, q3 swing shank)  [rad]  absolute angles (see the generator)
     3-5  u = dq/dt                                            [rad/s]
     6-9  gauge pressures of valve groups A, B, C, D           [Pa]
-    10   CO2 mass taken from the bottle                       [kg]
+    10   CO2 mass taken from the regulator (bottle)           [kg]
     11   work done on the mechanism by muscles, dampers and dry friction [J]
+    12   gas mass vented to atmosphere (or relieved back through a regulator) [kg]
+Gas in group i (isothermal ideal gas, n muscles + dead volume V_i): m_i = (p_i + p_atm) V_i / (R T), so
+    dp_i/dt = (R T (q_in - q_out) - (p_i + p_atm) dV_i/dt) / V_i,
+with q_in/q_out the orifice flows of the valve (mckibben.orifice_flow) and V_i(eps) from the braid.
 Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
 The stance knee is kinematically locked, but only as long as its extensor muscles can hold it: the knee
 moment the locked stance leg has to transmit (``stance_knee_moment``, generated) is compared with the
@@ -23,10 +27,14 @@ import numpy as np
 from numba import njit
 
 from mike_ros.models.mike_eom_generated import stance_forces, stance_knee_moment, stance_mass, stance_points
-from mike_ros.models.pneumatics import dry_friction, hip_torque, knee_extension_torque, pressure_rate
+from mike_ros.models.mckibben import dvolume_deps, length_weight, orifice_flow_c, static_force, tension_parts, volume
+from mike_ros.models.pneumatics import dry_friction
 
 # indices into C
 C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
+# 6-7, 10-11, 15-20 and 28 held the linear hip spring, the linear knee extensor law, the first-order
+# pressure lag and the CO2-per-fill factors before the McKibben muscles and valve flows (34-64) replaced
+# them; the indices stay reserved (unused) so that the others keep their numbers
 C_KHIP, C_CHIP, C_CHIP0, C_PHISP = 6, 7, 8, 9
 C_KT0, C_KTK, C_KP0, C_KP, C_KC = 10, 11, 12, 13, 14
 C_TAUF, C_TAUV = 15, 16
@@ -37,17 +45,39 @@ C_BETA = 28
 C_KLAND = 29
 C_FHIP, C_FKNEE, C_FVS = 30, 31, 32
 C_BUCKLE = 33
-NC = 34
+# McKibben muscles, valves and the second regulator (mike_ros/models/mckibben.py); appended after 33
+C_PREG_KNEE = 34  # knee regulator [Pa gauge] (C_PREG is the hip regulator)
+C_HM_AREA, C_HM_L0, C_HM_A, C_HM_B, C_HM_C2, C_HM_S2, C_HM_R, C_HM_EPS0 = 35, 36, 37, 38, 39, 40, 41, 42
+C_KM_AREA, C_KM_L0, C_KM_A, C_KM_B, C_KM_C2, C_KM_S2, C_KM_R, C_KM_EPS0, C_KM_EPSLO = (
+    43, 44, 45, 46, 47, 48, 49, 50, 51)
+C_PTH, C_MCP, C_MCV, C_MFD, C_MBETA, C_NMUS = 52, 53, 54, 55, 56, 57
+C_VDEAD_H, C_VDEAD_K, C_AE_FILL, C_AE_VENT, C_RT, C_GAMMA, C_PATM = 58, 59, 60, 61, 62, 63, 64
+C_OR_RCR, C_OR_CCH, C_OR_K, C_OR_QL, C_OR_S = 65, 66, 67, 68, 69  # orifice constants (mckibben.orifice_constants)
+NC = 70
+
+# state entries after the mechanics (see the module doc)
+Y_P = 6  # 6-9 gauge pressures of groups A-D [Pa]
+Y_CO2 = 10  # gas taken from the regulator [kg]
+Y_WORK = 11  # work on the mechanism [J]
+Y_VENT = 12  # gas vented to atmosphere (or relieved back through the regulator) [kg]
+NY = 13
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
-    6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
-    10-14 knee T0, Tk (per Pa), passive preload, passive stiffness, damping; 15-16 tau_fill, tau_vent [s];
-    17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
+    6-7 reserved; 8 hip bearing damping; 9 hip setpoint [rad] (where the active muscle reaches its
+    maximum contraction); 10-11 reserved; 12-14 knee passive preload, passive stiffness, bearing damping;
+    15-20 reserved; 21 x0, 22 h_st (stance foot rolling reference [m]);
     23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
-    26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping;
+    26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 reserved;
     29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike);
     30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s];
-    33 stance knee can buckle (1.0): its holding torque is limited to what its extensor gives.
+    33 stance knee can buckle (1.0): its holding torque is limited to what its extensor gives;
+    34 knee regulator [Pa]; 35-42 hip muscle: pi r0^2, L0, a, b, cos^2 alpha0, sin^2 alpha0, moment arm,
+    contraction at its own setpoint; 43-51 knee extensor: the same, contraction with the knee straight and
+    at the reference flexion (long end of the loss weighting); 52 threshold pressure; 53-54 muscle viscous
+    coefficient per Pa and pressure-independent part [N s/m]; 55 muscle dry friction [N]; 56 length
+    dependence beta of the muscle losses; 57 muscles per valve group; 58-59 dead volume per hip/knee group
+    [m^3]; 60-61 effective orifice area fill/vent [m^2]; 62 R T [J/kg]; 63 gamma; 64 atmosphere [Pa];
+    65-69 the orifice law's constants for that gas (mckibben.orifice_constants).
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
@@ -72,31 +102,97 @@ def floor_height(x, fx, fh):
 
 
 @njit(cache=True)
+def hip_phi(y, C):
+    """Hip angle phi = outer - inner thigh angle [rad] and its rate (+ = outer pair in front)."""
+    if C[C_OUTER_STANCE] > 0.5:
+        return y[0] - y[1], y[3] - y[4]
+    return y[1] - y[0], y[4] - y[3]
+
+
+@njit(cache=True)
+def muscle_geometry(y, C):
+    """Contraction eps and its rate of the four groups' muscles (A, B, C, D).
+
+    Hip (constant moment arm r, the muscle wraps a pulley): B is at its maximum contraction eps0 at
+    phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
+    extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (only the swing knee
+    flexes: the stance knee is locked straight)."""
+    phi, dphi = hip_phi(y, C)
+    eps = np.empty(4)
+    deps = np.empty(4)
+    rl = C[C_HM_R] / C[C_HM_L0] if C[C_HM_L0] > 0.0 else 0.0
+    sp = C[C_PHISP]
+    eps[0] = C[C_HM_EPS0] - rl * (phi + sp)
+    deps[0] = -rl * dphi
+    eps[1] = C[C_HM_EPS0] - rl * (sp - phi)
+    deps[1] = rl * dphi
+    rk = C[C_KM_R] / C[C_KM_L0] if C[C_KM_L0] > 0.0 else 0.0
+    psi = y[1] - y[2]
+    dpsi = y[4] - y[5]
+    outer_stance = C[C_OUTER_STANCE] > 0.5
+    for g in range(2, 4):
+        swing = (g == 3) if outer_stance else (g == 2)  # C = outer leg's extensors, D = inner's
+        if swing:
+            eps[g] = C[C_KM_EPS0] - rk * psi
+            deps[g] = -rk * dpsi
+        else:
+            eps[g] = C[C_KM_EPS0]
+            deps[g] = 0.0
+    return eps, deps
+
+
+@njit(cache=True)
+def _muscle(p, eps, deps, C, hip):
+    """(static, viscous, friction) tension parts [N] of one muscle of a hip (hip=True) or knee group."""
+    o = C_HM_AREA if hip else C_KM_AREA
+    L0 = C[o + 1]
+    eps_hi = C[o + 7]
+    eps_lo = eps_hi - 2.0 * C[C_HM_R] * C[C_PHISP] / L0 if hip else C[C_KM_EPSLO]
+    w = length_weight(eps, eps_hi, eps_lo, C[C_MBETA])
+    return tension_parts(p, eps, -L0 * deps, C[o], C[o + 2], C[o + 3], C[C_PTH], C[C_MCP], C[C_MCV],
+                         C[C_MFD], C[C_FVS] * C[o + 6], w)
+
+
+@njit(cache=True)
+def knee_hold_torque(p, C):
+    """Extending torque [N m] of one leg pair's extensor group at gauge pressure p with the knee straight
+    and still (static muscle tension x moment arm), minus the passive spring's preload."""
+    f = static_force(p, C[C_KM_EPS0], C[C_KM_AREA], C[C_KM_A], C[C_KM_B], C[C_PTH])
+    return C[C_NMUS] * C[C_KM_R] * f - C[C_KP0]
+
+
+@njit(cache=True)
 def joint_forces(y, C):
     """Generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
-    indices POW_*; their sum is the total power of muscles, springs, dampers and friction)."""
-    q1, q2, q3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
-    pA, pB, pC, pD = y[6], y[7], y[8], y[9]
+    indices POW_*; their sum is the total power of muscles, springs, dampers and friction).
+
+    Each muscle pulls with its pull-only tension T = static + viscous + friction (mckibben.tension_parts) on
+    its moment arm; its power -n T dL/dt is split into the static (pressure/elastic) part, booked on its group
+    (hip A, hip B, knee extensors), and the viscous and friction parts. The hip bearing adds -c0 dphi and
+    the smooth dry friction; the knee the passive flexion spring (booked with the extensors), the bearing
+    damper and the dry friction."""
+    n = C[C_NMUS]
+    eps, deps = muscle_geometry(y, C)
+    phi, dphi = hip_phi(y, C)
     outer_stance = C[C_OUTER_STANCE] > 0.5
-    if outer_stance:
-        phi = q1 - q2
-        dphi = u1 - u2
-    else:
-        phi = q2 - q1
-        dphi = u2 - u1
     powers = np.zeros(NPOW)
-    # hip: spring parts of group B (setpoint +phi_sp) and A (-phi_sp), damping, dry friction
-    kh = C[C_KHIP]
-    sp = C[C_PHISP]
-    tB = -kh * pB * (phi - sp)
-    tA = -kh * pA * (phi + sp)
+    rh = C[C_HM_R]
+    L0h = C[C_HM_L0]
+    # hip: B (index 1) pulls phi positive, A (0) negative; dL/dt = -L0 deps/dt
+    th = 0.0
+    for g in range(2):
+        fs, fv, ff = _muscle(y[6 + g], eps[g], deps[g], C, True)
+        sgn = 1.0 if g == 1 else -1.0
+        th += sgn * n * rh * (fs + fv + ff)
+        dL = -L0h * deps[g]
+        powers[POW_HIP_A + g] = -n * fs * dL
+        powers[POW_DAMP] += -n * fv * dL
+        powers[POW_FRICTION] += -n * ff * dL
+    tb = -C[C_CHIP0] * dphi
     tf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
-    tdamp = hip_torque(phi, dphi, pA, pB, kh, C[C_CHIP], C[C_CHIP0], sp, C[C_BETA], 0.0, 1.0) - tA - tB
-    th = tA + tB + tdamp + tf
-    powers[POW_HIP_A] = tA * dphi
-    powers[POW_HIP_B] = tB * dphi
-    powers[POW_DAMP] = tdamp * dphi
-    powers[POW_FRICTION] = tf * dphi
+    th += tb + tf
+    powers[POW_DAMP] += tb * dphi
+    powers[POW_FRICTION] += tf * dphi
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -104,19 +200,81 @@ def joint_forces(y, C):
     else:
         Q[1] += th
         Q[0] -= th
-    p_ext = pD if outer_stance else pC  # extensors of the swing leg: D (inner) or C (outer)
-    psi = q2 - q3
-    dpsi = u2 - u3
-    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC],
-                               C[C_FKNEE], C[C_FVS])
+    # swing knee: extensors of the swing leg (D when the outer pair stands, C when the inner)
+    g = 3 if outer_stance else 2
+    psi = y[1] - y[2]
+    dpsi = y[4] - y[5]
+    fs, fv, ff = _muscle(y[6 + g], eps[g], deps[g], C, False)
+    rk = C[C_KM_R]
+    t_mus_s = n * rk * fs
+    t_mus_l = n * rk * (fv + ff)
+    t_pass = -(C[C_KP0] + C[C_KP] * psi)
     tkd = C[C_KC] * dpsi
     tkf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
+    tk = t_mus_s + t_mus_l + t_pass + tkd + tkf  # extending torque on the shank
     Q[2] += tk
     Q[1] -= tk
-    powers[POW_KNEE_EXT] = -(tk - tkd - tkf) * dpsi
-    powers[POW_DAMP] += -tkd * dpsi
-    powers[POW_FRICTION] += -tkf * dpsi
+    dL = -C[C_KM_L0] * deps[g]
+    powers[POW_KNEE_EXT] = -n * fs * dL - t_pass * dpsi
+    powers[POW_DAMP] += -n * fv * dL - tkd * dpsi
+    powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
     return Q, powers
+
+
+@njit(cache=True)
+def _gas_into(y, C, eps, deps, dy):
+    """The gas part of the right-hand side into dy: dp/dt of the four groups (dy[6:10]), the regulator
+    inflow (dy[Y_CO2]) and the vented outflow (dy[Y_VENT]); see :func:`gas_rates`."""
+    n = C[C_NMUS]
+    rt = C[C_RT]
+    pat = C[C_PATM]
+    g_ = C[C_GAMMA]
+    rcr, cch, kk, ql, sl = C[C_OR_RCR], C[C_OR_CCH], C[C_OR_K], C[C_OR_QL], C[C_OR_S]
+    qin_t = 0.0
+    qout_t = 0.0
+    for g in range(4):
+        o = C_HM_AREA if g < 2 else C_KM_AREA
+        e = eps[g]
+        de = deps[g]
+        # maximum contraction (largest volume); the knee extensor's lies beyond eps0 (pre-stretched)
+        emax = 1.0 - math.sqrt(C[o + 3] / C[o + 2]) if C[o + 2] > 0.0 else 0.0
+        if e > emax:
+            e = emax
+            de = 0.0
+        V = n * volume(e, C[o], C[o + 1], C[o + 4], C[o + 5]) + (C[C_VDEAD_H] if g < 2 else C[C_VDEAD_K])
+        dV = n * dvolume_deps(e, C[o], C[o + 1], C[o + 4], C[o + 5]) * de
+        pabs = y[6 + g] + pat
+        qin = 0.0
+        qout = 0.0
+        if C[C_VA + g] > 0.5:
+            preg = C[C_PREG] if g < 2 else C[C_PREG_KNEE]
+            q = orifice_flow_c(preg + pat, pabs, C[C_AE_FILL], g_, rcr, cch, kk, ql, sl)
+            if q >= 0.0:
+                qin = q
+            else:
+                qout = -q  # relieved back through the (relieving) regulator
+        else:
+            # to the atmosphere; negative when the muscle is below it and draws air in (a negative vent)
+            qout = orifice_flow_c(pabs, pat, C[C_AE_VENT], g_, rcr, cch, kk, ql, sl)
+        dy[Y_P + g] = (rt * (qin - qout) - pabs * dV) / V
+        qin_t += qin
+        qout_t += qout
+    dy[Y_CO2] = qin_t
+    dy[Y_VENT] = qout_t
+
+
+@njit(cache=True)
+def gas_rates(y, C):
+    """(dp/dt (4) [Pa/s], total regulator inflow, total vented outflow [kg/s]) of the four valve groups.
+
+    A valve on connects its group to its regulator (hip: A, B; knee: C, D) through the fill orifice, off to
+    the atmosphere through the vent orifice (mckibben.orifice_flow, either direction). The group volume is
+    n muscles (braid volume at the muscle's contraction; a slack muscle shorter than its maximum contraction
+    keeps the maximal volume) plus the dead volume of hose, fittings and valve."""
+    eps, deps = muscle_geometry(y, C)
+    dy = np.zeros(NY)
+    _gas_into(y, C, eps, deps, dy)
+    return dy[Y_P:Y_P + 4].copy(), dy[Y_CO2], dy[Y_VENT]
 
 
 @njit(cache=True)
@@ -167,7 +325,7 @@ def accelerations(y, locked, P, C, need_free=False):
 
 @njit(cache=True)
 def rhs(y, locked, P, C):
-    dy = np.zeros(12)
+    dy = np.zeros(NY)
     a, free, power = accelerations(y, locked, P, C)
     dy[0] = y[3]
     dy[1] = y[4]
@@ -175,17 +333,9 @@ def rhs(y, locked, P, C):
     dy[3] = a[0]
     dy[4] = a[1]
     dy[5] = a[2]
-    preg = C[C_PREG]
-    tf = C[C_TAUF]
-    tv = C[C_TAUV]
-    co2 = 0.0
-    for i in range(4):
-        r = pressure_rate(y[6 + i], C[C_VA + i], preg, tf, tv)
-        dy[6 + i] = r
-        if r > 0.0:
-            co2 += C[C_CO2A + i] * r
-    dy[10] = co2
-    dy[11] = power
+    eps, deps = muscle_geometry(y, C)
+    _gas_into(y, C, eps, deps, dy)
+    dy[Y_WORK] = power
     return dy
 
 
@@ -196,12 +346,13 @@ def stance_knee_hold(y, a, C, P):
     demand = the extending torque the knee must transmit to stay straight = -M_k (generated
     ``stance_knee_moment``: > 0 flexes, which the hyperextension stop takes, so only -M_k > 0 is a
     demand on the muscle); supply = the extending torque available at full extension: the stance
-    extensor group (D when the inner pair stands, C when the outer) at its current pressure, p T0, minus
+    extensor group (D when the inner pair stands, C when the outer) at its current pressure (muscle
+    tension x moment arm, ``knee_hold_torque``), minus
     the passive flexion spring's preload kp0, plus the knee's dry (static) friction f_knee. The stop
     holds the knee for demand <= supply; beyond it the knee flexes (buckles)."""
     mk = stance_knee_moment(y[0:3], y[3:6], a, P)[0]
     p_st = y[8] if C[C_OUTER_STANCE] > 0.5 else y[9]
-    supply = p_st * C[C_KT0] - C[C_KP0] + C[C_FKNEE]
+    supply = knee_hold_torque(p_st, C) + C[C_FKNEE]
     return -mk, supply
 
 
@@ -318,14 +469,17 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             last = True
         y1, err = dopri_step(y, h, locked, P, C)
         en = 0.0
-        for i in range(12):
+        for i in range(NY):
+            if i == Y_CO2 or i == Y_VENT:
+                # gas-mass quadratures: they feed nothing back, and the kinks of the orifice flows made them
+                # (not the dynamics) reject steps; they ride on the steps the dynamics need (the mass balance
+                # test checks them against the stored gas)
+                continue
             sc = atol + rtol * max(abs(y[i]), abs(y1[i]))
             if i >= 6 and i <= 9:
                 sc = 1e-3 + rtol * max(abs(y[i]), abs(y1[i]))  # pressures in Pa: 1 mPa absolute
-            if i == 10:
-                sc = 1e-12 + rtol * max(abs(y[i]), abs(y1[i]))
             en += (err[i] / sc) ** 2
-        en = math.sqrt(en / 12.0)
+        en = math.sqrt(en / (NY - 2))
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)

@@ -1,77 +1,37 @@
-"""McKibben muscle groups of Mike: pressure dynamics, joint torques and CO2 use (paper Section IV-B).
+"""Mike's pneumatics at the joints: how the McKibben muscle groups act on the hip and knees, the helpers
+the read-outs need, and the smooth dry friction (paper Section IV-B).
 
 SI units: pressure in Pa (gauge, i.e. above atmosphere), torque in N m, angles in rad, mass in kg.
 
 Valve groups (Fig. 8): A and B are the antagonistic hip pairs, C the outer-leg knee extensors, D the
-inner-leg knee extensors. A valve "on" fills its muscles from the regulator, "off" vents them to the
-atmosphere. Pressure dynamics are first order (no published time constants exist; they are free,
-documented parameters in ``config/mike.yaml``):
+inner-leg knee extensors. A valve "on" fills its muscles from its regulator (hip groups from the hip
+regulator, knee groups from the knee regulator: two second-stage regulators, the same pressure by
+default), "off" vents them to the atmosphere. The muscles, the orifice flows and the group volumes are in
+:mod:`mike_ros.models.mckibben`; the compiled right-hand side in :mod:`mike_ros.models.mike_core`.
 
-    dp/dt = (p_reg - p) / tau_fill   (valve on),      dp/dt = -p / tau_vent   (valve off).
+Hip (the paper's eq. (10) realised with muscles): group B pulls the outer pair forward and reaches its
+maximum contraction (zero force) at phi = +phi_sp, group A at -phi_sp, each on a constant moment arm r_h.
+With one group filled the hip has a setpoint and, at the setpoint, the stiffness
 
-Hip (the paper's eq. (10) realised with muscles): a McKibben muscle acts as a spring whose stiffness is
-proportional to its internal pressure (Chou & Hannaford 1996, ref. [2]); with one muscle of the
-antagonistic pair filled, the hip gets a stiffness and a setpoint. With hip angle phi = angle of the outer
-leg pair minus the inner pair (positive = outer leg in front), the torque on the outer pair is
+    k = n r_h^2 dF/dL = n r_h^2 2 a (1 - eps_max) pi r0^2 (p - p_th) / L0,
 
-    tau_hip = -k_p (p_B (phi - phi_sp) + p_A (phi + phi_sp)) - (c_p (p_B w(phi) + p_A w(-phi)) + c_0) dphi/dt,
+which grows as the muscle is stretched away from it (dF/dL ~ (1 - eps)). The geometry r_h is DERIVED from
+the paper's "hip joint stiffness up to 5 Nm/rad" at 0.6 MPa (``config/mike.yaml``).
 
-k_p = (5 N m/rad) / (0.6 MPa) as the paper states, c_p the muscle damping per pressure (braid friction
-grows with the pair's tension, i.e. with the active pressure) and c_0 a small bearing friction. B on gives
-+phi_sp (outer leg in front), A on -phi_sp. w is the length dependence of Section V-D ("damping and
-friction losses are strongly dependent on the muscle length, providing much more resistance when the
-muscle is close to its maximal extension ... the swing leg is brought forward without much resistance and
-is then effectively slowed down by the elongating hip muscle"): w = 1 - beta with the swing leg far behind,
-rising linearly to 1 + beta at the setpoint, so beta = 0 is uniform damping and the mean stays the same.
+Knees: the extensors (C, D) pull the knee straight on a moment arm r_k against weak passive flexion
+springs; with knee flexion psi >= 0 (0 = straight, against the stop) the extending torque on the shank is
+n r_k T(p, eps0 - r_k psi / L0) - (kp0 + kp psi) + c_k dpsi/dt + f_knee tanh(dpsi/dt / v_s)
+(the bearing damper and friction oppose the flexion rate: their power on the knee is <= 0).
 
-Knees: the extensors (C, D) pull the knee straight against weak passive flexion springs. With knee flexion
-psi >= 0 (0 = fully extended, against the stop), the extending torque on the shank is
-
-    tau_ext = p (T0 + Tk psi) - (kp0 + kp psi) + c_k dpsi/dt
-
-(the damper opposes the flexion rate: the power on the knee is -tau_ext dpsi/dt, the damper's
--c_k (dpsi/dt)^2 <= 0; until 2026-12 the sign was wrong and the "damper" put energy in).
-
-Dry friction (pressure independent, off by default): the hip bearing and the part of the McKibben
-braid/bladder friction and hysteresis (Chou & Hannaford 1996) assumed NOT to scale with pressure add
--f_hip tanh(dphi/dt / v_s) to tau_hip; the knee bearing and the vented extensors add
-+f_knee tanh(dpsi/dt / v_s) to the extending torque tau_ext (it opposes the flexion rate). tanh with a small velocity scale v_s is a smooth Coulomb
-law (the integrator stays accurate); its power is always <= 0, and it is included in the mechanism's
-work integral like the viscous terms, so energy change = work of muscles, dampers and friction.
-
-CO2: the gas that fills a muscle of volume V from atmospheric to gauge pressure p at temperature T has
-mass V p / (R_CO2 T) (isothermal, volume change with contraction neglected), so the consumption rate is
-sum_i n_i V_i max(dp_i/dt, 0) / (R_CO2 T). Venting uses no gas from the bottle.
+Dry friction (pressure independent bearing friction, off by default): -f tanh(rate / v_s), a smooth
+Coulomb law (the integrator stays accurate), always dissipative.
 """
 
 import math
 
 from numba import njit
 
-R_CO2 = 188.92  # J/(kg K), specific gas constant of CO2 (8.314462 / 0.04401)
-
-
-@njit(cache=True)
-def pressure_rate(p, on, p_reg, tau_fill, tau_vent):
-    """dp/dt [Pa/s] of one muscle group with gauge pressure p [Pa] and valve state on (1.0 / 0.0)."""
-    if on > 0.5:
-        return (p_reg - p) / tau_fill
-    return -p / tau_vent
-
-
-@njit(cache=True)
-def length_weight(s, phi_sp, beta):
-    """Length dependence of the hip damping (Section V-D): s = hip angle in the direction of the active
-    muscle's setpoint. Weight 1 - beta with the swing leg far behind (antagonist short), rising linearly to
-    1 + beta at s = +phi_sp and beyond (antagonist near its maximal extension); mean 1 over -phi_sp..phi_sp."""
-    if phi_sp <= 0.0:
-        return 1.0
-    x = (s + phi_sp) / (2.0 * phi_sp)
-    if x < 0.0:
-        x = 0.0
-    elif x > 1.0:
-        x = 1.0
-    return 1.0 - beta + 2.0 * beta * x
+from mike_ros.models.mckibben import R_CO2  # noqa: F401  (re-exported for older imports)
 
 
 @njit(cache=True)
@@ -83,31 +43,22 @@ def dry_friction(f, rate, v_s):
     return -f * math.tanh(rate / v_s)
 
 
-@njit(cache=True)
-def hip_torque(phi, dphi, pA, pB, k_per_pa, c_per_pa, c0, phi_sp, beta, f_dry=0.0, v_s=1.0):
-    """Torque [N m] on the outer leg pair about the hip (reaction on the inner pair), eq. (10) analogue,
-    plus the pressure-independent dry friction f_dry (bearing + braid) smoothed with velocity scale v_s."""
-    c = c_per_pa * (pB * length_weight(phi, phi_sp, beta) + pA * length_weight(-phi, phi_sp, beta)) + c0
-    return -k_per_pa * (pB * (phi - phi_sp) + pA * (phi + phi_sp)) - c * dphi + dry_friction(f_dry, dphi, v_s)
+def hip_stiffness(params, p_pa, phi=None):
+    """Hip joint stiffness [N m/rad] with one hip group at gauge pressure p_pa [Pa], at hip angle phi [rad]
+    measured towards that group's setpoint (None = at the setpoint): n r_h^2 dF/dL of the active muscle (0
+    where it is slack or below its threshold pressure)."""
+    from mike_ros.models.mckibben import braid_constants, eps_max
 
-
-@njit(cache=True)
-def knee_extension_torque(psi, dpsi, p, T0, Tk, kp0, kp, ck, f_dry=0.0, v_s=1.0):
-    """Extending torque [N m] on the shank at knee flexion psi [rad] (>= 0) with extensor pressure p [Pa],
-    plus the pressure-independent dry friction f_dry of the knee (smoothed with velocity scale v_s)."""
-    # damping and dry friction oppose the flexion rate dpsi: with the knee flexing (dpsi > 0) they EXTEND
-    # (+ck dpsi, +f tanh(dpsi / v_s)); the power on the knee is -tau_ext dpsi, so theirs is <= 0
-    return p * (T0 + Tk * psi) - (kp0 + kp * psi) + ck * dpsi - dry_friction(f_dry, dpsi, v_s)
-
-
-def hip_stiffness(p_pa, k_per_pa):
-    """Hip joint stiffness [N m/rad] with one hip muscle group at gauge pressure p_pa [Pa]."""
-    return k_per_pa * p_pa
-
-
-def co2_per_fill(volume_m3, n_muscles, p_pa, temperature_k):
-    """Mass [kg] of CO2 to fill n muscles of volume V [m^3] from 0 to gauge pressure p [Pa]."""
-    return n_muscles * volume_m3 * p_pa / (R_CO2 * temperature_k)
+    P = params
+    if P.mus_hip_r0 <= 0 or p_pa <= P.mus_p_th:
+        return 0.0
+    a, _b, _c2, _s2 = braid_constants(P.mus_hip_alpha0)
+    e0 = eps_max(P.mus_hip_alpha0)
+    e = e0 if phi is None else e0 - P.hip_moment_arm * (P.phi_sp - phi) / P.mus_hip_L0
+    if e > e0:
+        return 0.0
+    area = math.pi * P.mus_hip_r0 ** 2
+    return P.muscles_per_group * P.hip_moment_arm ** 2 * 2 * a * (1 - e) * area * (p_pa - P.mus_p_th) / P.mus_hip_L0
 
 
 def critical_damping(k, inertia):

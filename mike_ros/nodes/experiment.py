@@ -51,6 +51,8 @@ PARAMS = {
     "protocol": ("launch", "launch | step-down | step-down-sweep"),
     "pressures_mpa": ([0.30, 0.35, 0.40, 0.45, 0.50, 0.55], "regulator pressures of the step-down protocols [MPa]"),
     "launch_pressure_mpa": (0.55, "regulator pressure of the launch protocol [MPa]"),
+    "knee_pressure_mpa": (0.0, "knee regulator held fixed [MPa] while the pressures sweep the HIP regulator "
+                               "(Fig. 11's axis); 0 = the knee regulator follows the swept pressure"),
     "launch_steps": (40, "heel strikes recorded after a launch"),
     "steps_before": (12, "the step-down is met during step steps_before + 1 after the launch"),
     "steps_after": (10, "heel strikes after the first step onto the lower floor that count as 'walks'"),
@@ -181,6 +183,8 @@ def make_node(args):
                 raise UserError("need 0 < resolution_m < max_height_m for the bisection")
             if v["steps_before"] < 1 or v["steps_after"] < 1 or v["launch_steps"] < 1:
                 raise UserError("steps_before, steps_after and launch_steps must be >= 1")
+            if v["knee_pressure_mpa"] != 0.0:
+                parse_pressures(str(v["knee_pressure_mpa"]))  # in the regulator range, or one-line refusal
             self.v = v
             self.quiet = args.quiet
             os.makedirs(v["out_dir"], exist_ok=True)
@@ -415,7 +419,12 @@ def make_node(args):
             return sum(h[3] for h in tr.heel[:k]) + 0.5 * L_k  # no walker samples: cumulative lengths
 
         def set_pressure(self, p):
-            self.call(self.cli_pressure, self.types["SetPressure"].Request(pressure=p * 1e6), "sim/set_pressure")
+            kp = float(self.v.get("knee_pressure_mpa", 0.0) or 0.0)
+            if kp > 0:  # sweep the hip regulator at a fixed knee regulator
+                req = self.types["SetPressure"].Request(hip_pressure=p * 1e6, knee_pressure=kp * 1e6)
+            else:
+                req = self.types["SetPressure"].Request(pressure=p * 1e6)
+            self.call(self.cli_pressure, req, "sim/set_pressure")
 
         def protocol_launch(self):
             for p in self.v["pressures_mpa"]:

@@ -32,7 +32,9 @@ from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, par
 PARAMS = {
     "model": ("mike", "walker model: 'mike' (SI, kneed, arc feet) or 'simplest' (paper eqs. (1)-(11))"),
     "config": ("mike.yaml", "model parameter file (config/ name or path) for model 'mike'"),
-    "pressure_mpa": (0.55, "regulator pressure [MPa] (paper: 0.1-0.6 MPa; Fig. 9 at 0.55)"),
+    "pressure_mpa": (0.55, "both regulators' pressure [MPa] (paper: 0.1-0.6 MPa; Fig. 9 at 0.55)"),
+    "hip_pressure_mpa": (0.0, "hip regulator (groups A, B) [MPa], Fig. 11's axis; 0 = pressure_mpa"),
+    "knee_pressure_mpa": (0.0, "knee regulator (extensors C, D) [MPa]; 0 = pressure_mpa"),
     "gamma": (0.004, "slope of the simplest walker [rad] (paper: 0.004)"),
     "k": (25.0, "hip stiffness of the simplest walker (dimensionless, eq. (10); paper: 25, 50, 100)"),
     "phi_sp": (0.3, "hip setpoint of the simplest walker [rad] (paper Section III-C: 0.3)"),
@@ -96,8 +98,12 @@ def make_node():
                 raise UserError("parameters marker_rate_hz, stop_after_s and stop_after_steps must be >= 0")
             if v["model"] == "mike":
                 find_config(v["config"])
+            if v["hip_pressure_mpa"] < 0 or v["knee_pressure_mpa"] < 0:
+                raise UserError("parameters hip_pressure_mpa and knee_pressure_mpa must be >= 0 (0 = pressure_mpa)")
             plant = make_plant(v["model"], config=v["config"], pressure_mpa=v["pressure_mpa"], gamma=v["gamma"],
-                               k=v["k"], phi_sp=v["phi_sp"], leg_length_m=v["simplest_leg_length_m"])
+                               k=v["k"], phi_sp=v["phi_sp"], leg_length_m=v["simplest_leg_length_m"],
+                               hip_pressure_mpa=v["hip_pressure_mpa"] or None,
+                               knee_pressure_mpa=v["knee_pressure_mpa"] or None)
             self.core = SimulationCore(plant, v["sample_period_s"])
             self.plant = plant
             self.lockstep = v["time_mode"] == "lockstep"
@@ -188,12 +194,21 @@ def make_node():
             return resp
 
         def on_set_pressure(self, req, resp):
+            # pressure sets both regulators; hip_pressure / knee_pressure (> 0) set one each and win
+            hip = req.hip_pressure if req.hip_pressure > 0 else None
+            knee = req.knee_pressure if req.knee_pressure > 0 else None
+            both = req.pressure if req.pressure > 0 or (hip is None and knee is None) else None
             try:
-                self.plant.set_pressure(req.pressure)
+                self.plant.set_pressure(both, hip_pa=hip, knee_pa=knee)
             except UserError as exc:
                 resp.success, resp.message = False, str(exc)
                 return resp
-            resp.success, resp.message = True, f"regulator at {req.pressure / 1e6:.3f} MPa"
+            if hasattr(self.plant, "knee_pressure_pa"):
+                resp.message = (f"regulators at hip {self.plant.pressure_pa / 1e6:.3f} MPa, "
+                                f"knee {self.plant.knee_pressure_pa / 1e6:.3f} MPa")
+            else:
+                resp.message = f"regulator at {req.pressure / 1e6:.3f} MPa"
+            resp.success = True
             self.get_logger().info(resp.message)
             return resp
 

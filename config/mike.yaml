@@ -118,6 +118,9 @@ knee:
   # (generated stance_knee_moment) is at most what its extensor group gives straight (muscle tension x
   # moment arm - passive preload, + dry friction as stiction); beyond it the knee buckles.
   # false: the idealised always-locked knee.
+  # Result with the McKibben muscles and valve flows (2026-12): both regulators equal, the level gait ends
+  # at 0.158 MPa by the stance knee buckling (0.152 with the linear law); half the knee extensor
+  # cross-section: 0.39 MPa. Knee regulator at 0.55 MPa: gait down to hip 0.15 MPa, scuff at 0.10.
   stance_knee_can_buckle: true
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall

@@ -32,14 +32,13 @@ def test_fixed_point_json(capsys):
 
 
 def test_fixed_point_near_the_buckling_threshold(capsys):
-    """Above the threshold (0.158 MPa with the McKibben muscles and valve flows; 0.152 with the linear
-    springs and the 50 ms lag) the gait is found; below it the answer is one line naming the buckled knee.
-    (At 0.17 MPa the continued search still falls although the gait exists down to 0.158: the path-dependent
-    search of issue 10's bug list, which the scan-then-refine threshold replaces.)"""
-    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.2", "--json")
+    """Just above the threshold (0.158 MPa with the McKibben muscles and valve flows; 0.152 with the linear
+    springs and the 50 ms lag) the gait is found (by continuation where the default guess's first step
+    buckles); just below it the answer is one line naming the buckled knee."""
+    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.17", "--json")
     assert rc == 0, err
     d = json.loads(out)
-    assert d["stable"] and d["converged"] and 0.07 < d["theta"] < 0.09
+    assert d["stable"] and d["converged"] and 0.06 < d["theta"] < 0.09
     rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.14")
     assert rc == 2
     lines = [ln for ln in err.splitlines() if ln.strip()]

@@ -75,7 +75,7 @@ class MikePlant:
         from mike_ros.models.mike import SECTION_NAMES, InitialCondition
 
         t0 = self.t if t is None and hasattr(self.model, "t") else (t or 0.0)
-        ic = InitialCondition(t=t0)
+        ic = InitialCondition.hand_launch(self.params, t=t0)  # the config's launch
         if section:
             if len(section) not in (2, 3, len(SECTION_NAMES)):
                 raise UserError(f"reset section needs 2, 3 or {len(SECTION_NAMES)} values {SECTION_NAMES}, "

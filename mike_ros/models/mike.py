@@ -421,9 +421,9 @@ class InitialCondition:
 
     stance: str = "inner"
     theta: float = 0.20  # defaults = the hand launch of config/mike.yaml (converges at 0.55 MPa)
-    theta_dot: float = -0.80
+    theta_dot: float = -0.90
     swing: float = None
-    swing_rate: float = -0.80
+    swing_rate: float = -0.90
     knee: float = 0.0
     knee_rate: float = 0.0
     pressures: tuple = None

@@ -31,8 +31,6 @@ import math
 
 from numba import njit
 
-from mike_ros.models.mckibben import R_CO2  # noqa: F401  (re-exported for older imports)
-
 
 @njit(cache=True)
 def dry_friction(f, rate, v_s):

@@ -323,9 +323,10 @@ def make_node(args):
             heel strikes or a fall. Returns the trial's result dict."""
             v = self.v
             name = bag_name(protocol, pressure, height)
+            kp = float(v.get("knee_pressure_mpa", 0.0) or 0.0)
             meta = dict(protocol=protocol, pressure_mpa=pressure, step_down_m=height or 0.0,
                         step_down_x_m=edge_x, steps_before=v["steps_before"] if height is not None else None,
-                        steps_target=n_steps, bag=name)
+                        steps_target=n_steps, bag=name, knee_pressure_mpa=kp if kp > 0 else pressure)
             wall0 = time.monotonic()
             self.finish_trial()
             tr, t_reset = self.prepared_reset(pressure, name, meta)

@@ -97,6 +97,7 @@ class Settings:
     height_m: float = 0.0005  # step-down height of the step-down protocol [m]
     max_height_m: float = 0.004  # upper end of the bisection [m]
     resolution_m: float = 0.00005  # bisection resolution [m]
+    knee_pressure_mpa: Optional[float] = None  # knee regulator held here while the pressures sweep the hip
 
     def validate(self):
         """Return self, or raise :class:`UserError` naming the bad value."""
@@ -169,27 +170,28 @@ def edge_position(reference, steps_before):
     return sum(e.step_length for e in heel[:steps_before]) + 0.5 * h.step_length  # rig without hip positions
 
 
-def step_down(rig, pressure_mpa, height_m, steps_before=12, steps_after=10, protocol="step-down", on_trial=None):
+def step_down(rig, pressure_mpa, height_m, steps_before=12, steps_after=10, protocol="step-down", on_trial=None,
+              knee_mpa=None):
     """The level-floor reference, then one trial with a step-down of ``height_m`` [m]. Returns the row of
     ``results.json``'s ``sweep``: pressure_mpa, walks (on level floor), step_down_m, step_down_x_m,
     survived (None if the reference falls)."""
     n = steps_before + 1 + steps_after
-    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before)
+    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before, knee_mpa)
     if not ref["walked"]:
         return dict(pressure_mpa=pressure_mpa, walks=False, step_down_m=height_m, survived=None)
     x = edge_position(ref, steps_before)
-    r = _trial(rig, on_trial, protocol, pressure_mpa, n, height_m, x, steps_before)
+    r = _trial(rig, on_trial, protocol, pressure_mpa, n, height_m, x, steps_before, knee_mpa)
     return dict(pressure_mpa=pressure_mpa, walks=True, step_down_m=height_m, step_down_x_m=x, survived=r["walked"])
 
 
 def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005, steps_before=12, steps_after=10,
-                    protocol="step-down-sweep", on_trial=None):
+                    protocol="step-down-sweep", on_trial=None, knee_mpa=None):
     """Largest step-down survived at ``pressure_mpa`` by bisection on the height in [0, ``max_height_m``] to
     ``resolution_m`` (Fig. 11). Returns the row of ``results.json``'s ``sweep``: pressure_mpa, walks,
     max_step_down_m (largest survived), first_fall_m (smallest fall found), resolution_m, at_upper_bound
     (survived ``max_height_m``), trials, step_down_x_m."""
     n = steps_before + 1 + steps_after
-    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before)
+    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before, knee_mpa)
     row = dict(pressure_mpa=pressure_mpa, walks=ref["walked"], max_step_down_m=None, first_fall_m=None,
                resolution_m=resolution_m, at_upper_bound=False, trials=1)
     if not ref["walked"]:
@@ -199,7 +201,7 @@ def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005,
 
     def survives(h):
         row["trials"] += 1
-        return _trial(rig, on_trial, protocol, pressure_mpa, n, h, x, steps_before)["walked"]
+        return _trial(rig, on_trial, protocol, pressure_mpa, n, h, x, steps_before, knee_mpa)["walked"]
 
     lo, hi = 0.0, max_height_m
     if survives(hi):
@@ -216,13 +218,13 @@ def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005,
     return row
 
 
-def launch(rig, pressure_mpa, n_steps=40, on_trial=None):
+def launch(rig, pressure_mpa, n_steps=40, on_trial=None, knee_mpa=None):
     """The hand launch followed for ``n_steps`` heel strikes (Fig. 9's convergence). Returns the trial."""
-    return _trial(rig, on_trial, "launch", pressure_mpa, n_steps, None, None, None)
+    return _trial(rig, on_trial, "launch", pressure_mpa, n_steps, None, None, None, knee_mpa)
 
 
-def _trial(rig, on_trial, protocol, p, n, h, x, steps_before):
-    r = run_trial(rig, protocol, p, n, height_m=h, edge_x_m=x, steps_before=steps_before)
+def _trial(rig, on_trial, protocol, p, n, h, x, steps_before, knee_mpa=None):
+    r = run_trial(rig, protocol, p, n, height_m=h, edge_x_m=x, steps_before=steps_before, knee_mpa=knee_mpa)
     if on_trial is not None:
         on_trial(r)
     return r
@@ -249,13 +251,15 @@ def run_protocol(rig, settings, progress=None):
                      f"{r['pressure_mpa']:.3f} MPa {what}: {out}")
 
     for p in s.pressures_mpa:
+        kp = s.knee_pressure_mpa
         if s.protocol == "launch":
-            launch(rig, p, s.launch_steps, on_trial=on_trial)
+            launch(rig, p, s.launch_steps, on_trial=on_trial, knee_mpa=kp)
         elif s.protocol == "step-down":
-            results["sweep"].append(step_down(rig, p, s.height_m, s.steps_before, s.steps_after, on_trial=on_trial))
+            results["sweep"].append(step_down(rig, p, s.height_m, s.steps_before, s.steps_after, on_trial=on_trial,
+                                              knee_mpa=kp))
         else:
             row = step_down_sweep(rig, p, s.max_height_m, s.resolution_m, s.steps_before, s.steps_after,
-                                  on_trial=on_trial)
+                                  on_trial=on_trial, knee_mpa=kp)
             results["sweep"].append(row)
             if progress is not None:
                 progress(f"  -> {p:.3f} MPa: " + (f"largest step-down survived {row['max_step_down_m'] * 1e3:.3f} mm"

@@ -52,10 +52,9 @@ class InProcessRig:
         pass
 
     def set_pressure(self, hip_mpa, knee_mpa=None):
-        if knee_mpa is not None and knee_mpa != hip_mpa:
-            raise UserError(f"this model has one regulator for hips and knees; a knee pressure of {knee_mpa} MPa "
-                            f"different from the hips' {hip_mpa} MPa needs a model with two")
-        self.plant.set_pressure(float(hip_mpa) * 1e6)
+        """Hip regulator [MPa] (Fig. 11's axis); the knee regulator follows it unless ``knee_mpa`` is given."""
+        self.plant.set_pressure(hip_pa=float(hip_mpa) * 1e6,
+                                knee_pa=float(hip_mpa if knee_mpa is None else knee_mpa) * 1e6)
 
     def reset(self):
         # lifted at t = 0, put down launch_hold_s later (run_closed_loop sends the lift sample)

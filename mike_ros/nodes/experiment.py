@@ -54,6 +54,8 @@ PARAMS = {
     "protocol": ("launch", "launch | step-down | step-down-sweep"),
     "pressures_mpa": ([0.30, 0.35, 0.40, 0.45, 0.50, 0.55], "regulator pressures of the step-down protocols [MPa]"),
     "launch_pressure_mpa": (0.55, "regulator pressure of the launch protocol [MPa]"),
+    "knee_pressure_mpa": (0.0, "knee regulator held fixed [MPa] while the pressures sweep the HIP regulator "
+                               "(Fig. 11's axis); 0 = the knee regulator follows the swept pressure"),
     "launch_steps": (40, "heel strikes recorded after a launch"),
     "steps_before": (12, "the step-down is met during step steps_before + 1 after the launch"),
     "steps_after": (10, "heel strikes after the first step onto the lower floor that count as 'walks'"),
@@ -161,9 +163,13 @@ def settings_from(v, args):
     if v["protocol"] == "launch" and args.pressures is None:
         v["pressures_mpa"] = [float(v["launch_pressure_mpa"])]
     check_distinct_pressures(v["pressures_mpa"])
+    knee = float(v.get("knee_pressure_mpa", 0.0))
+    if knee != 0.0:
+        parse_pressures(str(knee))  # in the regulator range, or a one-line refusal
     return Settings(protocol=v["protocol"], pressures_mpa=tuple(v["pressures_mpa"]), launch_steps=v["launch_steps"],
                     steps_before=v["steps_before"], steps_after=v["steps_after"], height_m=v["height_m"],
-                    max_height_m=v["max_height_m"], resolution_m=v["resolution_m"]).validate()
+                    max_height_m=v["max_height_m"], resolution_m=v["resolution_m"],
+                    knee_pressure_mpa=knee or None).validate()
 
 
 def make_node(args):

@@ -227,11 +227,10 @@ class RosRig:
         self.opened = _Trial(w, name, dict(meta))
 
     def set_pressure(self, hip_mpa, knee_mpa=None):
-        if knee_mpa is not None and knee_mpa != hip_mpa:
-            raise UserError("the sim's sim/set_pressure sets one regulator for hips and knees; "
-                            f"a separate knee pressure ({knee_mpa} MPa) is not available over the graph")
         # answered before the reset is asked for (services of a node are not served in call order)
-        self._call(self.cli_pressure, self.srv["SetPressure"].Request(pressure=hip_mpa * 1e6), "sim/set_pressure")
+        knee = hip_mpa if knee_mpa is None else knee_mpa
+        req = self.srv["SetPressure"].Request(hip_pressure=hip_mpa * 1e6, knee_pressure=knee * 1e6)
+        self._call(self.cli_pressure, req, "sim/set_pressure")
 
     def reset(self):
         """``sim/reset``: the sim lifts the walker, holds it ``launch_hold_s`` and puts it down; the controller

@@ -113,7 +113,15 @@ def stance_model():
         f = m * (a - grav)
         Mk += d[0] * f[1] - d[1] * f[0] + I * alpha
     Mk = sp.simplify(sp.expand(Mk))
-    return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H, Mk=Mk)
+    # ground reaction on the walker (floor frame; y = normal): total linear-momentum balance of all bodies
+    #   F = sum_i m_i (a_i - g)  (Newton's second law for the whole system; the only other external force)
+    F = sp.zeros(2, 1)
+    for m, I, r, w in bodies:
+        v = r.jacobian(q) * u
+        a = v.jacobian(u) * acc + v.jacobian(q) * u
+        F += m * (a - grav)
+    F = F.applyfunc(lambda ex: sp.simplify(sp.expand(ex)))
+    return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H, Mk=Mk, F=F)
 
 
 def floating_model():
@@ -188,6 +196,10 @@ def main():
                                unpack_P + unpack_q + unpack_u + ["a1, a2, a3 = a[0], a[1], a[2]"], [st["Mk"]], (1,),
                                "Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and "
                                "q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."))
+    parts.append(emit_function("stance_contact_force", "q, u, a, P",
+                               unpack_P + unpack_q + unpack_u + ["a1, a2, a3 = a[0], a[1], a[2]"], list(st["F"]), (2,),
+                               "Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given "
+                               "q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."))
     parts.append(emit_function("stance_points", "q, x0, h_st, P", unpack_P + unpack_q, list(st["points"]), (8,),
                                "(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."))
     parts.append(emit_function("float_mass", "p, P", unpack_P + unpack_p, list(fl["M"]), (6, 6),

@@ -56,8 +56,8 @@ import numpy as np
 
 from mike_ros.errors import UserError
 from mike_ros.models import mike_core as core
-from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_energy,
-                                                stance_mass, stance_points)
+from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_contact_force,
+                                                stance_energy, stance_mass, stance_points)
 from mike_ros.models.pneumatics import R_CO2, co2_per_fill
 from mike_ros.models.terrain import Floor
 
@@ -345,6 +345,99 @@ def mirrored_pressure_indices(stance):
     return (1, 0, 2, 3) if stance == "inner" else (0, 1, 3, 2)
 
 
+FALL_MODES = ("forward", "backward", "knee collapse", "scuff", "running", "swing knee over-flexed")
+
+
+def classify_fall(model, kind):
+    """Diagnose a fall by its physics at the failing instant (``model`` holds the state there).
+
+    ``kind`` is what the integrator saw (an event code's meaning); the result names the failure mode
+    (one of :data:`FALL_MODES`), the decisive quantity with its value [SI] and a margin (same unit; the
+    failure needed margin < 0 or = 0), plus a sentence and extra read-outs:
+
+    - forward: the swing leg was not ahead in time. A landing on a bent knee: the foot hit the floor in
+      front while the knee was still flexed (quantity swing-knee flexion, margin = knee_land_tol - flexion;
+      extra: the time the knee still needed to straighten). A stance leg past the fall angle forward:
+      quantity = the swing foot's angle ahead of the stance foot, margin = that - the interleg angle a
+      symmetric heel strike needs at this stance angle (2 |theta|).
+    - backward: the stance leg stalled before mid-stance (its rate reached zero with the hip behind the
+      foot): quantity = the stance-leg angle at the apex (> 0 = short of mid-stance by that much),
+      margin = -angle; extra: kinetic energy at the apex.
+    - knee collapse: the locked stance knee needed more extending torque than its extensor gives (no yielding
+      knee DOF in this stance phase: a buckle is taken as the collapse): quantity = the holding torque,
+      margin = extensor supply - demand.
+    - scuff: the swing foot hit the floor behind/beside the stance foot: quantity = swing-foot clearance
+      (the penetration at the tolerance), margin = clearance + tolerance; extra: knee flexion, foot angle.
+    - running: quantity = the stance foot's normal force (reached 0), margin = the same.
+    - swing knee over-flexed: quantity = knee flexion, margin = max_flexion - flexion.
+    """
+    p = model.params
+    y = model.y
+    q1, u1 = float(y[0]), float(y[3])
+    psi, dpsi = float(y[1] - y[2]), float(y[4] - y[5])
+    ahead = model.swing_foot_ahead()
+    ev = model._ev()
+    gap = float(ev[0])
+    extra = dict(stance_leg_rad=q1, stance_leg_rate_rad_s=u1, swing_knee_flexion_rad=psi,
+                 swing_foot_ahead_rad=ahead, swing_foot_clearance_m=gap, steps=model.steps)
+    apex = model.apex
+    if kind in ("stalled", "forward", "backward", "knee collapse", "scuff") and apex is not None             and apex["stance_leg"] > 0.0 and apex["steps"] == model.steps:
+        kind = "backward"  # the stance leg had already rolled back before mid-stance: what followed is its result
+    if kind == "stalled":
+        kind = "backward" if q1 > 0.0 else "stood still"
+    if kind == "bent-knee landing":
+        t_ext = psi / -dpsi if dpsi < 0.0 else math.inf
+        extra["time_to_knee_extension_s"] = t_ext if math.isfinite(t_ext) else None
+        info = dict(mode="forward", quantity="swing_knee_flexion_at_landing_rad", value=psi,
+                    margin=p.knee_land_tol - psi,
+                    detail="fell forward: the swing foot hit the floor in front of the stance foot %.3f rad ahead "
+                           "with its knee still bent %.3f rad (%s): the swing leg was not straight in time"
+                           % (ahead, psi, "extending, %.0f ms short" % (1e3 * t_ext) if math.isfinite(t_ext)
+                              else "still flexing"))
+    elif kind == "forward":
+        need = 2.0 * abs(q1)
+        info = dict(mode="forward", quantity="swing_foot_ahead_rad", value=ahead, margin=ahead - need,
+                    detail="fell forward: stance leg past %.2f rad with the swing foot %.3f rad ahead of the stance "
+                           "foot (a heel strike there needs %.3f): the swing leg was not ahead in time"
+                           % (p.fall_angle, ahead, need))
+    elif kind == "backward":
+        if apex is not None:
+            extra["kinetic_energy_at_apex_j"] = apex["kinetic"]
+            th = apex["stance_leg"]
+        else:
+            th = q1
+        info = dict(mode="backward", quantity="stance_leg_apex_rad", value=th, margin=-th,
+                    detail="fell backward: the stance leg stalled %.4f rad before mid-stance (apex kinetic energy "
+                           "%.4f J) and rolled back" % (th, apex["kinetic"] if apex else float("nan")))
+    elif kind == "stood still":
+        info = dict(mode="backward", quantity="stance_leg_rad", value=q1, margin=-abs(u1),
+                    detail="stalled: no heel strike within max_step_time (stance leg %.3f rad, rate %.3f rad/s)"
+                           % (q1, u1))
+    elif kind == "knee collapse":
+        demand, supply = model.stance_knee_hold()
+        p_ext = y[8 if model.stance == "outer" else 9]
+        extra.update(extensor_torque_nm=supply, extensor_pressure_pa=float(p_ext))
+        info = dict(mode="knee collapse", quantity="stance_knee_holding_torque_nm", value=demand,
+                    margin=supply - demand,
+                    detail="fell: stance knee buckled (holding torque %.3f N m > extensor %.3f N m at %.3f MPa)"
+                           % (demand, supply, p_ext / MPA))
+    elif kind == "scuff":
+        info = dict(mode="scuff", quantity="swing_foot_clearance_m", value=gap, margin=gap + p.scuff_tol,
+                    detail="stumbled: swing foot hit the floor before passing the stance foot (scuff; foot %.3f rad "
+                           "ahead, knee flexed %.3f rad)" % (ahead, psi))
+    elif kind == "running":
+        fx, fy = model.normal_force()
+        info = dict(mode="running", quantity="stance_foot_normal_force_n", value=fy, margin=fy,
+                    detail="fell: lost compressive contact (running): stance-foot normal force %.3f N" % fy)
+    else:
+        info = dict(mode="swing knee over-flexed", quantity="swing_knee_flexion_rad", value=psi,
+                    margin=p.psi_max - psi, detail="fell: swing knee over-flexed (%.3f rad)" % psi)
+    info["extra"] = extra
+    info["value"] = float(info["value"])
+    info["margin"] = float(info["margin"])
+    return info
+
+
 class MikeModel:
     """Mike's hybrid dynamics with valve commands as the only actuation input.
 
@@ -385,6 +478,7 @@ class MikeModel:
         C[core.C_KLAND] = p.knee_land_tol
         C[core.C_FHIP], C[core.C_FKNEE], C[core.C_FVS] = p.hip_f_dry, p.knee_f_dry, p.friction_v_s
         C[core.C_BUCKLE] = 1.0 if (p.knee_buckling and not p.knees_locked) else 0.0  # rigid legs cannot buckle
+        C[core.C_RUNNING] = 1.0
 
     def set_pressure(self, pressure_mpa):
         """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""
@@ -414,7 +508,7 @@ class MikeModel:
         swing = -ic.theta if ic.swing is None else ic.swing
         if ic.knee < 0:
             raise UserError(f"initial knee flexion {ic.knee} rad must be >= 0 (0 = straight)")
-        y = np.zeros(12)
+        y = np.zeros(core.NY)
         y[0], y[1], y[2] = ic.theta, swing, swing - ic.knee
         y[3], y[4], y[5] = ic.theta_dot, ic.swing_rate, ic.swing_rate - ic.knee_rate
         if ic.pressures is None:
@@ -434,6 +528,9 @@ class MikeModel:
         self.locked = bool(ic.knee <= 0.0) or self.params.knees_locked
         self.fallen = False
         self.fall_reason = None
+        self.fall_info = None
+        self.apex = None  # state where the stance leg last reversed (EV_REVERSE), for the fall diagnosis
+        self.impact_losses = dict(heel_strike=0.0, knee_strike=0.0)  # kinetic energy lost at impacts [J]
         self.steps = 0
         self.t_last_heel = self.t
         self.x_landing = float(ic.x)
@@ -578,10 +675,57 @@ class MikeModel:
         return np.array([y[0], y[3], y[4]] + [y[6 + i] for i in idx])
 
     # ---------------------------------------------------------------- integration
-    def _fall(self, reason, events):
+    def _fall(self, reason, events, info=None):
         self.fallen = True
         self.fall_reason = reason
-        events.append(Event("fall", self.t, dict(reason=reason, steps=self.steps)))
+        self.fall_info = info
+        data = dict(reason=reason, steps=self.steps)
+        if info is not None:
+            data.update(mode=info["mode"], quantity=info["quantity"], value=info["value"], margin=info["margin"])
+        events.append(Event("fall", self.t, data))
+
+    def _fall_classified(self, kind, events):
+        info = classify_fall(self, kind)
+        self._fall(info["detail"], events, info)
+
+    def swing_foot_ahead(self, y=None):
+        """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
+        return float(core.swing_foot_ahead(self.y if y is None else y, self._C, self._P))
+
+    def normal_force(self, y=None):
+        """Floor reaction (tangential, normal) [N] on the stance foot now."""
+        y = self.y if y is None else y
+        a, _f, _pw = core.accelerations(y, self.locked, self._P, self._C)
+        F = stance_contact_force(y[0:3], y[3:6], a, self._P)
+        return float(F[0]), float(F[1])
+
+    def _apex_info(self):
+        e = self.energy()
+        return dict(t=self.t, stance_leg=float(self.y[0]), kinetic=float(e["kinetic"]), steps=self.steps)
+
+    def ledger(self):
+        """Cumulative energy ledger [J] since the reset: work of hip groups A and B, the swing-knee extensors
+        (with their passive springs), damping and dry friction (integrated powers), and the kinetic energy
+        lost at heel strikes and knee strikes. E(t) - E(0) = sum of the works - the impact losses."""
+        w = self.y[core.Y_W:core.Y_W + core.NPOW]
+        return dict(hip_a=float(w[core.POW_HIP_A]), hip_b=float(w[core.POW_HIP_B]),
+                    knee_extensors=float(w[core.POW_KNEE_EXT]), damping=float(w[core.POW_DAMP]),
+                    friction=float(w[core.POW_FRICTION]), heel_strike_loss=self.impact_losses["heel_strike"],
+                    knee_strike_loss=self.impact_losses["knee_strike"])
+
+    def _knee_strike(self, at_landing=False):
+        """Swing knee hits its stop (plastic): apply the map, lock, book the energy lost; returns the Event."""
+        E_minus = self.energy()["total"]
+        u_minus = self.y[3:6].copy()
+        self.y[3:6] = self.knee_strike_map(self.y)
+        self.y[2], self.y[5] = self.y[1], self.y[4]
+        self.locked = True
+        loss = E_minus - self.energy()["total"]
+        self.impact_losses["knee_strike"] += loss
+        d = dict(leg=self.swing, u_minus=u_minus, u_plus=self.y[3:6].copy(), energy_loss=float(loss))
+        if at_landing:
+            d["at_landing"] = True
+        return Event("knee_strike", self.t, d)
 
     def advance(self, t_target, stop_at_switch=True):
         """Integrate to ``t_target`` [s] with the current valves; returns the list of :class:`Event`.
@@ -594,7 +738,7 @@ class MikeModel:
             t_stall = self.t_last_heel + p.max_step_time
             t_end = min(t_target, t_stall)
             if t_end <= self.t:
-                self._fall("stalled: no heel strike within max_step_time (fell backward or stood still)", out)
+                self._fall_classified("stalled", out)
                 break
             t, y, code, h, n = core.integrate(self.t, self.y, t_end, self.locked, self._P, self._C, self._fx,
                                               self._fh, p.rtol, p.atol, p.h_max, self._h)
@@ -603,21 +747,13 @@ class MikeModel:
             self._h = max(h, 1e-6)
             if code == core.EV_NONE:
                 if self.t >= t_stall and self.t < t_target:
-                    self._fall("stalled: no heel strike within max_step_time (fell backward or stood still)", out)
+                    self._fall_classified("stalled", out)
                 continue
             if code == core.EV_KNEE:
-                u_minus = self.y[3:6].copy()
-                self.y[3:6] = self.knee_strike_map(self.y)
-                self.y[2] = self.y[1]
-                self.y[5] = self.y[4]
-                self.locked = True
+                out.append(self._knee_strike())
                 self._knee_events += 1
-                out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
-                                                              u_plus=self.y[3:6].copy())))
                 ev = self._ev()
-                pts = self.points()
-                ahead = pts["swing_foot"][0] - pts["stance_foot"][0] >= p.phi_min * p.leg_length
-                if ev[0] <= 0.0 and ahead:
+                if ev[0] <= 0.0 and self.swing_foot_ahead() >= p.phi_min:
                     # the knee straightened while the foot was brushing the floor in front: it lands now
                     out.extend(self._heel_strike())
                     if stop_at_switch:
@@ -629,34 +765,33 @@ class MikeModel:
                 self.locked = False
                 self._knee_events += 1
                 out.append(Event("knee_unlock", self.t, dict(leg=self.swing)))
+            elif code == core.EV_REVERSE:
+                # the stance leg stopped and turned back: before mid-stance (q1 > 0, hip behind the foot) gravity
+                # and the floor only roll it further back, so this is the backward fall; after mid-stance it is
+                # recorded (the apex) and the step goes on
+                self.apex = self._apex_info()
+                if self.y[0] > 0.0:
+                    self._fall_classified("backward", out)
+            elif code == core.EV_RUNNING:
+                self._fall_classified("running", out)
             elif code == core.EV_FALL:
                 if abs(self.y[0]) >= p.fall_angle - 1e-9:
-                    reason = "fell %s: stance leg past %.2f rad" % ("forward" if self.y[0] < 0 else "backward",
-                                                                     p.fall_angle)
+                    self._fall_classified("forward" if self.y[0] < 0 else "backward", out)
                 else:
-                    reason = "fell: swing knee over-flexed"
-                self._fall(reason, out)
+                    self._fall_classified("swing knee over-flexed", out)
             elif code == core.EV_BUCKLE:
-                demand, supply = self.stance_knee_hold()
-                self._fall("fell: stance knee buckled (holding torque %.3f N m > extensor %.3f N m at %.3f MPa)"
-                           % (demand, supply, self.y[8 if self.stance == "outer" else 9] / MPA), out)
+                self._fall_classified("knee collapse", out)
             elif code == core.EV_SCUFF:
-                self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)
+                self._fall_classified("scuff", out)
             elif code == core.EV_BENT and (self.y[1] - self.y[2]) <= p.knee_land_tol and (self.y[4] - self.y[5]) <= 0.0:
                 # landing with the knee within knee_land_tol of full extension and extending: the knee stop
                 # and the floor impacts follow each other in the same instant (knee strike, then heel strike)
-                u_minus = self.y[3:6].copy()
-                self.y[3:6] = self.knee_strike_map(self.y)
-                self.y[2], self.y[5] = self.y[1], self.y[4]
-                self.locked = True
-                out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
-                                                              u_plus=self.y[3:6].copy(), at_landing=True)))
+                out.append(self._knee_strike(at_landing=True))
                 out.extend(self._heel_strike())
                 if stop_at_switch:
                     break
             elif code == core.EV_BENT:
-                self._fall("fell forward: swing foot hit the floor in front of the stance foot with its knee still bent "
-                           "(toe stub / bent-knee landing)", out)
+                self._fall_classified("bent-knee landing", out)
             elif code == core.EV_HEEL:
                 ev = self._heel_strike()
                 out.extend(ev)
@@ -687,6 +822,8 @@ class MikeModel:
         self.locked = True
         self._knee_events = 0
         E_plus = self.energy()["total"]
+        self.impact_losses["heel_strike"] += E_minus - E_plus
+        self.apex = None
         # trailing (old stance) foot vertical velocity after impact: must leave the floor
         Jf = float_foot_jac(pf, self._P)
         v_trail = Jf[0:2] @ pdp

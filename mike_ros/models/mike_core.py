@@ -7,7 +7,9 @@ State vector y (12 entries, SI units):
     3-5  u = dq/dt                                            [rad/s]
     6-9  gauge pressures of valve groups A, B, C, D           [Pa]
     10   CO2 mass taken from the bottle                       [kg]
-    11   work done on the mechanism by muscles, dampers and dry friction [J]
+    11   work done on the mechanism by muscles, dampers and dry friction [J] (the sum of 12-16)
+    12-16 energy ledger: work [J] of hip group A, hip group B, the swing-knee extensors (with their passive
+         flexion springs), all viscous damping, all dry friction (indices Y_W + POW_*)
 Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
 The stance knee is kinematically locked, but only as long as its extensor muscles can hold it: the knee
 moment the locked stance leg has to transmit (``stance_knee_moment``, generated) is compared with the
@@ -22,8 +24,17 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import stance_forces, stance_knee_moment, stance_mass, stance_points
-from mike_ros.models.pneumatics import hip_torque, knee_extension_torque, pressure_rate
+from mike_ros.models.mike_eom_generated import (stance_contact_force, stance_forces, stance_knee_moment, stance_mass,
+                                                stance_points)
+from mike_ros.models.pneumatics import dry_friction, length_weight, pressure_rate
+
+# the powers of joint_forces (energy ledger): hip muscle group A, group B (their pressure springs), the swing
+# knee's extensors with their passive springs, all viscous damping, all dry friction; sum = total power
+POW_HIP_A, POW_HIP_B, POW_KNEE_EXT, POW_DAMP, POW_FRICTION = 0, 1, 2, 3, 4
+NPOW = 5
+Y_WORK = 11  # total work [J]
+Y_W = 12  # first ledger entry: y[Y_W + POW_*]
+NY = Y_W + NPOW  # length of the state vector
 
 # indices into C
 C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
@@ -37,26 +48,32 @@ C_BETA = 28
 C_KLAND = 29
 C_FHIP, C_FKNEE, C_FVS = 30, 31, 32
 C_BUCKLE = 33
-NC = 34
+C_RUNNING = 34  # 1.0: a stance-foot normal force <= 0 ends the walk as "running" (event 7)
+NC = 35
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
     10-14 knee T0, Tk (per Pa), passive preload, passive stiffness, damping; 15-16 tau_fill, tau_vent [s];
     17-20 CO2 mass per Pa of fill of groups A-D [kg/Pa]; 21 x0, 22 h_st (stance foot rolling reference [m]);
-    23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
+    23 a floor contact is a heel strike only with the swing foot's arc centre at least this angle [rad] in
+       front of the stance foot's, seen from the hip (below it is a mid-swing brush); 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
     26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 length dependence beta of the hip damping;
     29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike);
     30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s];
-    33 stance knee can buckle (1.0): its holding torque is limited to what its extensor gives.
+    33 stance knee can buckle (1.0): its holding torque is limited to what its extensor gives;
+    34 loss of compressive contact is checked (1.0).
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
 5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee,
-7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives).
+7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives),
+8 stance leg reversed (its rate u1 turned from forward to backward: not terminal, the apex of a backward
+roll is recorded), 9 running (the stance foot's normal force reached zero).
 """
 
 EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
-NEV = 6  # number of event functions
+EV_REVERSE, EV_RUNNING = 8, 9
+NEV = 8  # number of event functions
 
 
 @njit(cache=True)
@@ -67,7 +84,11 @@ def floor_height(x, fx, fh):
 
 @njit(cache=True)
 def joint_forces(y, C):
-    """Generalized joint torques Q (3) and the mechanical power of the muscles/dampers [W]."""
+    """Generalized joint torques Q (3) and the mechanical powers [W] (NPOW, indices POW_*) of hip group A,
+    hip group B, the swing-knee extensors (+ passive springs), viscous damping and dry friction.
+
+    Same torque law as :func:`mike_ros.models.pneumatics.hip_torque` / ``knee_extension_torque``, split into
+    its parts so each part's power is known (the energy ledger)."""
     q1, q2, q3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
     pA, pB, pC, pD = y[6], y[7], y[8], y[9]
     outer_stance = C[C_OUTER_STANCE] > 0.5
@@ -77,8 +98,15 @@ def joint_forces(y, C):
     else:
         phi = q2 - q1
         dphi = u2 - u1
-    th = hip_torque(phi, dphi, pA, pB, C[C_KHIP], C[C_CHIP], C[C_CHIP0], C[C_PHISP], C[C_BETA],
-                    C[C_FHIP], C[C_FVS])
+    kh = C[C_KHIP]
+    sp_ = C[C_PHISP]
+    beta = C[C_BETA]
+    t_a = -kh * pA * (phi + sp_)
+    t_b = -kh * pB * (phi - sp_)
+    c_h = C[C_CHIP] * (pB * length_weight(phi, sp_, beta) + pA * length_weight(-phi, sp_, beta)) + C[C_CHIP0]
+    t_hd = -c_h * dphi
+    t_hf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
+    th = t_a + t_b + t_hd + t_hf
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -89,12 +117,20 @@ def joint_forces(y, C):
     p_ext = pD if outer_stance else pC  # extensors of the swing leg: D (inner) or C (outer)
     psi = q2 - q3
     dpsi = u2 - u3
-    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC],
-                               C[C_FKNEE], C[C_FVS])
+    # extending torque on the shank (pneumatics.knee_extension_torque, split)
+    t_ke = p_ext * (C[C_KT0] + C[C_KTK] * psi) - (C[C_KP0] + C[C_KP] * psi)
+    t_kd = C[C_KC] * dpsi
+    t_kf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
+    tk = t_ke + t_kd + t_kf
     Q[2] += tk
     Q[1] -= tk
-    power = th * dphi - tk * dpsi
-    return Q, power
+    powers = np.empty(NPOW)
+    powers[POW_HIP_A] = t_a * dphi
+    powers[POW_HIP_B] = t_b * dphi
+    powers[POW_KNEE_EXT] = -t_ke * dpsi
+    powers[POW_DAMP] = t_hd * dphi - t_kd * dpsi
+    powers[POW_FRICTION] = t_hf * dphi - t_kf * dpsi
+    return Q, powers
 
 
 @njit(cache=True)
@@ -115,8 +151,8 @@ def solve3(M, f):
 
 @njit(cache=True)
 def accelerations(y, locked, P, C, need_free=False):
-    """(q'' (3), free-knee q'' (3), power). With the knee locked q3'' = q2''; the free solution is for the
-    knee-unlock test."""
+    """(q'' (3), free-knee q'' (3), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
+    for the knee-unlock test."""
     q = y[0:3]
     u = y[3:6]
     M = stance_mass(q, P)
@@ -144,7 +180,7 @@ def accelerations(y, locked, P, C, need_free=False):
 
 @njit(cache=True)
 def rhs(y, locked, P, C):
-    dy = np.zeros(12)
+    dy = np.zeros(NY)
     a, free, power = accelerations(y, locked, P, C)
     dy[0] = y[3]
     dy[1] = y[4]
@@ -162,7 +198,11 @@ def rhs(y, locked, P, C):
         if r > 0.0:
             co2 += C[C_CO2A + i] * r
     dy[10] = co2
-    dy[11] = power
+    tot = 0.0
+    for i in range(NPOW):
+        dy[Y_W + i] = power[i]
+        tot += power[i]
+    dy[Y_WORK] = tot
     return dy
 
 
@@ -184,8 +224,10 @@ def stance_knee_hold(y, a, C, P):
 
 @njit(cache=True)
 def events(y, locked, P, C, fx, fh):
-    """Event function values (6): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
-    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off)."""
+    """Event function values (NEV): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
+    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
+    stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
+    foot [N] (1.0 when the running check is off)."""
     pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
@@ -195,7 +237,8 @@ def events(y, locked, P, C, fx, fh):
     ev[2] = y[1] - y[2]
     need_unlock = locked and C[C_FORCELOCK] < 0.5
     buckle = C[C_BUCKLE] > 0.5
-    if need_unlock or buckle:
+    running = C[C_RUNNING] > 0.5
+    if need_unlock or buckle or running:
         a, free, power = accelerations(y, locked, P, C, need_unlock)
     else:
         a = np.zeros(3)
@@ -210,7 +253,21 @@ def events(y, locked, P, C, fx, fh):
         ev[5] = supply - demand
     else:
         ev[5] = 1.0
+    ev[6] = -y[3]
+    if running:
+        ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
+    else:
+        ev[7] = 1.0
     return ev
+
+
+@njit(cache=True)
+def swing_foot_ahead(y, C, P):
+    """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
+    pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
+    a_sw = math.atan2(pts[4] - pts[0], pts[1] - pts[5])
+    a_st = math.atan2(pts[6] - pts[0], pts[1] - pts[7])
+    return a_sw - a_st
 
 
 @njit(cache=True)
@@ -284,6 +341,8 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     if e0[5] < 0.0:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
         return t, y, EV_BUCKLE, h, 0
+    if e0[7] <= 0.0:
+        return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
     nsteps = 0
     while t < t_end:
@@ -295,7 +354,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             last = True
         y1, err = dopri_step(y, h, locked, P, C)
         en = 0.0
-        for i in range(12):
+        for i in range(12):  # the ledger entries 12.. are integrals of the work: they do not set the step
             sc = atol + rtol * max(abs(y[i]), abs(y1[i]))
             if i >= 6 and i <= 9:
                 sc = 1e-3 + rtol * max(abs(y[i]), abs(y1[i]))  # pressures in Pa: 1 mPa absolute
@@ -330,8 +389,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front
                     ys, _e = dopri_step(y, s, locked, P, C)
-                    pts = stance_points(ys[0:3], C[C_X0], C[C_HST], P)
-                    ahead = (pts[4] - pts[6]) >= C[C_PHIMIN] * (P[3] + P[4])
+                    ahead = swing_foot_ahead(ys, C, P) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a
@@ -353,6 +411,10 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 code = EV_UNLOCK
             elif best_k == 5:
                 code = EV_BUCKLE
+            elif best_k == 6:
+                code = EV_REVERSE
+            elif best_k == 7:
+                code = EV_RUNNING
             else:
                 code = EV_FALL
             return t + best_s, ys, code, h, nsteps

@@ -211,6 +211,60 @@ def stance_knee_moment(q, u, a, P):
 
 
 @njit(cache=True)
+def stance_contact_force(q, u, a, P):
+    """Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."""
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    q1, q2, q3 = q[0], q[1], q[2]
+    u1, u2, u3 = u[0], u[1], u[2]
+    a1, a2, a3 = a[0], a[1], a[2]
+    x0 = R*a1
+    x1 = M_h*x0
+    x2 = math.sin(gamma)
+    x3 = M_h*g
+    x4 = 2*x0
+    x5 = m_s*x4
+    x6 = m_t*x4
+    x7 = 2*g
+    x8 = x2*x7
+    x9 = M_h*l_s
+    x10 = math.cos(q1)
+    x11 = a1*x10
+    x12 = M_h*l_t
+    x13 = l_t*m_s
+    x14 = 2*m_s
+    x15 = l_s*x11
+    x16 = 2*m_t
+    x17 = l_t*x16
+    x18 = math.cos(q2)
+    x19 = math.cos(q3)
+    x20 = u1**2
+    x21 = math.sin(q1)
+    x22 = x20*x21
+    x23 = M_h*R
+    x24 = c_s*m_s
+    x25 = math.sin(q3)
+    x26 = u3**2*x24
+    x27 = c_t*m_t
+    x28 = u2**2
+    x29 = math.sin(q2)
+    x30 = x28*x29
+    x31 = R*x22
+    x32 = math.cos(gamma)
+    x33 = x32*x7
+    x34 = a1*x21
+    x35 = a2*x29
+    x36 = l_s*x34
+    x37 = x10*x20
+    x38 = x18*x28
+    x39 = R*x37
+    x40 = l_s*x37
+    out = np.empty(2)
+    out[0] = M_h*R*a1*x10 + M_h*l_s*x20*x21 + M_h*l_t*x20*x21 + 2*R*a1*m_s*x10 + 2*R*a1*m_t*x10 + a1*c_s*m_s*x10 + a1*c_t*m_t*x10 + a2*c_t*m_t*x18 + a2*l_t*m_s*x18 + a3*c_s*m_s*x19 + 2*l_s*m_s*x20*x21 + 2*l_s*m_t*x20*x21 + l_t*m_s*x20*x21 + 2*l_t*m_t*x20*x21 - m_s*x8 - m_t*x8 - x1 - x11*x12 - x11*x13 - x11*x17 - x11*x9 - x13*x30 - x14*x15 - x14*x31 - x15*x16 - x16*x31 - x2*x3 - x22*x23 - x22*x24 - x22*x27 - x25*x26 - x27*x30 - x5 - x6
+    out[1] = a3*x24*x25 + m_s*x33 + m_t*x33 + x1*x21 - x12*x34 - x12*x37 - x13*x34 + x13*x35 - x13*x37 + x13*x38 - x14*x36 + x14*x39 - x14*x40 - x16*x36 + x16*x39 - x16*x40 - x17*x34 - x17*x37 + x19*x26 + x21*x5 + x21*x6 + x23*x37 + x24*x34 + x24*x37 + x27*x34 + x27*x35 + x27*x37 + x27*x38 + x3*x32 - x34*x9 - x37*x9
+    return out
+
+
+@njit(cache=True)
 def stance_points(q, x0, h_st, P):
     """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]

@@ -46,6 +46,7 @@ class AdvanceResult:
     switch_changed: bool = False
     heel_strikes: list = field(default_factory=list)
     fall: tuple = None  # (mode, detail)
+    fall_info: dict = None  # the classified fall's decisive quantity: dict(quantity, value, margin), if known
 
 
 # ------------------------------------------------------------------------------------------------
@@ -145,7 +146,10 @@ class MikePlant:
                     step_length=float(d["step_length"]), step_period=float(period),
                     energy_before=e_after + e_loss, energy_after=e_after))
             elif ev.kind == "fall":
-                res.fall = (_fall_mode(ev.data.get("reason", "")), ev.data.get("reason", ""))
+                d = ev.data
+                res.fall = (d.get("mode") or _fall_mode(d.get("reason", "")), d.get("reason", ""))
+                if "quantity" in d:
+                    res.fall_info = dict(quantity=d["quantity"], value=float(d["value"]), margin=float(d["margin"]))
         res.t = self.t
         res.switch_changed = self.foot_switches() != before
         return res
@@ -340,6 +344,7 @@ class SimulationCore:
         self.valves = ValveState()
         self.heel_strikes = []
         self.fall = None
+        self.fall_info = None  # dict(quantity, value, margin) of the fall, when the plant classifies it
 
     def next_stop(self):
         t = self.plant.t
@@ -359,6 +364,7 @@ class SimulationCore:
         self.heel_strikes.extend(res.heel_strikes)
         if res.fall is not None and self.fall is None:
             self.fall = (res.fall[0], res.fall[1], res.t, self.plant.walker()["steps"])
+            self.fall_info = res.fall_info
         return res
 
     def next_sample(self, airborne=False, t=None):

@@ -294,49 +294,187 @@ def simplest_limit_fixed_point(base, mu=1e-4, gamma=0.004, x0=(0.1534, -0.1561))
     return fixed_point(p, 0.1, x0=guess, converge_steps=0)
 
 
+def _try_fixed_point(params, pressure_mpa, x0):
+    """fixed_point from x0 (None: the default guess); (fp, reason): fp None when no converged gait."""
+    try:
+        fp = fixed_point(params, pressure_mpa, x0=x0)
+    except Fell as exc:
+        return None, str(exc)
+    except np.linalg.LinAlgError:
+        return None, "singular Newton step"
+    if not fp["converged"]:
+        return None, "no convergence"
+    return fp, None
+
+
+def gait_at(params, pressure_mpa, neighbours=(), launch_steps=30):
+    """Is there a stable level-floor gait at this pressure, found from ANY of: each neighbour's fixed point
+    (continuation), the default section guess, the hand launch (walked ``launch_steps`` steps, then Newton
+    from where it got)? Returns dict(walks, fp, source, reasons, fall): ``fp`` the first stable fixed point
+    found (or the last converged unstable one), ``reasons`` why each start failed, ``fall`` the hand launch's
+    classified fall (or None). The answer does not depend on the order the pressures are visited in."""
+    starts = [("neighbour %.4f MPa" % pn, np.asarray(x)) for pn, x in neighbours if x is not None]
+    starts.append(("default guess", None))
+    reasons = {}
+    unstable = None
+    for name, x0 in starts:
+        fp, why = _try_fixed_point(params, pressure_mpa, x0)
+        if fp is not None and fp["stable"]:
+            return dict(walks=True, fp=fp, source=name, reasons=reasons, fall=None)
+        reasons[name] = why if fp is None else "unstable (|lambda|max %.4f)" % fp["max_abs_eig"]
+        unstable = fp or unstable
+    r = walk(params, pressure_mpa, n_steps=launch_steps)
+    fall = r["model"].fall_info
+    if not r["fell"]:
+        fp, why = _try_fixed_point(params, pressure_mpa, r["model"].section())
+        if fp is not None and fp["stable"]:
+            return dict(walks=True, fp=fp, source="hand launch", reasons=reasons, fall=None)
+        reasons["hand launch"] = why if fp is None else "unstable (|lambda|max %.4f)" % fp["max_abs_eig"]
+        unstable = fp or unstable
+    else:
+        reasons["hand launch"] = r["fall_reason"]
+    return dict(walks=False, fp=unstable, source=None, reasons=reasons, fall=fall)
+
+
+def _failure_reason(res):
+    """One line: why no stable gait (from gait_at's reasons; the default guess's first)."""
+    rs = res["reasons"]
+    return rs.get("default guess") or next(iter(rs.values()), "no gait")
+
+
 def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None):
-    """Lowest regulator pressure [MPa] with a stable level-floor gait: continuation of the fixed point
-    from ``p_hi`` downwards, then bisection. Returns dict(threshold_mpa, reason, branch) where ``reason`` is
-    what ends the gait below the threshold (a fall mode, or 'unstable' when |lambda| reaches 1) and
-    ``branch`` lists (pressure, max |eigenvalue|, step time) along the continuation."""
+    """Lowest regulator pressure [MPa] with a stable level-floor gait, independent of a continuation path:
+
+    1. scan the grid p_hi, p_hi - step, ..., p_lo; at each pressure a gait counts if it is found from the
+       neighbouring grid pressure's fixed point OR the default guess OR the hand launch (:func:`gait_at`);
+    2. refine by bisection between the lowest walking grid pressure and the grid pressure just below it,
+       each midpoint tried from both bracketing fixed points, the default guess and the hand launch.
+
+    Returns dict(threshold_mpa, reason, branch, holes, grid): ``reason`` = what ends the gait just below
+    the threshold (a fall or 'unstable'), ``branch`` (pressure, |lambda|max, step time) of the walking grid
+    pressures, ``holes`` the grid pressures above the threshold without a stable gait, ``grid`` per grid
+    pressure (walks, source, reason)."""
     p_lo = params.p_min / MPA if p_lo is None else p_lo
-    x = None
-    branch = []
-    p = p_hi
-    last_ok, last_x = None, None
-    reason = None
-    while p >= p_lo - 1e-12:
-        try:
-            fp = fixed_point(params, p, x0=x)
-            if not (fp["converged"] and fp["stable"]):
-                reason = "unstable" if fp["converged"] else "no convergence"
-                break
-            x = fp["x"]
-            branch.append((round(p, 6), fp["max_abs_eig"], fp["step_time"]))
-            last_ok, last_x = p, x
-        except Fell as exc:
-            reason = str(exc)
-            break
-        p -= step
-    if last_ok is None:
-        return dict(threshold_mpa=None, reason=reason, branch=branch)
-    if reason is None:
-        return dict(threshold_mpa=last_ok, reason="stable down to the regulator minimum", branch=branch)
-    lo, hi = max(p, p_lo), last_ok  # lo fails, hi works
-    x = last_x
+    n = int(math.floor((p_hi - p_lo) / step + 1e-9))
+    ps = [round(p_hi - step * i, 9) for i in range(n + 1)]
+    res = {}
+    prev = None
+    for p in ps:  # downwards, each from its upper neighbour (when that walked), the guess and the hand launch
+        nb = [] if prev is None or res[prev]["fp"] is None else [(prev, res[prev]["fp"]["x"])]
+        res[p] = gait_at(params, p, nb)
+        prev = p
+    # and upwards: a pressure that failed gets a second chance from its lower neighbour's gait
+    for i in range(len(ps) - 2, -1, -1):
+        p, lower = ps[i], ps[i + 1]
+        if not res[p]["walks"] and res[lower]["walks"]:
+            res[p] = gait_at(params, p, [(lower, res[lower]["fp"]["x"])])
+    walking = [p for p in ps if res[p]["walks"]]
+    branch = [(p, res[p]["fp"]["max_abs_eig"], res[p]["fp"]["step_time"]) for p in walking]
+    grid = [dict(pressure_mpa=p, walks=res[p]["walks"], source=res[p]["source"],
+                 reason=None if res[p]["walks"] else _failure_reason(res[p])) for p in ps]
+    if not walking:
+        return dict(threshold_mpa=None, reason=_failure_reason(res[ps[-1]]), branch=branch, holes=ps, grid=grid)
+    p_w = min(walking)
+    holes = [p for p in ps if p > p_w and not res[p]["walks"]]
+    k = ps.index(p_w)
+    if k == len(ps) - 1:
+        return dict(threshold_mpa=p_w, reason="stable down to the regulator minimum", branch=branch, holes=holes,
+                    grid=grid)
+    lo, hi = ps[k + 1], p_w
+    x_hi = res[hi]["fp"]["x"]
+    x_lo = None if res[lo]["fp"] is None else res[lo]["fp"]["x"]
+    reason = _failure_reason(res[lo])
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        try:
-            fp = fixed_point(params, mid, x0=x)
-            ok = fp["converged"] and fp["stable"]
-        except Fell as exc:
-            ok = False
-            reason = str(exc)
-        if ok:
-            hi, x = mid, fp["x"]
+        r = gait_at(params, mid, [(hi, x_hi), (lo, x_lo)])
+        if r["walks"]:
+            hi, x_hi = mid, r["fp"]["x"]
         else:
-            lo = mid
-    return dict(threshold_mpa=hi, reason=reason, branch=branch)
+            lo, reason = mid, _failure_reason(r)
+            if r["fp"] is not None:
+                x_lo = r["fp"]["x"]
+    return dict(threshold_mpa=hi, reason=reason, branch=branch, holes=holes, grid=grid)
+
+
+def x_stance(x):
+    """The stance leg a section state is started with by :class:`StepMap` / :func:`step_ledger`."""
+    return "inner"
+
+
+def step_ledger(params, pressure_mpa, x, floor=None, dt_sample=5e-4):
+    """Energy ledger and fall margins of ONE closed-loop step from the section state ``x`` (the fixed point
+    for a steady step), integrated from heel strike to heel strike.
+
+    Ledger [J]: work of hip group A, hip group B, the swing-knee extensors (with their passive springs),
+    viscous damping, dry friction (integrated powers, state entries y[12:17]); kinetic energy lost at the
+    heel strike and at knee strikes; ``balance`` = sum of works - losses - (E_end - E_start), zero to
+    integrator tolerance (E = kinetic + potential; at a level-floor fixed point E_end = E_start).
+
+    Margins (sampled every ``dt_sample`` s and at every event): the smallest stance-knee holding margin
+    (extensor supply - demand [N m]), the smallest swing-foot clearance [m] while the swing foot passes the
+    stance foot (its arc centre within 0.15 rad of the stance foot's, seen from the hip), the smallest normal
+    force [N], the smallest forward stance-leg rate [rad/s], the time the swing leg was straight before the
+    heel strike [s] (its lead in time), the hip angle at the heel strike (against the setpoint)."""
+    m = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa)
+    ctl = start_closed_loop(m, ic_from_section(x, m.pressure))
+    E0 = m.energy()["total"]
+    mins = dict(hold=(math.inf, 0.0), clearance=(math.inf, 0.0), normal=(math.inf, 0.0), rate=(math.inf, 0.0))
+    knee_t = []
+    heels = []
+
+    def sample():
+        t = m.t
+        d, s_ = m.stance_knee_hold()
+        if s_ - d < mins["hold"][0]:
+            mins["hold"] = (s_ - d, t)
+        ahead = m.swing_foot_ahead()
+        if abs(ahead) <= 0.15:
+            gap = float(m._ev()[0])
+            if gap < mins["clearance"][0]:
+                mins["clearance"] = (gap, t)
+        fn = m.normal_force()[1]
+        if fn < mins["normal"][0]:
+            mins["normal"] = (fn, t)
+        if -m.y[3] < mins["rate"][0]:
+            mins["rate"] = (float(-m.y[3]), t)
+
+    def on_event(e):
+        if e.kind == "knee_strike":
+            knee_t.append(e.t)
+        elif e.kind == "heel_strike":
+            heels.append(e)
+        elif not heels and e.kind != "fall":
+            sample()
+
+    sample()
+    while not heels and not m.fallen:
+        run_closed_loop(m, ctl, n_steps=1, t_end=m.t + dt_sample, on_event=on_event)
+        if not heels and not m.fallen:
+            sample()
+    if m.fallen:
+        raise Fell(m.fall_reason)
+    h = heels[0]
+    L = m.ledger()
+    E1 = m.energy()["total"]
+    works = ("hip_a", "hip_b", "knee_extensors", "damping", "friction")
+    W = sum(L[k] for k in works)
+    losses = L["heel_strike_loss"] + L["knee_strike_loss"]
+    pre = h.data["pre"]
+    fwd, back = ("hip_b", "hip_a") if x_stance(x) == "inner" else ("hip_a", "hip_b")
+    L["hip_swing_fwd"], L["hip_stance_fwd"] = L[fwd], L[back]  # mirrored names: the group pulling the swing leg
+    ledger = dict(L, work_total=W, impact_losses=losses, energy_start=E0, energy_end=E1, energy_change=E1 - E0,
+                  balance=W - losses - (E1 - E0), knee_strikes=len(knee_t))
+    phi_hs = (pre["q"][0] - pre["q"][1]) if h.data["stance"] == "outer" else (pre["q"][1] - pre["q"][0])
+    margins = dict(
+        stance_knee_hold_margin_min_nm=mins["hold"][0], stance_knee_hold_margin_min_t=mins["hold"][1],
+        swing_foot_clearance_min_m=mins["clearance"][0] if math.isfinite(mins["clearance"][0]) else None,
+        swing_foot_clearance_min_t=mins["clearance"][1],
+        normal_force_min_n=mins["normal"][0], normal_force_min_t=mins["normal"][1],
+        stance_leg_rate_min_rad_s=mins["rate"][0], stance_leg_rate_min_t=mins["rate"][1],
+        swing_straight_before_heel_strike_s=(h.t - knee_t[-1]) if knee_t else None,
+        hip_angle_at_heel_strike_rad=float(abs(phi_hs)), hip_setpoint_rad=params.phi_sp,
+        step_time=h.data["step_time"], sample_interval_s=dt_sample)
+    return dict(ledger=ledger, margins=margins)
 
 
 def launch_basin(params, pressure_mpa, thetas=None, theta_dots=None, n_steps=20):

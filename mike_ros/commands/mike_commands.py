@@ -58,7 +58,7 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
     _common(p)
     args = p.parse_args(argv)
     params = _params(args)
-    from mike_ros.analysis.mike_gait import Fell, eig_json, fixed_point_continued
+    from mike_ros.analysis.mike_gait import Fell, eig_json, fixed_point_continued, step_ledger
 
     try:
         fp = fixed_point_continued(params, args.pressure)
@@ -75,6 +75,13 @@ def fixed_point_main(argv, prog="mike-ros fixed-point"):
         "knee_timer_pending_at_heel_strike": fp["knee_timer_pending"], "units": "SI (rad, s, m, Pa)",
         "paper": PAPER,
     }
+    sl = step_ledger(params, args.pressure, fp["x"])
+    out["energy_ledger"] = dict(sl["ledger"], units="J over one step (heel strike to heel strike)",
+                                note="works of hip groups A/B (hip_swing_fwd = the group pulling the swing leg "
+                                "forward), the swing-knee extensors with their passive springs, viscous damping, "
+                                "dry friction; losses = kinetic energy lost at the heel strike and knee strikes; "
+                                "balance = works - losses - energy_change")
+    out["fall_margins"] = sl["margins"]
     if args.json:
         _emit(out)
     else:
@@ -131,6 +138,7 @@ def walk_main(argv, prog="mike-ros walk"):
     out = {
         "model": "mike", "pressure_mpa": args.pressure, "steps_requested": args.steps, "steps_taken": len(steps),
         "fell": res["fell"], "fall_reason": res["fall_reason"], "time": t_total, "distance": dist,
+        "fall": _fall_json(res["model"].fall_info),
         "speed": dist / t_total if t_total > 0 else 0.0,
         "co2_g": res["co2_kg"] * 1e3, "co2_g_per_s": res["co2_kg"] * 1e3 / t_total if t_total > 0 else 0.0,
         "launch": {"theta": ic.theta, "theta_dot": ic.theta_dot, "swing_rate": ic.swing_rate},
@@ -150,6 +158,13 @@ def walk_main(argv, prog="mike-ros walk"):
         status = f"FELL ({res['fall_reason']})" if res["fell"] else "walking"
         print(f"{len(steps)} steps, {t_total:.2f} s, {dist:.2f} m, CO2 {out['co2_g_per_s']:.3f} g/s: {status}")
     return 0  # a fall is a result (reported as "fell"), not an error
+
+
+def _fall_json(info):
+    """The classified fall (mode, decisive quantity, value, margin, detail, read-outs) or None."""
+    if info is None:
+        return None
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in info.items()}
 
 
 def _plot_walk(res, path, pressure):

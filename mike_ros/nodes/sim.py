@@ -222,7 +222,9 @@ def make_node():
                 self.pub_hs.publish(m)
             if self.core.fall is not None and not self.fall_published:
                 mode, detail, tf, steps = self.core.fall
-                m = self.msg["Fall"](mode=mode, step=steps, time=tf, detail=detail)
+                fi = self.core.fall_info or dict(quantity="", value=float("nan"), margin=float("nan"))
+                m = self.msg["Fall"](mode=mode, step=steps, time=tf, detail=detail, quantity=fi["quantity"],
+                                     value=fi["value"], margin=fi["margin"])
                 m.header.stamp = s_to_stamp(tf)
                 self.pub_fall.publish(m)
                 self.fall_published = True
@@ -435,7 +437,7 @@ def make_node():
                 "real_time_factor": sim / wall if wall > 0 else None,
                 "fall": (None if self.core.fall is None else
                          dict(mode=self.core.fall[0], detail=self.core.fall[1], time=self.core.fall[2],
-                              steps=self.core.fall[3])),
+                              steps=self.core.fall[3], **(self.core.fall_info or {}))),
                 "heel_strikes": [dict(step=h.step, stance_leg=h.stance_leg, time=h.time, section=h.section,
                                       step_length=h.step_length, step_period=h.step_period,
                                       hex=[_f2h(h.time)] + [_f2h(x) for x in h.section])

@@ -134,7 +134,10 @@ simulation:
   rtol: 1.0e-9
   atol: 1.0e-11
   max_step_s: 0.01
-  heel_strike_min_interleg_rad: 0.05  # a floor contact is a heel strike only with the swing foot >= 0.05 leg lengths in front of the stance foot
+  # A floor contact is a heel strike only with the swing foot's arc centre at least this ANGLE [rad] in front of
+  # the stance foot's, seen from the hip (= the inter-leg angle for straight legs); below it, a contact is a
+  # mid-swing brush (scuff check). Until 2026-12-15 this was compared with (distance / leg length).
+  heel_strike_min_interleg_rad: 0.05
   scuff_tolerance_m: 0.002  # swing-foot penetration tolerated behind the stance foot before it counts as a stumble
   # EST: a foot landing with its knee this close to full extension (and extending) snaps the knee straight:
   # knee strike and heel strike in the same instant (~1 degree: backlash of a hinge against its stop).

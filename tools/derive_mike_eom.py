@@ -124,6 +124,44 @@ def stance_model():
     return dict(q=q, u=u, x0=x0, hst=hst, M=M, h=h, T=T, V=V, points=points, C2=C2, H=H, Mk=Mk, F=F)
 
 
+def stance4_model():
+    """Yielding-knee stance phase: q = (qa stance thigh, qb stance shank, q2 swing thigh, q3 swing shank).
+
+    The stance foot (fixed to the stance SHANK) rolls without slip: arc centre C1 = (x0 - R qb, h_st + R);
+    stance knee K1 = C1 - (l_s - R) e(qb); hip H = K1 - l_t e(qa). Stance knee flexion psi_st = qa - qb
+    (>= 0; 0 = straight, against the hyperextension stop), as psi = q2 - q3 for the swing knee. With
+    qa = qb = q1 this is the 3-DOF stance model. No simplify (cse only): the 4x4 matrices stay cheap."""
+    qa, qb, q2, q3 = sp.symbols("qa qb q2 q3", real=True)
+    ua, ub, u2, u3 = sp.symbols("ua ub u2 u3", real=True)
+    x0, hst = sp.symbols("x0 h_st", real=True)
+    q = sp.Matrix([qa, qb, q2, q3])
+    u = sp.Matrix([ua, ub, u2, u3])
+    C1 = sp.Matrix([x0 - R * qb, hst + R])
+    K1 = C1 - (ls - R) * e(qb)
+    H = K1 - lt * e(qa)
+    K2 = H + lt * e(q2)
+    C2 = K2 + (ls - R) * e(q3)
+    bodies = [
+        (Mh, 0, H, 0),
+        (mt, It, H + ct * e(qa), ua),
+        (ms, Is, K1 + cs * e(qb), ub),
+        (mt, It, H + ct * e(q2), u2),
+        (ms, Is, K2 + cs * e(q3), u3),
+    ]
+    T = 0
+    V = 0
+    for m, I, r, w in bodies:
+        v = r.jacobian(q) * u
+        T += sp.Rational(1, 2) * m * (v.T * v)[0] + sp.Rational(1, 2) * I * w**2
+        V += potential(m, r)
+    T = sp.expand(T)
+    M = sp.hessian(T, u)
+    dTdu = sp.Matrix([sp.diff(T, ui) for ui in u])
+    h = sp.Matrix([sp.diff(T, qi) - sp.diff(V, qi) for qi in q]) - dTdu.jacobian(q) * u
+    points = sp.Matrix([H[0], H[1], K2[0], K2[1], C2[0], C2[1], C1[0], C1[1], K1[0], K1[1]])
+    return dict(q=q, u=u, M=M, h=h, T=T, V=V, points=points)
+
+
 def floating_model():
     xh, yh, a1, a2, b1, b2 = sp.symbols("xh yh a1 a2 b1 b2", real=True)
     vx, vy, va1, va2, vb1, vb2 = sp.symbols("vx vy va1 va2 vb1 vb2", real=True)
@@ -202,6 +240,18 @@ def main():
                                "q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."))
     parts.append(emit_function("stance_points", "q, x0, h_st, P", unpack_P + unpack_q, list(st["points"]), (8,),
                                "(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."))
+    s4 = stance4_model()
+    unpack_q4 = ["qa, qb, q2, q3 = q[0], q[1], q[2], q[3]"]
+    unpack_u4 = ["ua, ub, u2, u3 = u[0], u[1], u[2], u[3]"]
+    parts.append(emit_function("stance4_mass", "q, P", unpack_P + unpack_q4, list(s4["M"]), (4, 4),
+                               "Yielding-knee stance mass matrix [kg m^2], q = (stance thigh, stance shank, swing "
+                               "thigh, swing shank)."))
+    parts.append(emit_function("stance4_forces", "q, u, P", unpack_P + unpack_q4 + unpack_u4, list(s4["h"]), (4,),
+                               "Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (yielding-knee stance)."))
+    parts.append(emit_function("stance4_energy", "q, u, x0, h_st, P", unpack_P + unpack_q4 + unpack_u4,
+                               [s4["T"], s4["V"]], (2,), "(kinetic, potential) energy [J] of the yielding-knee stance."))
+    parts.append(emit_function("stance4_points", "q, x0, h_st, P", unpack_P + unpack_q4, list(s4["points"]), (10,),
+                               "(hip, swing knee, swing foot arc centre, stance arc centre, stance knee) x, y [m]."))
     parts.append(emit_function("float_mass", "p, P", unpack_P + unpack_p, list(fl["M"]), (6, 6),
                                "Floating-base mass matrix, p = (xh, yh, a1, a2, b1, b2)."))
     parts.append(emit_function("float_foot_jac", "p, P", unpack_P + unpack_p,

@@ -342,13 +342,16 @@ def _failure_reason(res):
     return rs.get("default guess") or next(iter(rs.values()), "no gait")
 
 
-def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None):
+def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None, seeds=()):
     """Lowest regulator pressure [MPa] with a stable level-floor gait, independent of a continuation path:
 
     1. scan the grid p_hi, p_hi - step, ..., p_lo; at each pressure a gait counts if it is found from the
        neighbouring grid pressure's fixed point OR the default guess OR the hand launch (:func:`gait_at`);
     2. refine by bisection between the lowest walking grid pressure and the grid pressure just below it,
-       each midpoint tried from both bracketing fixed points, the default guess and the hand launch.
+       each midpoint tried from both bracketing fixed points, the default guess and the hand launch;
+    3. extend: while the failing end walks when continued from the walking end's fixed point (now within
+       ``tol``), step down by ``tol`` (so a gait that only a close neighbour reaches is not missed).
+    ``seeds``: extra (pressure, section state) starts tried at every pressure (e.g. a known gait).
 
     Returns dict(threshold_mpa, reason, branch, holes, grid): ``reason`` = what ends the gait just below
     the threshold (a fall or 'unstable'), ``branch`` (pressure, |lambda|max, step time) of the walking grid
@@ -361,13 +364,13 @@ def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None):
     prev = None
     for p in ps:  # downwards, each from its upper neighbour (when that walked), the guess and the hand launch
         nb = [] if prev is None or res[prev]["fp"] is None else [(prev, res[prev]["fp"]["x"])]
-        res[p] = gait_at(params, p, nb)
+        res[p] = gait_at(params, p, nb + list(seeds))
         prev = p
     # and upwards: a pressure that failed gets a second chance from its lower neighbour's gait
     for i in range(len(ps) - 2, -1, -1):
         p, lower = ps[i], ps[i + 1]
         if not res[p]["walks"] and res[lower]["walks"]:
-            res[p] = gait_at(params, p, [(lower, res[lower]["fp"]["x"])])
+            res[p] = gait_at(params, p, [(lower, res[lower]["fp"]["x"])] + list(seeds))
     walking = [p for p in ps if res[p]["walks"]]
     branch = [(p, res[p]["fp"]["max_abs_eig"], res[p]["fp"]["step_time"]) for p in walking]
     grid = [dict(pressure_mpa=p, walks=res[p]["walks"], source=res[p]["source"],
@@ -386,13 +389,20 @@ def pressure_threshold(params, p_hi=0.55, step=0.025, tol=0.0025, p_lo=None):
     reason = _failure_reason(res[lo])
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        r = gait_at(params, mid, [(hi, x_hi), (lo, x_lo)])
+        r = gait_at(params, mid, [(hi, x_hi), (lo, x_lo)] + list(seeds))
         if r["walks"]:
             hi, x_hi = mid, r["fp"]["x"]
         else:
             lo, reason = mid, _failure_reason(r)
             if r["fp"] is not None:
                 x_lo = r["fp"]["x"]
+    while lo >= p_lo - 1e-12:
+        fp, why = _try_fixed_point(params, lo, x_hi)
+        if fp is None or not fp["stable"]:
+            if fp is None:
+                reason = why
+            break
+        hi, x_hi, lo = lo, fp["x"], lo - tol
     return dict(threshold_mpa=hi, reason=reason, branch=branch, holes=holes, grid=grid)
 
 

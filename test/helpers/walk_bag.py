@@ -64,7 +64,9 @@ def write_walk_bag(path, pressure_mpa=0.55, steps=40, floor_step_down=None):
             put("/sim/heel_strike", m, hs.time)
         if core.fall is not None:
             mode, detail, tf, nsteps = core.fall
-            f = Fall(mode=mode, step=nsteps, time=tf, detail=detail)
+            fi = core.fall_info or dict(quantity="", value=float("nan"), margin=float("nan"))
+            f = Fall(mode=mode, step=nsteps, time=tf, detail=detail, quantity=fi["quantity"], value=fi["value"],
+                     margin=fi["margin"])
             f.header.stamp = stamp(tf)
             put("/sim/fall", f, tf)
         exchange()

@@ -110,6 +110,20 @@ knee:
   # knee yields ~0.45 rad/s at impact, ~1 mJ, absorbed by the holding margin within ~0.001-0.006 rad
   # above 0.2 MPa (estimate only: the stance phase has no flexing-knee coordinate).
   stance_knee_can_buckle: true
+  # false: a buckle ends the walk as a knee collapse. true: the stance knee YIELDS: it flexes as a degree of
+  # freedom (4-DOF stance: stance thigh, stance shank + rolling foot, swing thigh, swing shank; generated
+  # stance4_*), driven by its extensor (same law as the swing knee: p (T0 + Tk psi) - passive spring - damper
+  # - friction), and locks again at its hyperextension stop (plastic knee strike); only a collapse (below)
+  # is a fall. Default false until the yielding gait has been studied (issue 10 item 1).
+  stance_knee_yields: false
+  # EST: a yielding stance knee flexed beyond this has collapsed: the load's flexing moment grows by ~W l_t
+  # ~ 17 N m/rad, the extensor's by only 10 p N m/(rad MPa), so a knee this far bent is not brought back.
+  collapse_flexion_rad: 0.5
+  collapse_flexion_range: [0.3, 1.0]
+  # EST: or the hip falls below this fraction of the leg length above the stance floor (a crouch that the
+  # muscles cannot lift: the straight leg at the largest stance angle of a step, 0.3 rad, is at 0.955).
+  collapse_hip_height_frac: 0.75
+  collapse_hip_height_range: [0.6, 0.85]
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
 

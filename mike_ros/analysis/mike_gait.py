@@ -250,6 +250,21 @@ def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, 
     return (not model.fallen) and stepped, model.fall_reason, heels
 
 
+def step_down_outcome(params, pressure_mpa, height, x_fp, steps_before=2, steps_after=12):
+    """:func:`survives_step_down` with the classified fall: dict(survives, fall (model.fall_info or None),
+    steps (heel strikes after the start))."""
+    model = MikeModel(params, pressure_mpa=pressure_mpa)
+    ic = ic_from_section(x_fp, model.pressure)
+    S = StepMap(params, pressure_mpa)
+    S(np.asarray(x_fp))
+    x_edge = (steps_before + 0.5) * S.last.data["step_length"]
+    model.floor = Floor([(x_edge, height)], leg_length=params.leg_length) if height > 0 else Floor()
+    ctl = start_closed_loop(model, ic)
+    heels = run_closed_loop(model, ctl, n_steps=steps_before + steps_after + 1)
+    stepped = any(e.data["floor"] < -0.5 * height for e in heels) if height > 0 else True
+    return dict(survives=(not model.fallen) and stepped, fall=model.fall_info, steps=len(heels))
+
+
 def max_step_down(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4):
     """Largest survivable step-down [m] at a pressure (bisection on the height)."""
     if x_fp is None:

@@ -57,7 +57,8 @@ import numpy as np
 from mike_ros.errors import UserError
 from mike_ros.models import mike_core as core
 from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_contact_force,
-                                                stance_energy, stance_mass, stance_points)
+                                                stance4_energy, stance4_mass, stance_energy, stance_mass,
+                                                stance_points)
 from mike_ros.models.pneumatics import R_CO2, co2_per_fill
 from mike_ros.models.terrain import Floor
 
@@ -114,6 +115,9 @@ class MikeParams:
     knees_locked: bool = False
     knee_land_tol: float = 0.02
     knee_buckling: bool = True
+    knee_yield: bool = False  # a buckling stance knee yields (4-DOF stance) instead of ending the walk
+    collapse_flexion: float = 0.5  # yielding stance knee flexed beyond this [rad] = collapsed (a fall)
+    collapse_hip_frac: float = 0.75  # hip below this fraction of the leg length above the floor = collapsed
     launch: dict = field(default_factory=dict)
 
     @property
@@ -264,6 +268,15 @@ def params_from_config(cfg):
     if kb not in (0.0, 1.0):
         raise UserError(f"config/mike.yaml: key 'knee.stance_knee_can_buckle' must be true or false, got {kb}")
     p.knee_buckling = bool(kb)
+    ky = _get(cfg, "knee.stance_knee_yields")
+    if ky not in (0.0, 1.0):
+        raise UserError(f"config/mike.yaml: key 'knee.stance_knee_yields' must be true or false, got {ky}")
+    p.knee_yield = bool(ky)
+    p.collapse_flexion = _get(cfg, "knee.collapse_flexion_rad")
+    p.collapse_hip_frac = _get(cfg, "knee.collapse_hip_height_frac")
+    if not (0.0 < p.collapse_flexion <= p.psi_max) or not (0.0 < p.collapse_hip_frac < 1.0):
+        raise UserError("config/mike.yaml: keys 'knee.collapse_flexion_rad' (0, max_flexion_rad] and "
+                        "'knee.collapse_hip_height_frac' (0, 1) out of range")
     if not (0.0 <= p.knee_land_tol < 0.2):
         raise UserError("config/mike.yaml: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
     p.launch = {k: _get(cfg, f"launch.{k}") for k in ("theta_rad", "theta_dot_rad_s", "swing_rate_rad_s")}
@@ -363,9 +376,10 @@ def classify_fall(model, kind):
     - backward: the stance leg stalled before mid-stance (its rate reached zero with the hip behind the
       foot): quantity = the stance-leg angle at the apex (> 0 = short of mid-stance by that much),
       margin = -angle; extra: kinetic energy at the apex.
-    - knee collapse: the locked stance knee needed more extending torque than its extensor gives (no yielding
-      knee DOF in this stance phase: a buckle is taken as the collapse): quantity = the holding torque,
-      margin = extensor supply - demand.
+    - knee collapse: with ``knee_yield`` off, the locked stance knee needed more extending torque than its
+      extensor gives (a buckle is taken as the collapse): quantity = the holding torque, margin = extensor
+      supply - demand. With ``knee_yield`` on, the yielding knee flexed past ``collapse_flexion`` (quantity
+      = its flexion) or let the hip sink below ``collapse_hip_frac`` leg lengths (quantity = hip height).
     - scuff: the swing foot hit the floor behind/beside the stance foot: quantity = swing-foot clearance
       (the penetration at the tolerance), margin = clearance + tolerance; extra: knee flexion, foot angle.
     - running: quantity = the stance foot's normal force (reached 0), margin = the same.
@@ -413,6 +427,21 @@ def classify_fall(model, kind):
         info = dict(mode="backward", quantity="stance_leg_rad", value=q1, margin=-abs(u1),
                     detail="stalled: no heel strike within max_step_time (stance leg %.3f rad, rate %.3f rad/s)"
                            % (q1, u1))
+    elif kind == "knee collapse" and model.yielding:
+        ps = float(y[core.Y_PSI_ST])
+        hip_h = float(model.points()["hip"][1] - model.h_st)
+        extra.update(stance_knee_flexion_rate_rad_s=float(y[core.Y_DPSI_ST]), hip_height_m=hip_h,
+                     extensor_pressure_pa=float(y[8 if model.stance == "outer" else 9]))
+        if ps >= p.collapse_flexion - 1e-9:
+            info = dict(mode="knee collapse", quantity="stance_knee_flexion_rad", value=ps,
+                        margin=p.collapse_flexion - ps,
+                        detail="fell: the yielding stance knee collapsed (flexed %.3f rad, collapse at %.3f rad; "
+                               "extensor at %.3f MPa)" % (ps, p.collapse_flexion, extra["extensor_pressure_pa"] / MPA))
+        else:
+            lim = p.collapse_hip_frac * p.leg_length
+            info = dict(mode="knee collapse", quantity="hip_height_m", value=hip_h, margin=hip_h - lim,
+                        detail="fell: the yielding stance knee let the hip sink to %.3f m (collapse below %.3f m; "
+                               "knee flexed %.3f rad)" % (hip_h, lim, ps))
     elif kind == "knee collapse":
         demand, supply = model.stance_knee_hold()
         p_ext = y[8 if model.stance == "outer" else 9]
@@ -479,6 +508,8 @@ class MikeModel:
         C[core.C_FHIP], C[core.C_FKNEE], C[core.C_FVS] = p.hip_f_dry, p.knee_f_dry, p.friction_v_s
         C[core.C_BUCKLE] = 1.0 if (p.knee_buckling and not p.knees_locked) else 0.0  # rigid legs cannot buckle
         C[core.C_RUNNING] = 1.0
+        C[core.C_COLLAPSE] = p.collapse_flexion
+        C[core.C_HIPMIN] = p.collapse_hip_frac * p.leg_length
 
     def set_pressure(self, pressure_mpa):
         """Set the regulator output pressure [MPa] (validated against 0.1-0.6 MPa); takes effect now."""
@@ -526,6 +557,8 @@ class MikeModel:
         self._C[core.C_OUTER_STANCE] = 1.0 if self.stance == "outer" else 0.0
         self._C[core.C_X0], self._C[core.C_HST] = self.x0, self.h_st
         self.locked = bool(ic.knee <= 0.0) or self.params.knees_locked
+        self._set_yielding(False)
+        self._yields = 0
         self.fallen = False
         self.fall_reason = None
         self.fall_info = None
@@ -573,18 +606,60 @@ class MikeModel:
                 self.locked = False
         return None
 
+    # ---------------------------------------------------------------- yielding stance knee
+    def _set_yielding(self, on):
+        self.yielding = bool(on)
+        self._C[core.C_YIELDING] = 1.0 if on else 0.0
+        if not on:
+            self.y[core.Y_PSI_ST] = 0.0
+            self.y[core.Y_DPSI_ST] = 0.0
+
+    def q4(self, y=None):
+        """(stance thigh, stance shank, swing thigh, swing shank) angles and rates (4-DOF form, any phase)."""
+        q, u = core.q4_of(self.y if y is None else y)
+        return q, u
+
+    def _impact4(self, y, rows):
+        """Plastic impact in 4-DOF stance coordinates: velocity constraints G u+ = 0 (rows of G), M (u+ - u-)
+        = G^T lambda. Returns u+ (4)."""
+        q, u = self.q4(y)
+        M = stance4_mass(q, self._P)
+        G = np.array(rows, dtype=float)
+        n = G.shape[0]
+        K = np.zeros((4 + n, 4 + n))
+        K[:4, :4] = M
+        K[:4, 4:] = -G.T
+        K[4:, :4] = G
+        sol = np.linalg.solve(K, np.concatenate([M @ u, np.zeros(n)]))
+        return sol[:4]
+
+    def stance_knee_strike(self):
+        """The yielding stance knee reaches its hyperextension stop: plastic impact (knee flexion rate -> 0,
+        the swing knee's lock kept if locked); back to the 3-DOF stance. Returns the Event."""
+        E_minus = self.energy()["total"]
+        q, u_minus = self.q4()
+        rows = [[1.0, -1.0, 0.0, 0.0]] + ([[0.0, 0.0, 1.0, -1.0]] if self.locked else [])
+        up = self._impact4(self.y, rows)
+        self.y[3], self.y[4], self.y[5] = up[0], up[2], up[3]
+        self.y[0] = q[0]
+        self._set_yielding(False)
+        loss = E_minus - self.energy()["total"]
+        self.impact_losses["knee_strike"] += loss
+        return Event("stance_knee_strike", self.t, dict(leg=self.stance, q=q, u_minus=u_minus, u_plus=up,
+                                                        energy_loss=float(loss)))
+
     # ---------------------------------------------------------------- impacts
     def embed(self, y=None):
         """Floating coordinates (p, pd) of the current state: leg a = stance, leg b = swing."""
         y = self.y if y is None else y
         P = self.params
-        q1, u1 = y[0], y[3]
-        pts = stance_points(y[0:3], self.x0, self.h_st, self._P)
-        lR = P.leg_length - P.R
-        vhx = (-P.R - lR * math.cos(q1)) * u1
-        vhy = (-lR * math.sin(q1)) * u1
-        p = np.array([pts[0], pts[1], q1, q1, y[1], y[2]])
-        pd = np.array([vhx, vhy, u1, u1, y[4], y[5]])
+        q, u = self.q4(y)
+        pts = core.points(y, self._C, self._P)
+        n = lambda a: np.array([math.cos(a), math.sin(a)])
+        # hip velocity: d/dt [C1 - (l_s - R) e(qb) - l_t e(qa)], C1 = (x0 - R qb, h_st + R) (rolling shank foot)
+        vh = np.array([-P.R * u[1], 0.0]) - (P.l_s - P.R) * n(q[1]) * u[1] - P.l_t * n(q[0]) * u[0]
+        p = np.array([pts[0], pts[1], q[0], q[1], q[2], q[3]])
+        pd = np.array([vh[0], vh[1], u[0], u[1], u[2], u[3]])
         return p, pd
 
     def heel_strike_map(self, y):
@@ -596,18 +671,25 @@ class MikeModel:
         J[0] = Jf[2]
         J[0, 5] += self.params.R  # rolling of the new stance foot: v_centre_x + R * omega_shank = 0
         J[1] = Jf[3]
-        J[2, 2], J[2, 3] = 1.0, -1.0  # old stance knee stays locked through the impulse
+        J[2, 2], J[2, 3] = 1.0, -1.0  # old stance knee stays locked through the impulse (free if it yields)
         J[3, 4], J[3, 5] = 1.0, -1.0  # new stance knee (extended) locked
-        K = np.zeros((10, 10))
+        if self.yielding:
+            J = J[[0, 1, 3]]
+        nc = J.shape[0]
+        K = np.zeros((6 + nc, 6 + nc))
         K[:6, :6] = M
         K[:6, 6:] = -J.T
         K[6:, :6] = J
-        rhs = np.concatenate([M @ pdm, np.zeros(4)])
+        rhs = np.concatenate([M @ pdm, np.zeros(nc)])
         sol = np.linalg.solve(K, rhs)
         return pdm, sol[:6], p, sol[6:8]
 
     def knee_strike_map(self, y):
         """Plastic knee-stop impact in stance coordinates; returns the new u (3)."""
+        if self.yielding:
+            up = self._impact4(y, [[0.0, 0.0, 1.0, -1.0]])
+            self.y[core.Y_DPSI_ST] = up[0] - up[1]
+            return np.array([up[0], up[2], up[3]])
         M = stance_mass(y[0:3], self._P)
         G = np.array([0.0, 1.0, -1.0])
         Minv_G = np.linalg.solve(M, G)
@@ -618,7 +700,11 @@ class MikeModel:
     def energy(self, y=None):
         """dict(kinetic, potential, total, work [J]); work = energy put in by muscles and dampers so far."""
         y = self.y if y is None else y
-        T, V = stance_energy(y[0:3], y[3:6], self.x0, self.h_st, self._P)
+        if self.yielding:
+            q, u = self.q4(y)
+            T, V = stance4_energy(q, u, self.x0, self.h_st, self._P)
+        else:
+            T, V = stance_energy(y[0:3], y[3:6], self.x0, self.h_st, self._P)
         return dict(kinetic=T, potential=V, total=T + V, work=float(y[11]))
 
     def foot_switches(self):
@@ -637,10 +723,11 @@ class MikeModel:
         (ti, to), (wi, wo) = self.thigh_angles()
         y = self.y
         psi, dpsi = y[1] - y[2], y[4] - y[5]
+        ps, dps = float(y[core.Y_PSI_ST]), float(y[core.Y_DPSI_ST])  # stance knee (nonzero only while yielding)
         if self.stance == "inner":
-            knees = dict(knee_inner=0.0, knee_inner_rate=0.0, knee_outer=psi, knee_outer_rate=dpsi)
+            knees = dict(knee_inner=ps, knee_inner_rate=dps, knee_outer=psi, knee_outer_rate=dpsi)
         else:
-            knees = dict(knee_inner=psi, knee_inner_rate=dpsi, knee_outer=0.0, knee_outer_rate=0.0)
+            knees = dict(knee_inner=psi, knee_inner_rate=dpsi, knee_outer=ps, knee_outer_rate=dps)
         d = dict(hip=to - ti, hip_rate=wo - wi, stance_leg=y[0], stance_leg_rate=y[3])
         d.update(knees)
         return d
@@ -650,6 +737,8 @@ class MikeModel:
         at its knee (negative: the hyperextension stop holds it) and the extending torque its extensor
         gives at full extension (pressure x T0 - passive preload + knee dry friction)."""
         y = self.y if y is None else y
+        if self.yielding:
+            return math.nan, math.nan  # off its stop: no holding torque
         a, _free, _pw = core.accelerations(y, self.locked, self._P, self._C)
         d, s = core.stance_knee_hold(y, a, self._C, self._P)
         return float(d), float(s)
@@ -664,7 +753,7 @@ class MikeModel:
 
     def points(self):
         """Hip, swing knee, swing foot arc centre, stance foot arc centre: world (x, y) [m]."""
-        pts = stance_points(self.y[0:3], self.x0, self.h_st, self._P)
+        pts = core.points(self.y, self._C, self._P)
         return dict(hip=(pts[0], pts[1]), swing_knee=(pts[2], pts[3]), swing_foot=(pts[4], pts[5]),
                     stance_foot=(pts[6], pts[7]))
 
@@ -695,6 +784,8 @@ class MikeModel:
     def normal_force(self, y=None):
         """Floor reaction (tangential, normal) [N] on the stance foot now."""
         y = self.y if y is None else y
+        if self.yielding:
+            return math.nan, math.nan  # (no generated ground reaction for the 4-DOF stance)
         a, _f, _pw = core.accelerations(y, self.locked, self._P, self._C)
         F = stance_contact_force(y[0:3], y[3:6], a, self._P)
         return float(F[0]), float(F[1])
@@ -775,12 +866,22 @@ class MikeModel:
             elif code == core.EV_RUNNING:
                 self._fall_classified("running", out)
             elif code == core.EV_FALL:
-                if abs(self.y[0]) >= p.fall_angle - 1e-9:
+                if self.yielding and abs(self.y[0]) < p.fall_angle - 1e-9:
+                    self._fall_classified("knee collapse", out)
+                elif abs(self.y[0]) >= p.fall_angle - 1e-9:
                     self._fall_classified("forward" if self.y[0] < 0 else "backward", out)
                 else:
                     self._fall_classified("swing knee over-flexed", out)
             elif code == core.EV_BUCKLE:
-                self._fall_classified("knee collapse", out)
+                if p.knee_yield and self._yields < 50:
+                    # the stop lets go: the knee flexes as a degree of freedom (4-DOF stance)
+                    self._yields += 1
+                    self._set_yielding(True)
+                    out.append(Event("stance_knee_yield", self.t, dict(leg=self.stance)))
+                else:
+                    self._fall_classified("knee collapse", out)
+            elif code == core.EV_RELOCK:
+                out.append(self.stance_knee_strike())
             elif code == core.EV_SCUFF:
                 self._fall_classified("scuff", out)
             elif code == core.EV_BENT and (self.y[1] - self.y[2]) <= p.knee_land_tol and (self.y[4] - self.y[5]) <= 0.0:
@@ -805,7 +906,7 @@ class MikeModel:
         E_minus = self.energy()["total"]
         pre = dict(q=y[0:3].copy(), u=y[3:6].copy())
         pdm, pdp, pf, imp = self.heel_strike_map(y)
-        pts = stance_points(y[0:3], self.x0, self.h_st, self._P)
+        pts = core.points(y, self._C, self._P)
         x_new_foot, y_new_centre = pts[4], pts[5]
         step_length = x_new_foot - self.x_landing  # between successive contact points at landing
         self.x_landing = x_new_foot
@@ -819,7 +920,9 @@ class MikeModel:
         self._C[core.C_OUTER_STANCE] = 1.0 if self.stance == "outer" else 0.0
         self._C[core.C_X0], self._C[core.C_HST] = self.x0, self.h_st
         self.y = ynew
-        self.locked = True
+        self._set_yielding(False)  # the new stance knee lands straight
+        self._yields = 0
+        self.locked = not (ynew[1] - ynew[2] > 1e-12)  # the old stance knee may still be bent (it yielded)
         self._knee_events = 0
         E_plus = self.energy()["total"]
         self.impact_losses["heel_strike"] += E_minus - E_plus

@@ -8,8 +8,12 @@ State vector y (12 entries, SI units):
     6-9  gauge pressures of valve groups A, B, C, D           [Pa]
     10   CO2 mass taken from the bottle                       [kg]
     11   work done on the mechanism by muscles, dampers and dry friction [J] (the sum of 12-16)
-    12-16 energy ledger: work [J] of hip group A, hip group B, the swing-knee extensors (with their passive
-         flexion springs), all viscous damping, all dry friction (indices Y_W + POW_*)
+    12-16 energy ledger: work [J] of hip group A, hip group B, the knee extensors (swing knee, and the stance
+         knee while it yields; with their passive flexion springs), all viscous damping, all dry friction
+         (indices Y_W + POW_*)
+    17-18 stance-knee flexion psi_st = q_thigh - q_shank [rad] and its rate (Y_PSI_ST, Y_DPSI_ST): zero while
+         the stance knee is locked; while it yields (C[C_YIELDING] = 1) y[0] is the stance THIGH, the stance
+         shank (which carries the rolling foot) is y[0] - y[17] (4-DOF stance, generated ``stance4_*``)
 Phase flag ``locked``: 1 = swing knee locked at full extension (q3 = q2), 0 = swing knee free.
 The stance knee is kinematically locked, but only as long as its extensor muscles can hold it: the knee
 moment the locked stance leg has to transmit (``stance_knee_moment``, generated) is compared with the
@@ -24,8 +28,8 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import (stance_contact_force, stance_forces, stance_knee_moment, stance_mass,
-                                                stance_points)
+from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force,
+                                                stance_forces, stance_knee_moment, stance_mass, stance_points)
 from mike_ros.models.pneumatics import dry_friction, length_weight, pressure_rate
 
 # the powers of joint_forces (energy ledger): hip muscle group A, group B (their pressure springs), the swing
@@ -34,7 +38,8 @@ POW_HIP_A, POW_HIP_B, POW_KNEE_EXT, POW_DAMP, POW_FRICTION = 0, 1, 2, 3, 4
 NPOW = 5
 Y_WORK = 11  # total work [J]
 Y_W = 12  # first ledger entry: y[Y_W + POW_*]
-NY = Y_W + NPOW  # length of the state vector
+Y_PSI_ST, Y_DPSI_ST = Y_W + NPOW, Y_W + NPOW + 1  # stance-knee flexion and rate (yielding knee)
+NY = Y_W + NPOW + 2  # length of the state vector
 
 # indices into C
 C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
@@ -49,7 +54,10 @@ C_KLAND = 29
 C_FHIP, C_FKNEE, C_FVS = 30, 31, 32
 C_BUCKLE = 33
 C_RUNNING = 34  # 1.0: a stance-foot normal force <= 0 ends the walk as "running" (event 7)
-NC = 35
+C_YIELDING = 35  # 1.0: the stance knee is off its stop (4-DOF stance phase)
+C_COLLAPSE = 36  # stance-knee flexion [rad] beyond which a yielding knee has collapsed (a fall)
+C_HIPMIN = 37  # hip height above the stance floor [m] below which the walker has collapsed (a fall)
+NC = 38
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6 hip stiffness per Pa; 7 hip damping per Pa; 8 hip bearing damping; 9 hip setpoint [rad];
@@ -68,11 +76,14 @@ Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (strai
 5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee,
 7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives),
 8 stance leg reversed (its rate u1 turned from forward to backward: not terminal, the apex of a backward
-roll is recorded), 9 running (the stance foot's normal force reached zero).
+roll is recorded), 9 running (the stance foot's normal force reached zero), 10 the yielding stance knee is
+back on its stop (stance knee strike). While the stance knee yields, event 5 is that knee's flexion
+(crossing zero = re-lock) and the fall event includes its collapse (flexion past C_COLLAPSE or the hip
+below C_HIPMIN).
 """
 
 EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
-EV_REVERSE, EV_RUNNING = 8, 9
+EV_REVERSE, EV_RUNNING, EV_RELOCK = 8, 9, 10
 NEV = 8  # number of event functions
 
 
@@ -134,6 +145,84 @@ def joint_forces(y, C):
 
 
 @njit(cache=True)
+def stance_knee_forces(y, C):
+    """Extending torque [N m] at the yielding stance knee (its extensor: D for the inner pair, C for the
+    outer, same law as the swing knee's) split into (muscle + passive spring, damper, dry friction)."""
+    psi = y[Y_PSI_ST]
+    dpsi = y[Y_DPSI_ST]
+    p_st = y[8] if C[C_OUTER_STANCE] > 0.5 else y[9]
+    t_ke = p_st * (C[C_KT0] + C[C_KTK] * psi) - (C[C_KP0] + C[C_KP] * psi)
+    t_kd = C[C_KC] * dpsi
+    t_kf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
+    return t_ke, t_kd, t_kf
+
+
+@njit(cache=True)
+def q4_of(y):
+    """(stance thigh, stance shank, swing thigh, swing shank) and their rates from the state."""
+    q = np.empty(4)
+    u = np.empty(4)
+    q[0], q[1], q[2], q[3] = y[0], y[0] - y[Y_PSI_ST], y[1], y[2]
+    u[0], u[1], u[2], u[3] = y[3], y[3] - y[Y_DPSI_ST], y[4], y[5]
+    return q, u
+
+
+@njit(cache=True)
+def points(y, C, P):
+    """stance_points layout (hip, swing knee, swing foot arc centre, stance arc centre: x, y) in either phase."""
+    if C[C_YIELDING] > 0.5:
+        q, u = q4_of(y)
+        return stance4_points(q, C[C_X0], C[C_HST], P)[0:8]
+    return stance_points(y[0:3], C[C_X0], C[C_HST], P)
+
+
+@njit(cache=True)
+def accelerations4(y, locked, P, C, need_free):
+    """Yielding stance knee: (a (4): q1'' (stance thigh), q2'', q3'', psi_st''; free-knee a (4); powers)."""
+    q, u = q4_of(y)
+    M = stance4_mass(q, P)
+    h = stance4_forces(q, u, P)
+    Q3, power = joint_forces(y, C)
+    f = h.copy()
+    f[0] += Q3[0]
+    f[2] += Q3[1]
+    f[3] += Q3[2]
+    t_ke, t_kd, t_kf = stance_knee_forces(y, C)
+    tks = t_ke + t_kd + t_kf
+    f[1] += tks  # extending torque on the stance shank, reaction on the stance thigh
+    f[0] -= tks
+    dpsi = y[Y_DPSI_ST]
+    power[POW_KNEE_EXT] += -t_ke * dpsi
+    power[POW_DAMP] += -t_kd * dpsi
+    power[POW_FRICTION] += -t_kf * dpsi
+    free = np.zeros(4)
+    if (not locked) or need_free:
+        af = np.linalg.solve(M, f)
+        free[0], free[1], free[2], free[3] = af[0], af[2], af[3], af[0] - af[1]
+    if locked:
+        # swing knee on its stop: q3 = q2; reduced coordinates (qa, qb, q2), G = d(q4)/d(qr)
+        Mr = np.empty((3, 3))
+        fr = np.empty(3)
+        idx = (0, 1, 2)
+        for i in range(3):
+            fr[i] = f[i] + (f[3] if i == 2 else 0.0)
+            for j in range(3):
+                v = M[i, j]
+                if i == 2:
+                    v += M[3, j]
+                if j == 2:
+                    v += M[i, 3]
+                if i == 2 and j == 2:
+                    v += M[3, 3]
+                Mr[i, j] = v
+        ar = solve3(Mr, fr)
+        a = np.empty(4)
+        a[0], a[1], a[2], a[3] = ar[0], ar[2], ar[2], ar[0] - ar[1]
+        return a, free, power
+    return free.copy(), free, power
+
+
+@njit(cache=True)
 def solve3(M, f):
     a, b, c = M[0, 0], M[0, 1], M[0, 2]
     d, e, ff = M[1, 0], M[1, 1], M[1, 2]
@@ -153,16 +242,18 @@ def solve3(M, f):
 def accelerations(y, locked, P, C, need_free=False):
     """(q'' (3), free-knee q'' (3), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
     for the knee-unlock test."""
+    if C[C_YIELDING] > 0.5:
+        return accelerations4(y, locked, P, C, need_free)
     q = y[0:3]
     u = y[3:6]
     M = stance_mass(q, P)
     h = stance_forces(q, u, P)
     Q, power = joint_forces(y, C)
     f = h + Q
-    if locked and not need_free:
-        free = np.zeros(3)
-    else:
-        free = solve3(M, f)
+    free = np.zeros(4)
+    if not (locked and not need_free):
+        fs = solve3(M, f)
+        free[0], free[1], free[2] = fs[0], fs[1], fs[2]
     if locked:
         m00 = M[0, 0]
         m01 = M[0, 1] + M[0, 2]
@@ -170,12 +261,12 @@ def accelerations(y, locked, P, C, need_free=False):
         f0 = f[0]
         f1 = f[1] + f[2]
         det = m00 * m11 - m01 * m01
-        a = np.empty(3)
+        a = np.zeros(4)
         a[0] = (m11 * f0 - m01 * f1) / det
         a[1] = (m00 * f1 - m01 * f0) / det
         a[2] = a[1]
         return a, free, power
-    return free, free, power
+    return free.copy(), free, power
 
 
 @njit(cache=True)
@@ -203,6 +294,9 @@ def rhs(y, locked, P, C):
         dy[Y_W + i] = power[i]
         tot += power[i]
     dy[Y_WORK] = tot
+    if C[C_YIELDING] > 0.5:
+        dy[Y_PSI_ST] = y[Y_DPSI_ST]
+        dy[Y_DPSI_ST] = a[3]
     return dy
 
 
@@ -228,16 +322,17 @@ def events(y, locked, P, C, fx, fh):
     acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
     stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
     foot [N] (1.0 when the running check is off)."""
-    pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
+    pts = points(y, C, P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
+    yielding = C[C_YIELDING] > 0.5
     ev = np.empty(NEV)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
     need_unlock = locked and C[C_FORCELOCK] < 0.5
-    buckle = C[C_BUCKLE] > 0.5
-    running = C[C_RUNNING] > 0.5
+    buckle = C[C_BUCKLE] > 0.5 and not yielding
+    running = C[C_RUNNING] > 0.5 and not yielding  # (no generated 4-DOF ground reaction: off while yielding)
     if need_unlock or buckle or running:
         a, free, power = accelerations(y, locked, P, C, need_unlock)
     else:
@@ -248,12 +343,17 @@ def events(y, locked, P, C, fx, fh):
     else:
         ev[3] = -1.0
     ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
-    if buckle:
+    if yielding:
+        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], pts[1] - C[C_HST] - C[C_HIPMIN])
+        ev[4] = min(ev[4], C[C_FALL] - abs(y[0] - y[Y_PSI_ST]))
+    if yielding:
+        ev[5] = y[Y_PSI_ST]  # back on the stop when it returns to zero
+    elif buckle:
         demand, supply = stance_knee_hold(y, a, C, P)
         ev[5] = supply - demand
     else:
         ev[5] = 1.0
-    ev[6] = -y[3]
+    ev[6] = -(y[3] - y[Y_DPSI_ST])  # the stance SHANK's rate: it carries the rolling foot
     if running:
         ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
     else:
@@ -264,7 +364,7 @@ def events(y, locked, P, C, fx, fh):
 @njit(cache=True)
 def swing_foot_ahead(y, C, P):
     """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
-    pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
+    pts = points(y, C, P)
     a_sw = math.atan2(pts[4] - pts[0], pts[1] - pts[5])
     a_st = math.atan2(pts[6] - pts[0], pts[1] - pts[7])
     return a_sw - a_st
@@ -338,7 +438,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
     e0 = events(y, locked, P, C, fx, fh)
-    if e0[5] < 0.0:
+    if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
         return t, y, EV_BUCKLE, h, 0
     if e0[7] <= 0.0:
@@ -361,7 +461,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             if i == 10:
                 sc = 1e-12 + rtol * max(abs(y[i]), abs(y1[i]))
             en += (err[i] / sc) ** 2
-        en = math.sqrt(en / 12.0)
+        for i in (Y_PSI_ST, Y_DPSI_ST):  # the yielding stance knee (zero, error-free, while it is locked)
+            en += (err[i] / (atol + rtol * max(abs(y[i]), abs(y1[i])))) ** 2
+        en = math.sqrt(en / 14.0)
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
@@ -410,7 +512,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             elif best_k == 3:
                 code = EV_UNLOCK
             elif best_k == 5:
-                code = EV_BUCKLE
+                code = EV_RELOCK if C[C_YIELDING] > 0.5 else EV_BUCKLE
             elif best_k == 6:
                 code = EV_REVERSE
             elif best_k == 7:

@@ -30,7 +30,7 @@ from numba import njit
 
 from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force,
                                                 stance_forces, stance_knee_moment, stance_mass, stance_points)
-from mike_ros.models.pneumatics import dry_friction, length_weight, pressure_rate
+from mike_ros.models.pneumatics import dry_friction, hip_torque, knee_extension_torque, pressure_rate
 
 # the powers of joint_forces (energy ledger): hip muscle group A, group B (their pressure springs), the swing
 # knee's extensors with their passive springs, all viscous damping, all dry friction; sum = total power
@@ -82,6 +82,12 @@ back on its stop (stance knee strike). While the stance knee yields, event 5 is 
 below C_HIPMIN).
 """
 
+# separately accounted mechanical powers [W] returned by joint_forces (their sum is the total power on the
+# mechanism, integrated in y[11]): elastic/pressure work of hip group A, of hip group B, of the knee
+# extensors + passive knee springs, all viscous damping, all dry friction
+POW_HIP_A, POW_HIP_B, POW_KNEE_EXT, POW_DAMP, POW_FRICTION = 0, 1, 2, 3, 4
+NPOW = 5
+
 EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
 EV_REVERSE, EV_RUNNING, EV_RELOCK = 8, 9, 10
 NEV = 8  # number of event functions
@@ -95,11 +101,8 @@ def floor_height(x, fx, fh):
 
 @njit(cache=True)
 def joint_forces(y, C):
-    """Generalized joint torques Q (3) and the mechanical powers [W] (NPOW, indices POW_*) of hip group A,
-    hip group B, the swing-knee extensors (+ passive springs), viscous damping and dry friction.
-
-    Same torque law as :func:`mike_ros.models.pneumatics.hip_torque` / ``knee_extension_torque``, split into
-    its parts so each part's power is known (the energy ledger)."""
+    """Generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
+    indices POW_*; their sum is the total power of muscles, springs, dampers and friction)."""
     q1, q2, q3, u1, u2, u3 = y[0], y[1], y[2], y[3], y[4], y[5]
     pA, pB, pC, pD = y[6], y[7], y[8], y[9]
     outer_stance = C[C_OUTER_STANCE] > 0.5
@@ -109,15 +112,19 @@ def joint_forces(y, C):
     else:
         phi = q2 - q1
         dphi = u2 - u1
+    powers = np.zeros(NPOW)
+    # hip: spring parts of group B (setpoint +phi_sp) and A (-phi_sp), damping, dry friction
     kh = C[C_KHIP]
-    sp_ = C[C_PHISP]
-    beta = C[C_BETA]
-    t_a = -kh * pA * (phi + sp_)
-    t_b = -kh * pB * (phi - sp_)
-    c_h = C[C_CHIP] * (pB * length_weight(phi, sp_, beta) + pA * length_weight(-phi, sp_, beta)) + C[C_CHIP0]
-    t_hd = -c_h * dphi
-    t_hf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
-    th = t_a + t_b + t_hd + t_hf
+    sp = C[C_PHISP]
+    tB = -kh * pB * (phi - sp)
+    tA = -kh * pA * (phi + sp)
+    tf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
+    tdamp = hip_torque(phi, dphi, pA, pB, kh, C[C_CHIP], C[C_CHIP0], sp, C[C_BETA], 0.0, 1.0) - tA - tB
+    th = tA + tB + tdamp + tf
+    powers[POW_HIP_A] = tA * dphi
+    powers[POW_HIP_B] = tB * dphi
+    powers[POW_DAMP] = tdamp * dphi
+    powers[POW_FRICTION] = tf * dphi
     Q = np.zeros(3)
     if outer_stance:
         Q[0] += th
@@ -128,19 +135,15 @@ def joint_forces(y, C):
     p_ext = pD if outer_stance else pC  # extensors of the swing leg: D (inner) or C (outer)
     psi = q2 - q3
     dpsi = u2 - u3
-    # extending torque on the shank (pneumatics.knee_extension_torque, split)
-    t_ke = p_ext * (C[C_KT0] + C[C_KTK] * psi) - (C[C_KP0] + C[C_KP] * psi)
-    t_kd = C[C_KC] * dpsi
-    t_kf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
-    tk = t_ke + t_kd + t_kf
+    tk = knee_extension_torque(psi, dpsi, p_ext, C[C_KT0], C[C_KTK], C[C_KP0], C[C_KP], C[C_KC],
+                               C[C_FKNEE], C[C_FVS])
+    tkd = C[C_KC] * dpsi
+    tkf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
     Q[2] += tk
     Q[1] -= tk
-    powers = np.empty(NPOW)
-    powers[POW_HIP_A] = t_a * dphi
-    powers[POW_HIP_B] = t_b * dphi
-    powers[POW_KNEE_EXT] = -t_ke * dpsi
-    powers[POW_DAMP] = t_hd * dphi - t_kd * dpsi
-    powers[POW_FRICTION] = t_hf * dphi - t_kf * dpsi
+    powers[POW_KNEE_EXT] = -(tk - tkd - tkf) * dpsi
+    powers[POW_DAMP] += -tkd * dpsi
+    powers[POW_FRICTION] += -tkf * dpsi
     return Q, powers
 
 

@@ -129,16 +129,19 @@ def test_fixed_point_json_has_ledger_and_margins(capsys):
 
 
 def test_threshold_search_does_not_depend_on_the_path(params):
-    """Bug (b): 0.150 MPa has a gait reached by continuation from 0.155 MPa that a continuation from
-    0.55 MPa in 0.025 steps missed; gait_at finds it from the neighbour OR the default guess OR the hand
-    launch, and the answer is the same whichever neighbour it gets."""
-    fp = fixed_point(params, 0.2)
-    x = fp["x"]
-    for pr in (0.175, 0.16, 0.155):
+    """Bug (b): 0.150 MPa has a gait reached by continuation from 0.155 MPa, but not from 0.2 MPa (nor from
+    the default guess or the hand launch, which buckle the knee). The scan-then-refine search (grid from
+    neighbours, guess and launch; bisection; extension by fine continuation) finds it from a 0.025 MPa
+    grid started at 0.2 MPa."""
+    from mike_ros.analysis.mike_gait import pressure_threshold
+
+    x, xs = None, {}
+    for pr in (0.55, 0.45, 0.35, 0.275, 0.2, 0.175, 0.16, 0.155):  # continuation down the branch
         x = fixed_point(params, pr, x0=x)["x"]
-    via_neighbour = gait_at(params, 0.150, [(0.155, x)])
-    assert via_neighbour["walks"]
-    # the same gait when the neighbour is far away (0.2 MPa) or absent: found from another start
-    other = gait_at(params, 0.150, [(0.2, fp["x"])])
-    assert other["walks"]
-    assert np.allclose(other["fp"]["x"][:3], via_neighbour["fp"]["x"][:3], atol=1e-6)
+        xs[pr] = x
+    assert gait_at(params, 0.150, [(0.155, xs[0.155])])["walks"]
+    far = gait_at(params, 0.150, [(0.2, xs[0.2])])
+    assert not far["walks"] and "buckled" in far["reasons"]["default guess"]
+    thr = pressure_threshold(params, p_hi=0.2, step=0.025, p_lo=0.125, tol=0.0025, seeds=[(0.2, xs[0.2])])
+    assert 0.145 < thr["threshold_mpa"] <= 0.150 + 1e-9
+    assert "buckled" in thr["reason"]

@@ -106,9 +106,10 @@ def test_buckles_below_threshold_not_above(params):
 def test_threshold_and_its_sensitivity_to_the_extensor(params):
     """The threshold (~0.15 MPa with the estimated extensor, paper: 0.35 MPa) is set by knee buckling and
     scales with the extensor's torque: half the extensor moves it above 0.35 MPa."""
-    thr = pressure_threshold(params, tol=0.005)
+    thr = pressure_threshold(params, step=0.05, tol=0.005)
     assert 0.13 < thr["threshold_mpa"] < 0.17 and "stance knee buckled" in thr["reason"]
-    weak = pressure_threshold(replace(params, knee_T0=0.5 * params.knee_T0, knee_Tk=params.knee_Tk), tol=0.005)
+    weak = pressure_threshold(replace(params, knee_T0=0.5 * params.knee_T0, knee_Tk=params.knee_Tk), step=0.05,
+                              tol=0.005)
     assert 0.34 < weak["threshold_mpa"] < 0.42 and "stance knee buckled" in weak["reason"]
 
 

@@ -61,8 +61,10 @@ def test_stance_knee_strike_conserves_momenta(params, swing_locked):
     """A yielding knee returning to its stop: plastic impact (flexion rate -> 0); conserved: the whole
     walker's angular momentum about the stance contact point and the swing leg's about the hip (only
     forces, no impulsive torques, reach it); kinetic energy is lost."""
-    m = MikeModel(passive(params), pressure_mpa=0.3)
-    m.reset(InitialCondition(theta=0.1, theta_dot=-0.8, swing=-0.1, swing_rate=1.2,
+    # locked: the swing knee's extensor (C, the outer pair swings) holds it; the stance extensor (D) is empty
+    p = replace(passive(params), knee_T0=params.knee_T0) if swing_locked else passive(params)
+    m = MikeModel(p, pressure_mpa=0.55)
+    m.reset(InitialCondition(theta=0.1, theta_dot=-0.8, swing=-0.1, swing_rate=1.2, pressures=(0.0, 0.0, 5.5e5, 0.0),
                              knee=0.0 if swing_locked else 0.3, knee_rate=0.0 if swing_locked else 1.0))
     m._set_yielding(True)
     m.y[core.Y_PSI_ST], m.y[core.Y_DPSI_ST] = 0.02, -1.5  # flexed and straightening fast
@@ -92,5 +94,6 @@ def test_stance_knee_strike_conserves_momenta(params, swing_locked):
     assert angular_momentum(P, pp, pdp, hip, (3, 4)) == pytest.approx(angular_momentum(P, pm, pdm, hip, (3, 4)),
                                                                      abs=1e-11)
     assert ev.data["energy_loss"] > 0
+    assert ev.data["swing_knee_locked"] == swing_locked
     if swing_locked:
         assert abs(up[2] - up[3]) < 1e-12

@@ -646,7 +646,7 @@ class MikeModel:
         loss = E_minus - self.energy()["total"]
         self.impact_losses["knee_strike"] += loss
         return Event("stance_knee_strike", self.t, dict(leg=self.stance, q=q, u_minus=u_minus, u_plus=up,
-                                                        energy_loss=float(loss)))
+                                                        energy_loss=float(loss), swing_knee_locked=self.locked))
 
     # ---------------------------------------------------------------- impacts
     def embed(self, y=None):

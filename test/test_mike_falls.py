@@ -145,3 +145,18 @@ def test_threshold_search_does_not_depend_on_the_path(params):
     thr = pressure_threshold(params, p_hi=0.2, step=0.025, p_lo=0.125, tol=0.0025, seeds=[(0.2, xs[0.2])])
     assert 0.145 < thr["threshold_mpa"] <= 0.150 + 1e-9
     assert "buckled" in thr["reason"]
+
+
+def test_sim_core_carries_the_classified_fall():
+    """The sim's lockstep core (what the sim node publishes as sim/fall) has mode, quantity, value, margin,
+    and the Fall message has the fields."""
+    from mike_ros.control.valve_controller import ValveControllerCore
+    from mike_ros.msg import Fall
+    from mike_ros.simulation import MikePlant, run_closed_loop as sim_loop
+
+    core_ = sim_loop(MikePlant(pressure_mpa=0.275), ValveControllerCore(), steps=20)
+    assert core_.fall is not None and core_.fall[0] == "backward"
+    fi = core_.fall_info
+    assert fi["quantity"] == "stance_leg_apex_rad" and fi["value"] > 0 and fi["margin"] < 0
+    m = Fall(mode=core_.fall[0], detail=core_.fall[1], quantity=fi["quantity"], value=fi["value"], margin=fi["margin"])
+    assert m.quantity == "stance_leg_apex_rad"

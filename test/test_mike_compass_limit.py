@@ -114,10 +114,8 @@ def compass_of(p):
 
 def limit_params(params, gamma):
     """Mike's parameters, knees locked, point feet, no actuation, damping or friction, on a slope."""
-    return replace(params, R=0.0, gamma=gamma, knees_locked=True, knee_buckling=False, hip_k_per_pa=0.0,
-                   hip_c_per_pa=0.0, hip_c0=0.0, knee_T0=0.0, knee_Tk=0.0, knee_kp0=0.0, knee_kp=0.0, knee_c=0.0,
-                   hip_f_dry=0.0, knee_f_dry=0.0, scuff_tol=-1.0, rtol=1e-12, atol=1e-14, h_max=0.01,
-                   max_step_time=20.0, fall_angle=1.4).validate()
+    return replace(params.without_actuation(), R=0.0, gamma=gamma, knees_locked=True, knee_buckling=False,
+                   scuff_tol=-1.0, rtol=1e-12, atol=1e-14, h_max=0.01, max_step_time=20.0, fall_angle=1.4).validate()
 
 
 def test_compass_reference_conserves_what_it_should(params):

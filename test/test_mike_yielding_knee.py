@@ -14,9 +14,7 @@ from mike_ros.models.mike_eom_generated import float_kinematics, stance4_energy,
 
 
 def passive(p):
-    return replace(p, knee_yield=True, hip_k_per_pa=0.0, hip_c_per_pa=0.0, hip_c0=0.0, knee_T0=0.0, knee_Tk=0.0,
-                   knee_kp0=0.0, knee_kp=0.0, knee_c=0.0, hip_f_dry=0.0, knee_f_dry=0.0, scuff_tol=-1.0, rtol=1e-12,
-                   atol=1e-14)
+    return replace(p.without_actuation(), knee_yield=True, scuff_tol=-1.0, rtol=1e-12, atol=1e-14)
 
 
 def test_4dof_reduces_to_3dof_with_a_straight_stance_knee(params):
@@ -62,7 +60,8 @@ def test_stance_knee_strike_conserves_momenta(params, swing_locked):
     walker's angular momentum about the stance contact point and the swing leg's about the hip (only
     forces, no impulsive torques, reach it); kinetic energy is lost."""
     # locked: the swing knee's extensor (C, the outer pair swings) holds it; the stance extensor (D) is empty
-    p = replace(passive(params), knee_T0=params.knee_T0) if swing_locked else passive(params)
+    p = replace(passive(params), mus_knee_r0=params.mus_knee_r0, knee_moment_arm=params.knee_moment_arm) \
+        if swing_locked else passive(params)
     m = MikeModel(p, pressure_mpa=0.55)
     m.reset(InitialCondition(theta=0.1, theta_dot=-0.8, swing=-0.1, swing_rate=1.2, pressures=(0.0, 0.0, 5.5e5, 0.0),
                              knee=0.0 if swing_locked else 0.3, knee_rate=0.0 if swing_locked else 1.0))

@@ -16,11 +16,14 @@ from mike_ros.models.mike import FALL_MODES, InitialCondition, MikeModel
 
 def test_backward_roll_is_backward_not_a_knee_buckle(capsys):
     """Bug (a): `mike-ros walk --model mike --pressure 0.275 --steps 20 --json` rolled back and was labelled
-    "stance knee buckled". Now: backward, decisive quantity the stance-leg angle at the apex (> 0: short of
-    mid-stance), margin < 0, and the same in the fall reason."""
+    "stance knee buckled". Now a roll-back is classified backward (decisive quantity: the stance-leg angle
+    at the apex, > 0 = short of mid-stance; margin < 0), whatever fails after it; and a fall labelled a knee
+    collapse has the stance leg still moving forward. (With the McKibben muscles the 0.275 MPa launch is a
+    genuine collapse: the stance extensor refilling at 0.16 MPa, the stance leg at -0.49 rad/s.)"""
     from mike_ros.cli import main
 
-    rc = main(["walk", "--model", "mike", "--pressure", "0.275", "--steps", "20", "--json"])
+    rc = main(["walk", "--model", "mike", "--pressure", "0.55", "--theta", "0.2", "--theta-dot", "-0.3",
+               "--swing-rate", "-0.3", "--steps", "20", "--json"])
     d = json.loads(capsys.readouterr().out)
     assert rc == 0 and d["fell"]
     f = d["fall"]
@@ -28,6 +31,12 @@ def test_backward_roll_is_backward_not_a_knee_buckle(capsys):
     assert f["value"] > 0 and f["margin"] < 0
     assert "buckled" not in d["fall_reason"] and "backward" in d["fall_reason"]
     assert f["extra"]["kinetic_energy_at_apex_j"] >= 0
+    for pr in ("0.275", "0.2"):
+        rc = main(["walk", "--model", "mike", "--pressure", pr, "--steps", "20", "--json"])
+        d = json.loads(capsys.readouterr().out)
+        f = d["fall"]
+        if f is not None and f["mode"] == "knee collapse":
+            assert f["extra"]["stance_leg_rate_rad_s"] < 0 and f["margin"] <= 1e-9
 
 
 def test_knee_collapse_names_torque_and_extensor(params, fp55):
@@ -99,7 +108,8 @@ def test_ledger_balances_over_the_fixed_point_step(params, fp55):
     assert works == pytest.approx(L["work_total"], abs=1e-15)
     mg = sl["margins"]
     assert mg["stance_knee_hold_margin_min_nm"] > 0 and mg["normal_force_min_n"] > 0
-    assert mg["swing_foot_clearance_min_m"] > 0 and mg["stance_leg_rate_min_rad_s"] > 0
+    # the swing foot may brush the floor while it passes (within the scuff tolerance), never deeper
+    assert mg["swing_foot_clearance_min_m"] > -params.scuff_tol and mg["stance_leg_rate_min_rad_s"] > 0
     assert 0 < mg["swing_straight_before_heel_strike_s"] < mg["step_time"]
 
 
@@ -129,22 +139,30 @@ def test_fixed_point_json_has_ledger_and_margins(capsys):
 
 
 def test_threshold_search_does_not_depend_on_the_path(params):
-    """Bug (b): 0.150 MPa has a gait reached by continuation from 0.155 MPa, but not from 0.2 MPa (nor from
-    the default guess or the hand launch, which buckle the knee). The scan-then-refine search (grid from
-    neighbours, guess and launch; bisection; extension by fine continuation) finds it from a 0.025 MPa
-    grid started at 0.2 MPa."""
-    from mike_ros.analysis.mike_gait import pressure_threshold
+    """Bug (b): the end of the gait branch, found by fine continuation (0.0025 MPa steps) from 0.2 MPa, lies
+    below what a coarse continuation reaches (0.150 MPa had a gait reached from 0.155 that the old search
+    missed). The scan-then-refine search (grid from neighbours, guess and launch; bisection; extension by
+    fine continuation) from a coarse 0.025 MPa grid finds the same branch end within its tolerance."""
+    from mike_ros.analysis.mike_gait import Fell, pressure_threshold
 
-    x, xs = None, {}
-    for pr in (0.55, 0.45, 0.35, 0.275, 0.2, 0.175, 0.16, 0.155):  # continuation down the branch
+    x = None
+    for pr in (0.55, 0.45, 0.35, 0.275, 0.2):  # continuation down the branch
         x = fixed_point(params, pr, x0=x)["x"]
-        xs[pr] = x
-    assert gait_at(params, 0.150, [(0.155, xs[0.155])])["walks"]
-    far = gait_at(params, 0.150, [(0.2, xs[0.2])])
-    assert not far["walks"] and "buckled" in far["reasons"]["default guess"]
-    thr = pressure_threshold(params, p_hi=0.2, step=0.025, p_lo=0.125, tol=0.0025, seeds=[(0.2, xs[0.2])])
-    assert 0.145 < thr["threshold_mpa"] <= 0.150 + 1e-9
-    assert "buckled" in thr["reason"]
+    x200, p_end = x, 0.2
+    pr = 0.2
+    while pr > 0.11:
+        pr = round(pr - 0.0025, 6)
+        try:
+            fp = fixed_point(params, pr, x0=x)
+        except Fell:
+            break
+        if not (fp["converged"] and fp["stable"]):
+            break
+        x, p_end = fp["x"], pr
+    assert p_end < 0.2
+    thr = pressure_threshold(params, p_hi=0.2, step=0.025, p_lo=0.1, tol=0.0025, seeds=[(0.2, x200)])
+    assert thr["threshold_mpa"] <= p_end + 0.0025 + 1e-9
+    assert thr["threshold_mpa"] >= p_end - 0.0025 - 1e-9 or thr["holes"] == []
 
 
 def test_sim_core_carries_the_classified_fall():

@@ -202,8 +202,10 @@ def fixed_point_continued(params, pressure_mpa, p_start=0.55, step=0.025, knee_p
             raise
     n = int(math.ceil((p_start - pressure_mpa) / step - 1e-9))
     x = None
+    # knee pressure equal to the hip's (or not given): both regulators move together along the branch
+    same = knee_pressure_mpa is None or abs(knee_pressure_mpa - pressure_mpa) < 1e-12
     for pr in [p_start - step * i for i in range(n)] + [pressure_mpa]:
-        fp = fixed_point(params, pr, x0=x, knee_pressure_mpa=knee_pressure_mpa)
+        fp = fixed_point(params, pr, x0=x, knee_pressure_mpa=None if same else knee_pressure_mpa)
         x = fp["x"]
     return fp
 

@@ -30,7 +30,8 @@ record: one error line, exit 2.
 
 Output: default ``runs/bags/<YYYYmmdd-HHMMSS>.mcap`` (local time, relative to the working directory).
 An existing file is never overwritten (one error line). ``--max-bag-size`` / ``--max-bag-duration``
-split into ``<base>_0.mcap``, ``<base>_1.mcap``, ...; each file is complete in itself. Default
+split into rosbag2's directory layout, ``<base>/<base>_0.mcap``, ``<base>_1.mcap``, ... with
+``<base>/metadata.yaml`` (``ros2 bag info <base>``); each file is complete in itself. Default
 compression zstd (chunks; ``ros2 bag play`` and Foxglove read it).
 
 Stopping: SIGINT or SIGTERM finalises the file (last chunk, indexes, summary) and prints one summary
@@ -56,6 +57,7 @@ PROGRESS_PERIOD_S = 5.0
 QUEUE_DEPTH = 1000
 DRAIN_S = 1.0
 TAKE_BATCH = 200
+MAX_BAG_DURATION_S = 7 * 24 * 3600.0
 
 
 def resolve_type(type_name):
@@ -103,9 +105,9 @@ def _add_arguments(p):
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
                    help="chunk compression (default zstd)")
     p.add_argument("--max-bag-size", type=int, metavar="BYTES", default=None,
-                   help="split into <base>_N.mcap files of about this size")
+                   help="split into <base>/<base>_N.mcap files of about this size (rosbag2 layout, with metadata.yaml)")
     p.add_argument("--max-bag-duration", type=float, metavar="S", default=None,
-                   help="split into <base>_N.mcap files spanning about this much log time")
+                   help="split into <base>/<base>_N.mcap files spanning about this much log time (rosbag2 layout)")
     p.add_argument("--queue-depth", type=int, default=QUEUE_DEPTH, metavar="N",
                    help=f"subscription queue per topic (keep-last, default {QUEUE_DEPTH}): how many messages "
                         f"the middleware holds while the recorder is busy; raise it for high-rate small "
@@ -122,17 +124,29 @@ def check_args(args):
         raise UserError(f"--queue-depth {args.queue_depth} must be at least 1")
     if args.max_bag_size is not None and args.max_bag_size < 1024:
         raise UserError(f"--max-bag-size {args.max_bag_size} is too small: use at least 1024 bytes")
-    if args.max_bag_duration is not None and not args.max_bag_duration > 0:
-        raise UserError(f"--max-bag-duration {args.max_bag_duration} must be positive (seconds)")
+    if args.max_bag_duration is not None and not 0 < args.max_bag_duration <= MAX_BAG_DURATION_S:
+        raise UserError(f"--max-bag-duration {args.max_bag_duration} must be a positive number of seconds, at most "
+                        f"{MAX_BAG_DURATION_S:g} (a week; leave it out for no split by time)")
+    from mike_ros.nodes._common import check_topic_name
+
+    for t in args.topics or ():
+        check_topic_name(t, "--topics:")
+    if args.output is not None and os.path.lexists(args.output):
+        # an existing -o is never written to (nor is OUT.mcap beside it): /dev/null is not a directory for bags
+        from mike_ros.fsutil import output_file_problem
+
+        why = output_file_problem(args.output)
+        raise UserError(f"-o {args.output}: " + (why if why else "already exists; recordings are never "
+                                                                  "overwritten: choose another -o OUT.mcap"))
     out = args.output or default_output()
     if not out.endswith(".mcap"):
         out += ".mcap"
     split = args.max_bag_size is not None or args.max_bag_duration is not None
-    from mike_ros.bag import split_path
+    from mike_ros.bag.writer import existing_output
 
-    first = split_path(out, 0) if split else out
-    if os.path.exists(first):
-        raise UserError(f"bag {first} already exists; choose another -o OUT.mcap (recordings are never "
+    taken = existing_output(out, split)  # a split bag is a rosbag2 directory: OUT/OUT_N.mcap + metadata.yaml
+    if taken:
+        raise UserError(f"bag {taken} already exists; choose another -o OUT.mcap (recordings are never "
                         f"overwritten)")
     parent = os.path.dirname(os.path.abspath(out))
     if os.path.exists(parent) and not os.path.isdir(parent):
@@ -391,10 +405,6 @@ def main(argv, prog="mike-ros record"):
             raise UserError(holder[0].close_error)
     except UserError:
         if holder and holder[0].writer.message_count == 0:  # nothing recorded: leave no empty bag behind
-            for path in holder[0].writer.paths:
-                try:
-                    os.remove(path)
-                except OSError:
-                    pass
+            holder[0].writer.remove_files()
         raise
     return 0

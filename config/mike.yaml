@@ -122,6 +122,20 @@ knee:
   # at 0.158 MPa by the stance knee buckling (0.152 with the linear law); half the knee extensor
   # cross-section: 0.39 MPa. Knee regulator at 0.55 MPa: gait down to hip 0.15 MPa, scuff at 0.10.
   stance_knee_can_buckle: true
+  # false: a buckle ends the walk as a knee collapse. true: the stance knee YIELDS: it flexes as a degree of
+  # freedom (4-DOF stance: stance thigh, stance shank + rolling foot, swing thigh, swing shank; generated
+  # stance4_*), driven by its extensor (same law as the swing knee: p (T0 + Tk psi) - passive spring - damper
+  # - friction), and locks again at its hyperextension stop (plastic knee strike); only a collapse (below)
+  # is a fall. Default false until the yielding gait has been studied (issue 10 item 1).
+  stance_knee_yields: false
+  # EST: a yielding stance knee flexed beyond this has collapsed: the load's flexing moment grows by ~W l_t
+  # ~ 17 N m/rad, the extensor's by only 10 p N m/(rad MPa), so a knee this far bent is not brought back.
+  collapse_flexion_rad: 0.5
+  collapse_flexion_range: [0.3, 1.0]
+  # EST: or the hip falls below this fraction of the leg length above the stance floor (a crouch that the
+  # muscles cannot lift: the straight leg at the largest stance angle of a step, 0.3 rad, is at 0.955).
+  collapse_hip_height_frac: 0.75
+  collapse_hip_height_range: [0.6, 0.85]
   release_s: 0.400         # PAPER IV-B: knee extensors off for "a manually tuned 400 ms"
   max_flexion_rad: 2.0     # EST: mechanical limit; a knee bent further counts as a fall
 
@@ -152,7 +166,10 @@ simulation:
   rtol: 1.0e-9
   atol: 1.0e-11
   max_step_s: 0.01
-  heel_strike_min_interleg_rad: 0.05  # a floor contact is a heel strike only with the swing foot >= 0.05 leg lengths in front of the stance foot
+  # A floor contact is a heel strike only with the swing foot's arc centre at least this ANGLE [rad] in front of
+  # the stance foot's, seen from the hip (= the inter-leg angle for straight legs); below it, a contact is a
+  # mid-swing brush (scuff check). Until 2026-12-15 this was compared with (distance / leg length).
+  heel_strike_min_interleg_rad: 0.05
   scuff_tolerance_m: 0.002  # swing-foot penetration tolerated behind the stance foot before it counts as a stumble
   # EST: a foot landing with its knee this close to full extension (and extending) snaps the knee straight:
   # knee strike and heel strike in the same instant (~1 degree: backlash of a hinge against its stop).

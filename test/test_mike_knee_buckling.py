@@ -107,9 +107,9 @@ def test_threshold_and_its_sensitivity_to_the_extensor(params):
     """The threshold (~0.158 MPa with the estimated extensor, paper: 0.35 MPa) is set by knee buckling and
     scales with the extensor's force: half the extensor cross-section (half its force and volume) moves it
     to ~0.39 MPa."""
-    thr = pressure_threshold(params, tol=0.005)
+    thr = pressure_threshold(params, step=0.05, tol=0.005)
     assert 0.13 < thr["threshold_mpa"] < 0.17 and "stance knee buckled" in thr["reason"]
-    weak = pressure_threshold(replace(params, mus_knee_r0=params.mus_knee_r0 * 0.5 ** 0.5), tol=0.005)
+    weak = pressure_threshold(replace(params, mus_knee_r0=params.mus_knee_r0 * 0.5 ** 0.5), step=0.05, tol=0.005)
     assert 0.34 < weak["threshold_mpa"] < 0.42 and "stance knee buckled" in weak["reason"]
 
 

@@ -60,8 +60,9 @@ import numpy as np
 
 from mike_ros.errors import UserError
 from mike_ros.models import mike_core as core
-from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_energy,
-                                                stance_mass, stance_points)
+from mike_ros.models.mike_eom_generated import (float_foot_jac, float_kinematics, float_mass, stance_contact_force,
+                                                stance4_energy, stance4_mass, stance_energy, stance_mass,
+                                                stance_points)
 from mike_ros.models import mckibben
 from mike_ros.models.mckibben import braid_constants, eps_max, hip_moment_arm_for_stiffness
 from mike_ros.models.terrain import Floor
@@ -137,6 +138,9 @@ class MikeParams:
     knees_locked: bool = False
     knee_land_tol: float = 0.02
     knee_buckling: bool = True
+    knee_yield: bool = False  # a buckling stance knee yields (4-DOF stance) instead of ending the walk
+    collapse_flexion: float = 0.5  # yielding stance knee flexed beyond this [rad] = collapsed (a fall)
+    collapse_hip_frac: float = 0.75  # hip below this fraction of the leg length above the floor = collapsed
     launch: dict = field(default_factory=dict)
 
     @property
@@ -381,6 +385,12 @@ def params_from_config(cfg, source="config/mike.yaml"):
     p.max_step_time = _get(cfg, "simulation.max_step_time_s")
     p.knee_land_tol = _get(cfg, "simulation.knee_landing_tolerance_rad")
     p.knee_buckling = _get_bool(cfg, "knee.stance_knee_can_buckle", source)
+    p.knee_yield = _get_bool(cfg, "knee.stance_knee_yields", source)
+    p.collapse_flexion = _get(cfg, "knee.collapse_flexion_rad")
+    p.collapse_hip_frac = _get(cfg, "knee.collapse_hip_height_frac")
+    if not (0.0 < p.collapse_flexion <= p.psi_max) or not (0.0 < p.collapse_hip_frac < 1.0):
+        raise UserError(f"{source}: keys 'knee.collapse_flexion_rad' (0, max_flexion_rad] and "
+                        "'knee.collapse_hip_height_frac' (0, 1) out of range")
     if not (0.0 <= p.knee_land_tol < 0.2):
         raise UserError(f"{source}: key 'simulation.knee_landing_tolerance_rad' must be in [0, 0.2) rad")
     p.launch = {k: _get(cfg, f"launch.{k}") for k in ("theta_rad", "theta_dot_rad_s", "swing_rate_rad_s")}
@@ -464,6 +474,115 @@ def mirrored_pressure_indices(stance):
     return (1, 0, 2, 3) if stance == "inner" else (0, 1, 3, 2)
 
 
+FALL_MODES = ("forward", "backward", "knee collapse", "scuff", "running", "swing knee over-flexed")
+
+
+def classify_fall(model, kind):
+    """Diagnose a fall by its physics at the failing instant (``model`` holds the state there).
+
+    ``kind`` is what the integrator saw (an event code's meaning); the result names the failure mode
+    (one of :data:`FALL_MODES`), the decisive quantity with its value [SI] and a margin (same unit; the
+    failure needed margin < 0 or = 0), plus a sentence and extra read-outs:
+
+    - forward: the swing leg was not ahead in time. A landing on a bent knee: the foot hit the floor in
+      front while the knee was still flexed (quantity swing-knee flexion, margin = knee_land_tol - flexion;
+      extra: the time the knee still needed to straighten). A stance leg past the fall angle forward:
+      quantity = the swing foot's angle ahead of the stance foot, margin = that - the interleg angle a
+      symmetric heel strike needs at this stance angle (2 |theta|).
+    - backward: the stance leg stalled before mid-stance (its rate reached zero with the hip behind the
+      foot): quantity = the stance-leg angle at the apex (> 0 = short of mid-stance by that much),
+      margin = -angle; extra: kinetic energy at the apex.
+    - knee collapse: with ``knee_yield`` off, the locked stance knee needed more extending torque than its
+      extensor gives (a buckle is taken as the collapse): quantity = the holding torque, margin = extensor
+      supply - demand. With ``knee_yield`` on, the yielding knee flexed past ``collapse_flexion`` (quantity
+      = its flexion) or let the hip sink below ``collapse_hip_frac`` leg lengths (quantity = hip height).
+    - scuff: the swing foot hit the floor behind/beside the stance foot: quantity = swing-foot clearance
+      (the penetration at the tolerance), margin = clearance + tolerance; extra: knee flexion, foot angle.
+    - running: quantity = the stance foot's normal force (reached 0), margin = the same.
+    - swing knee over-flexed: quantity = knee flexion, margin = max_flexion - flexion.
+    """
+    p = model.params
+    y = model.y
+    q1, u1 = float(y[0]), float(y[3])
+    psi, dpsi = float(y[1] - y[2]), float(y[4] - y[5])
+    ahead = model.swing_foot_ahead()
+    ev = model._ev()
+    gap = float(ev[0])
+    extra = dict(stance_leg_rad=q1, stance_leg_rate_rad_s=u1, swing_knee_flexion_rad=psi,
+                 swing_foot_ahead_rad=ahead, swing_foot_clearance_m=gap, steps=model.steps)
+    apex = model.apex
+    if kind in ("stalled", "forward", "backward", "knee collapse", "scuff") and apex is not None             and apex["stance_leg"] > 0.0 and apex["steps"] == model.steps:
+        kind = "backward"  # the stance leg had already rolled back before mid-stance: what followed is its result
+    if kind == "stalled":
+        kind = "backward" if q1 > 0.0 else "stood still"
+    if kind == "bent-knee landing":
+        t_ext = psi / -dpsi if dpsi < 0.0 else math.inf
+        extra["time_to_knee_extension_s"] = t_ext if math.isfinite(t_ext) else None
+        info = dict(mode="forward", quantity="swing_knee_flexion_at_landing_rad", value=psi,
+                    margin=p.knee_land_tol - psi,
+                    detail="fell forward: the swing foot hit the floor in front of the stance foot %.3f rad ahead "
+                           "with its knee still bent %.3f rad (%s): the swing leg was not straight in time"
+                           % (ahead, psi, "extending, %.0f ms short" % (1e3 * t_ext) if math.isfinite(t_ext)
+                              else "still flexing"))
+    elif kind == "forward":
+        need = 2.0 * abs(q1)
+        info = dict(mode="forward", quantity="swing_foot_ahead_rad", value=ahead, margin=ahead - need,
+                    detail="fell forward: stance leg past %.2f rad with the swing foot %.3f rad ahead of the stance "
+                           "foot (a heel strike there needs %.3f): the swing leg was not ahead in time"
+                           % (p.fall_angle, ahead, need))
+    elif kind == "backward":
+        if apex is not None:
+            extra["kinetic_energy_at_apex_j"] = apex["kinetic"]
+            th = apex["stance_leg"]
+        else:
+            th = q1
+        info = dict(mode="backward", quantity="stance_leg_apex_rad", value=th, margin=-th,
+                    detail="fell backward: the stance leg stalled %.4f rad before mid-stance (apex kinetic energy "
+                           "%.4f J) and rolled back" % (th, apex["kinetic"] if apex else float("nan")))
+    elif kind == "stood still":
+        info = dict(mode="backward", quantity="stance_leg_rad", value=q1, margin=-abs(u1),
+                    detail="stalled: no heel strike within max_step_time (stance leg %.3f rad, rate %.3f rad/s)"
+                           % (q1, u1))
+    elif kind == "knee collapse" and model.yielding:
+        ps = float(y[core.Y_PSI_ST])
+        hip_h = float(model.points()["hip"][1] - model.h_st)
+        extra.update(stance_knee_flexion_rate_rad_s=float(y[core.Y_DPSI_ST]), hip_height_m=hip_h,
+                     extensor_pressure_pa=float(y[8 if model.stance == "outer" else 9]))
+        if ps >= p.collapse_flexion - 1e-9:
+            info = dict(mode="knee collapse", quantity="stance_knee_flexion_rad", value=ps,
+                        margin=p.collapse_flexion - ps,
+                        detail="fell: the yielding stance knee collapsed (flexed %.3f rad, collapse at %.3f rad; "
+                               "extensor at %.3f MPa)" % (ps, p.collapse_flexion, extra["extensor_pressure_pa"] / MPA))
+        else:
+            lim = p.collapse_hip_frac * p.leg_length
+            info = dict(mode="knee collapse", quantity="hip_height_m", value=hip_h, margin=hip_h - lim,
+                        detail="fell: the yielding stance knee let the hip sink to %.3f m (collapse below %.3f m; "
+                               "knee flexed %.3f rad)" % (hip_h, lim, ps))
+    elif kind == "knee collapse":
+        demand, supply = model.stance_knee_hold()
+        p_ext = y[8 if model.stance == "outer" else 9]
+        extra.update(extensor_torque_nm=supply, extensor_pressure_pa=float(p_ext))
+        info = dict(mode="knee collapse", quantity="stance_knee_holding_torque_nm", value=demand,
+                    margin=supply - demand,
+                    detail="fell: stance knee buckled (holding torque %.3f N m > extensor %.3f N m at %.3f MPa)"
+                           % (demand, supply, p_ext / MPA))
+    elif kind == "scuff":
+        info = dict(mode="scuff", quantity="swing_foot_clearance_m", value=gap, margin=gap + p.scuff_tol,
+                    detail="stumbled: swing foot hit the floor before passing the stance foot (scuff; foot %.3f rad "
+                           "ahead, knee flexed %.3f rad)" % (ahead, psi))
+    elif kind == "running":
+        fx, fy = model.normal_force()
+        info = dict(mode="running", quantity="stance_foot_normal_force_n", value=fy, margin=fy,
+                    detail="fell: lost compressive contact (running): stance-foot normal force %.3f N" % fy)
+    else:
+        info = dict(mode="swing knee over-flexed", quantity="swing_knee_flexion_rad", value=psi,
+                    margin=p.psi_max - psi, detail="fell: swing knee over-flexed (%.3f rad)" % psi)
+    info["extra"] = extra
+    info["value"] = float(info["value"])
+    info["margin"] = float(info["margin"])
+    return info
+
+
 class MikeModel:
     """Mike's hybrid dynamics with valve commands as the only actuation input.
 
@@ -514,6 +633,9 @@ class MikeModel:
         C[core.C_AE_FILL], C[core.C_AE_VENT] = p.valve_ae_fill, p.valve_ae_vent
         C[core.C_RT], C[core.C_GAMMA], C[core.C_PATM] = p.gas_R * p.gas_T, p.gas_gamma, p.p_atm
         C[core.C_OR_RCR:core.C_OR_S + 1] = mckibben.orifice_constants(p.gas_R * p.gas_T, p.gas_gamma)
+        C[core.C_RUNNING] = 1.0
+        C[core.C_COLLAPSE] = p.collapse_flexion
+        C[core.C_HIPMIN] = p.collapse_hip_frac * p.leg_length
 
     def set_pressure(self, pressure_mpa=None, hip_mpa=None, knee_mpa=None):
         """Set the regulator outputs [MPa] (each validated against 0.1-0.6 MPa); take effect now.
@@ -571,8 +693,13 @@ class MikeModel:
         self._C[core.C_OUTER_STANCE] = 1.0 if self.stance == "outer" else 0.0
         self._C[core.C_X0], self._C[core.C_HST] = self.x0, self.h_st
         self.locked = bool(ic.knee <= 0.0) or self.params.knees_locked
+        self._set_yielding(False)
+        self._yields = 0
         self.fallen = False
         self.fall_reason = None
+        self.fall_info = None
+        self.apex = None  # state where the stance leg last reversed (EV_REVERSE), for the fall diagnosis
+        self.impact_losses = dict(heel_strike=0.0, knee_strike=0.0)  # kinetic energy lost at impacts [J]
         self.steps = 0
         self.t_last_heel = self.t
         self.x_landing = float(ic.x)
@@ -615,18 +742,60 @@ class MikeModel:
                 self.locked = False
         return None
 
+    # ---------------------------------------------------------------- yielding stance knee
+    def _set_yielding(self, on):
+        self.yielding = bool(on)
+        self._C[core.C_YIELDING] = 1.0 if on else 0.0
+        if not on:
+            self.y[core.Y_PSI_ST] = 0.0
+            self.y[core.Y_DPSI_ST] = 0.0
+
+    def q4(self, y=None):
+        """(stance thigh, stance shank, swing thigh, swing shank) angles and rates (4-DOF form, any phase)."""
+        q, u = core.q4_of(self.y if y is None else y)
+        return q, u
+
+    def _impact4(self, y, rows):
+        """Plastic impact in 4-DOF stance coordinates: velocity constraints G u+ = 0 (rows of G), M (u+ - u-)
+        = G^T lambda. Returns u+ (4)."""
+        q, u = self.q4(y)
+        M = stance4_mass(q, self._P)
+        G = np.array(rows, dtype=float)
+        n = G.shape[0]
+        K = np.zeros((4 + n, 4 + n))
+        K[:4, :4] = M
+        K[:4, 4:] = -G.T
+        K[4:, :4] = G
+        sol = np.linalg.solve(K, np.concatenate([M @ u, np.zeros(n)]))
+        return sol[:4]
+
+    def stance_knee_strike(self):
+        """The yielding stance knee reaches its hyperextension stop: plastic impact (knee flexion rate -> 0,
+        the swing knee's lock kept if locked); back to the 3-DOF stance. Returns the Event."""
+        E_minus = self.energy()["total"]
+        q, u_minus = self.q4()
+        rows = [[1.0, -1.0, 0.0, 0.0]] + ([[0.0, 0.0, 1.0, -1.0]] if self.locked else [])
+        up = self._impact4(self.y, rows)
+        self.y[3], self.y[4], self.y[5] = up[0], up[2], up[3]
+        self.y[0] = q[0]
+        self._set_yielding(False)
+        loss = E_minus - self.energy()["total"]
+        self.impact_losses["knee_strike"] += loss
+        return Event("stance_knee_strike", self.t, dict(leg=self.stance, q=q, u_minus=u_minus, u_plus=up,
+                                                        energy_loss=float(loss), swing_knee_locked=self.locked))
+
     # ---------------------------------------------------------------- impacts
     def embed(self, y=None):
         """Floating coordinates (p, pd) of the current state: leg a = stance, leg b = swing."""
         y = self.y if y is None else y
         P = self.params
-        q1, u1 = y[0], y[3]
-        pts = stance_points(y[0:3], self.x0, self.h_st, self._P)
-        lR = P.leg_length - P.R
-        vhx = (-P.R - lR * math.cos(q1)) * u1
-        vhy = (-lR * math.sin(q1)) * u1
-        p = np.array([pts[0], pts[1], q1, q1, y[1], y[2]])
-        pd = np.array([vhx, vhy, u1, u1, y[4], y[5]])
+        q, u = self.q4(y)
+        pts = core.points(y, self._C, self._P)
+        n = lambda a: np.array([math.cos(a), math.sin(a)])
+        # hip velocity: d/dt [C1 - (l_s - R) e(qb) - l_t e(qa)], C1 = (x0 - R qb, h_st + R) (rolling shank foot)
+        vh = np.array([-P.R * u[1], 0.0]) - (P.l_s - P.R) * n(q[1]) * u[1] - P.l_t * n(q[0]) * u[0]
+        p = np.array([pts[0], pts[1], q[0], q[1], q[2], q[3]])
+        pd = np.array([vh[0], vh[1], u[0], u[1], u[2], u[3]])
         return p, pd
 
     def heel_strike_map(self, y):
@@ -638,18 +807,25 @@ class MikeModel:
         J[0] = Jf[2]
         J[0, 5] += self.params.R  # rolling of the new stance foot: v_centre_x + R * omega_shank = 0
         J[1] = Jf[3]
-        J[2, 2], J[2, 3] = 1.0, -1.0  # old stance knee stays locked through the impulse
+        J[2, 2], J[2, 3] = 1.0, -1.0  # old stance knee stays locked through the impulse (free if it yields)
         J[3, 4], J[3, 5] = 1.0, -1.0  # new stance knee (extended) locked
-        K = np.zeros((10, 10))
+        if self.yielding:
+            J = J[[0, 1, 3]]
+        nc = J.shape[0]
+        K = np.zeros((6 + nc, 6 + nc))
         K[:6, :6] = M
         K[:6, 6:] = -J.T
         K[6:, :6] = J
-        rhs = np.concatenate([M @ pdm, np.zeros(4)])
+        rhs = np.concatenate([M @ pdm, np.zeros(nc)])
         sol = np.linalg.solve(K, rhs)
         return pdm, sol[:6], p, sol[6:8]
 
     def knee_strike_map(self, y):
         """Plastic knee-stop impact in stance coordinates; returns the new u (3)."""
+        if self.yielding:
+            up = self._impact4(y, [[0.0, 0.0, 1.0, -1.0]])
+            self.y[core.Y_DPSI_ST] = up[0] - up[1]
+            return np.array([up[0], up[2], up[3]])
         M = stance_mass(y[0:3], self._P)
         G = np.array([0.0, 1.0, -1.0])
         Minv_G = np.linalg.solve(M, G)
@@ -660,7 +836,11 @@ class MikeModel:
     def energy(self, y=None):
         """dict(kinetic, potential, total, work [J]); work = energy put in by muscles and dampers so far."""
         y = self.y if y is None else y
-        T, V = stance_energy(y[0:3], y[3:6], self.x0, self.h_st, self._P)
+        if self.yielding:
+            q, u = self.q4(y)
+            T, V = stance4_energy(q, u, self.x0, self.h_st, self._P)
+        else:
+            T, V = stance_energy(y[0:3], y[3:6], self.x0, self.h_st, self._P)
         return dict(kinetic=T, potential=V, total=T + V, work=float(y[core.Y_WORK]))
 
     def foot_switches(self):
@@ -679,10 +859,11 @@ class MikeModel:
         (ti, to), (wi, wo) = self.thigh_angles()
         y = self.y
         psi, dpsi = y[1] - y[2], y[4] - y[5]
+        ps, dps = float(y[core.Y_PSI_ST]), float(y[core.Y_DPSI_ST])  # stance knee (nonzero only while yielding)
         if self.stance == "inner":
-            knees = dict(knee_inner=0.0, knee_inner_rate=0.0, knee_outer=psi, knee_outer_rate=dpsi)
+            knees = dict(knee_inner=ps, knee_inner_rate=dps, knee_outer=psi, knee_outer_rate=dpsi)
         else:
-            knees = dict(knee_inner=psi, knee_inner_rate=dpsi, knee_outer=0.0, knee_outer_rate=0.0)
+            knees = dict(knee_inner=psi, knee_inner_rate=dpsi, knee_outer=ps, knee_outer_rate=dps)
         d = dict(hip=to - ti, hip_rate=wo - wi, stance_leg=y[0], stance_leg_rate=y[3])
         d.update(knees)
         return d
@@ -692,6 +873,8 @@ class MikeModel:
         at its knee (negative: the hyperextension stop holds it) and the extending torque its extensor
         gives at full extension (pressure x T0 - passive preload + knee dry friction)."""
         y = self.y if y is None else y
+        if self.yielding:
+            return math.nan, math.nan  # off its stop: no holding torque
         a, _free, _pw = core.accelerations(y, self.locked, self._P, self._C)
         d, s = core.stance_knee_hold(y, a, self._C, self._P)
         return float(d), float(s)
@@ -732,7 +915,7 @@ class MikeModel:
 
     def points(self):
         """Hip, swing knee, swing foot arc centre, stance foot arc centre: world (x, y) [m]."""
-        pts = stance_points(self.y[0:3], self.x0, self.h_st, self._P)
+        pts = core.points(self.y, self._C, self._P)
         return dict(hip=(pts[0], pts[1]), swing_knee=(pts[2], pts[3]), swing_foot=(pts[4], pts[5]),
                     stance_foot=(pts[6], pts[7]))
 
@@ -743,10 +926,59 @@ class MikeModel:
         return np.array([y[0], y[3], y[4]] + [y[6 + i] for i in idx])
 
     # ---------------------------------------------------------------- integration
-    def _fall(self, reason, events):
+    def _fall(self, reason, events, info=None):
         self.fallen = True
         self.fall_reason = reason
-        events.append(Event("fall", self.t, dict(reason=reason, steps=self.steps)))
+        self.fall_info = info
+        data = dict(reason=reason, steps=self.steps)
+        if info is not None:
+            data.update(mode=info["mode"], quantity=info["quantity"], value=info["value"], margin=info["margin"])
+        events.append(Event("fall", self.t, data))
+
+    def _fall_classified(self, kind, events):
+        info = classify_fall(self, kind)
+        self._fall(info["detail"], events, info)
+
+    def swing_foot_ahead(self, y=None):
+        """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
+        return float(core.swing_foot_ahead(self.y if y is None else y, self._C, self._P))
+
+    def normal_force(self, y=None):
+        """Floor reaction (tangential, normal) [N] on the stance foot now."""
+        y = self.y if y is None else y
+        if self.yielding:
+            return math.nan, math.nan  # (no generated ground reaction for the 4-DOF stance)
+        a, _f, _pw = core.accelerations(y, self.locked, self._P, self._C)
+        F = stance_contact_force(y[0:3], y[3:6], a, self._P)
+        return float(F[0]), float(F[1])
+
+    def _apex_info(self):
+        e = self.energy()
+        return dict(t=self.t, stance_leg=float(self.y[0]), kinetic=float(e["kinetic"]), steps=self.steps)
+
+    def ledger(self):
+        """Cumulative energy ledger [J] since the reset: work of hip groups A and B, the swing-knee extensors
+        (with their passive springs), damping and dry friction (integrated powers), and the kinetic energy
+        lost at heel strikes and knee strikes. E(t) - E(0) = sum of the works - the impact losses."""
+        w = self.y[core.Y_W:core.Y_W + core.NPOW]
+        return dict(hip_a=float(w[core.POW_HIP_A]), hip_b=float(w[core.POW_HIP_B]),
+                    knee_extensors=float(w[core.POW_KNEE_EXT]), damping=float(w[core.POW_DAMP]),
+                    friction=float(w[core.POW_FRICTION]), heel_strike_loss=self.impact_losses["heel_strike"],
+                    knee_strike_loss=self.impact_losses["knee_strike"])
+
+    def _knee_strike(self, at_landing=False):
+        """Swing knee hits its stop (plastic): apply the map, lock, book the energy lost; returns the Event."""
+        E_minus = self.energy()["total"]
+        u_minus = self.y[3:6].copy()
+        self.y[3:6] = self.knee_strike_map(self.y)
+        self.y[2], self.y[5] = self.y[1], self.y[4]
+        self.locked = True
+        loss = E_minus - self.energy()["total"]
+        self.impact_losses["knee_strike"] += loss
+        d = dict(leg=self.swing, u_minus=u_minus, u_plus=self.y[3:6].copy(), energy_loss=float(loss))
+        if at_landing:
+            d["at_landing"] = True
+        return Event("knee_strike", self.t, d)
 
     def advance(self, t_target, stop_at_switch=True):
         """Integrate to ``t_target`` [s] with the current valves; returns the list of :class:`Event`.
@@ -759,7 +991,7 @@ class MikeModel:
             t_stall = self.t_last_heel + p.max_step_time
             t_end = min(t_target, t_stall)
             if t_end <= self.t:
-                self._fall("stalled: no heel strike within max_step_time (fell backward or stood still)", out)
+                self._fall_classified("stalled", out)
                 break
             t, y, code, h, n = core.integrate(self.t, self.y, t_end, self.locked, self._P, self._C, self._fx,
                                               self._fh, p.rtol, p.atol, p.h_max, self._h)
@@ -768,21 +1000,13 @@ class MikeModel:
             self._h = max(h, 1e-6)
             if code == core.EV_NONE:
                 if self.t >= t_stall and self.t < t_target:
-                    self._fall("stalled: no heel strike within max_step_time (fell backward or stood still)", out)
+                    self._fall_classified("stalled", out)
                 continue
             if code == core.EV_KNEE:
-                u_minus = self.y[3:6].copy()
-                self.y[3:6] = self.knee_strike_map(self.y)
-                self.y[2] = self.y[1]
-                self.y[5] = self.y[4]
-                self.locked = True
+                out.append(self._knee_strike())
                 self._knee_events += 1
-                out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
-                                                              u_plus=self.y[3:6].copy())))
                 ev = self._ev()
-                pts = self.points()
-                ahead = pts["swing_foot"][0] - pts["stance_foot"][0] >= p.phi_min * p.leg_length
-                if ev[0] <= 0.0 and ahead:
+                if ev[0] <= 0.0 and self.swing_foot_ahead() >= p.phi_min:
                     # the knee straightened while the foot was brushing the floor in front: it lands now
                     out.extend(self._heel_strike())
                     if stop_at_switch:
@@ -794,34 +1018,43 @@ class MikeModel:
                 self.locked = False
                 self._knee_events += 1
                 out.append(Event("knee_unlock", self.t, dict(leg=self.swing)))
+            elif code == core.EV_REVERSE:
+                # the stance leg stopped and turned back: before mid-stance (q1 > 0, hip behind the foot) gravity
+                # and the floor only roll it further back, so this is the backward fall; after mid-stance it is
+                # recorded (the apex) and the step goes on
+                self.apex = self._apex_info()
+                if self.y[0] > 0.0:
+                    self._fall_classified("backward", out)
+            elif code == core.EV_RUNNING:
+                self._fall_classified("running", out)
             elif code == core.EV_FALL:
-                if abs(self.y[0]) >= p.fall_angle - 1e-9:
-                    reason = "fell %s: stance leg past %.2f rad" % ("forward" if self.y[0] < 0 else "backward",
-                                                                     p.fall_angle)
+                if self.yielding and abs(self.y[0]) < p.fall_angle - 1e-9:
+                    self._fall_classified("knee collapse", out)
+                elif abs(self.y[0]) >= p.fall_angle - 1e-9:
+                    self._fall_classified("forward" if self.y[0] < 0 else "backward", out)
                 else:
-                    reason = "fell: swing knee over-flexed"
-                self._fall(reason, out)
+                    self._fall_classified("swing knee over-flexed", out)
             elif code == core.EV_BUCKLE:
-                demand, supply = self.stance_knee_hold()
-                self._fall("fell: stance knee buckled (holding torque %.3f N m > extensor %.3f N m at %.3f MPa)"
-                           % (demand, supply, self.y[8 if self.stance == "outer" else 9] / MPA), out)
+                if p.knee_yield and self._yields < 50:
+                    # the stop lets go: the knee flexes as a degree of freedom (4-DOF stance)
+                    self._yields += 1
+                    self._set_yielding(True)
+                    out.append(Event("stance_knee_yield", self.t, dict(leg=self.stance)))
+                else:
+                    self._fall_classified("knee collapse", out)
+            elif code == core.EV_RELOCK:
+                out.append(self.stance_knee_strike())
             elif code == core.EV_SCUFF:
-                self._fall("stumbled: swing foot hit the floor before passing the stance foot (scuff)", out)
+                self._fall_classified("scuff", out)
             elif code == core.EV_BENT and (self.y[1] - self.y[2]) <= p.knee_land_tol and (self.y[4] - self.y[5]) <= 0.0:
                 # landing with the knee within knee_land_tol of full extension and extending: the knee stop
                 # and the floor impacts follow each other in the same instant (knee strike, then heel strike)
-                u_minus = self.y[3:6].copy()
-                self.y[3:6] = self.knee_strike_map(self.y)
-                self.y[2], self.y[5] = self.y[1], self.y[4]
-                self.locked = True
-                out.append(Event("knee_strike", self.t, dict(leg=self.swing, u_minus=u_minus,
-                                                              u_plus=self.y[3:6].copy(), at_landing=True)))
+                out.append(self._knee_strike(at_landing=True))
                 out.extend(self._heel_strike())
                 if stop_at_switch:
                     break
             elif code == core.EV_BENT:
-                self._fall("fell forward: swing foot hit the floor in front of the stance foot with its knee still bent "
-                           "(toe stub / bent-knee landing)", out)
+                self._fall_classified("bent-knee landing", out)
             elif code == core.EV_HEEL:
                 ev = self._heel_strike()
                 out.extend(ev)
@@ -835,7 +1068,7 @@ class MikeModel:
         E_minus = self.energy()["total"]
         pre = dict(q=y[0:3].copy(), u=y[3:6].copy())
         pdm, pdp, pf, imp = self.heel_strike_map(y)
-        pts = stance_points(y[0:3], self.x0, self.h_st, self._P)
+        pts = core.points(y, self._C, self._P)
         x_new_foot, y_new_centre = pts[4], pts[5]
         step_length = x_new_foot - self.x_landing  # between successive contact points at landing
         self.x_landing = x_new_foot
@@ -849,9 +1082,13 @@ class MikeModel:
         self._C[core.C_OUTER_STANCE] = 1.0 if self.stance == "outer" else 0.0
         self._C[core.C_X0], self._C[core.C_HST] = self.x0, self.h_st
         self.y = ynew
-        self.locked = True
+        self._set_yielding(False)  # the new stance knee lands straight
+        self._yields = 0
+        self.locked = not (ynew[1] - ynew[2] > 1e-12)  # the old stance knee may still be bent (it yielded)
         self._knee_events = 0
         E_plus = self.energy()["total"]
+        self.impact_losses["heel_strike"] += E_minus - E_plus
+        self.apex = None
         # trailing (old stance) foot vertical velocity after impact: must leave the floor
         Jf = float_foot_jac(pf, self._P)
         v_trail = Jf[0:2] @ pdp

@@ -7,8 +7,14 @@ State vector y (12 entries, SI units):
     3-5  u = dq/dt                                            [rad/s]
     6-9  gauge pressures of valve groups A, B, C, D           [Pa]
     10   CO2 mass taken from the regulator (bottle)           [kg]
-    11   work done on the mechanism by muscles, dampers and dry friction [J]
+    11   work done on the mechanism by muscles, dampers and dry friction [J] (the sum of 13-17)
     12   gas mass vented to atmosphere (or relieved back through a regulator) [kg]
+    13-17 energy ledger: work [J] of hip group A, hip group B, the knee extensors (swing knee, and the stance
+         knee while it yields; with their passive flexion springs), all viscous damping, all dry friction
+         (indices Y_W + POW_*)
+    18-19 stance-knee flexion psi_st = q_thigh - q_shank [rad] and its rate (Y_PSI_ST, Y_DPSI_ST): zero while
+         the stance knee is locked; while it yields (C[C_YIELDING] = 1) y[0] is the stance THIGH, the stance
+         shank (which carries the rolling foot) is y[0] - y[18] (4-DOF stance, generated ``stance4_*``)
 Gas in group i (isothermal ideal gas, n muscles + dead volume V_i): m_i = (p_i + p_atm) V_i / (R T), so
     dp_i/dt = (R T (q_in - q_out) - (p_i + p_atm) dV_i/dt) / V_i,
 with q_in/q_out the orifice flows of the valve (mckibben.orifice_flow) and V_i(eps) from the braid.
@@ -26,9 +32,11 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import stance_forces, stance_knee_moment, stance_mass, stance_points
+from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force,
+                                                stance_forces, stance_knee_moment, stance_mass, stance_points)
 from mike_ros.models.mckibben import dvolume_deps, length_weight, orifice_flow_c, static_force, tension_parts, volume
 from mike_ros.models.pneumatics import dry_friction
+
 
 # indices into C
 C_PREG, C_VA, C_VB, C_VC, C_VD, C_OUTER_STANCE = 0, 1, 2, 3, 4, 5
@@ -53,20 +61,27 @@ C_KM_AREA, C_KM_L0, C_KM_A, C_KM_B, C_KM_C2, C_KM_S2, C_KM_R, C_KM_EPS0, C_KM_EP
 C_PTH, C_MCP, C_MCV, C_MFD, C_MBETA, C_NMUS = 52, 53, 54, 55, 56, 57
 C_VDEAD_H, C_VDEAD_K, C_AE_FILL, C_AE_VENT, C_RT, C_GAMMA, C_PATM = 58, 59, 60, 61, 62, 63, 64
 C_OR_RCR, C_OR_CCH, C_OR_K, C_OR_QL, C_OR_S = 65, 66, 67, 68, 69  # orifice constants (mckibben.orifice_constants)
-NC = 70
+C_RUNNING = 70  # 1.0: a stance-foot normal force <= 0 ends the walk as "running" (event 7)
+C_YIELDING = 71  # 1.0: the stance knee is off its stop (4-DOF stance phase)
+C_COLLAPSE = 72  # stance-knee flexion [rad] beyond which a yielding knee has collapsed (a fall)
+C_HIPMIN = 73  # hip height above the stance floor [m] below which the walker has collapsed (a fall)
+NC = 74
 
 # state entries after the mechanics (see the module doc)
 Y_P = 6  # 6-9 gauge pressures of groups A-D [Pa]
 Y_CO2 = 10  # gas taken from the regulator [kg]
 Y_WORK = 11  # work on the mechanism [J]
 Y_VENT = 12  # gas vented to atmosphere (or relieved back through the regulator) [kg]
-NY = 13
+Y_W = 13  # first energy-ledger entry: y[Y_W + POW_*] (work of each power of joint_forces)
+Y_PSI_ST, Y_DPSI_ST = 18, 19  # stance-knee flexion and rate (yielding knee)
+NY = 20
 
 __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer leg is stance (1.0) or inner (0.0);
     6-7 reserved; 8 hip bearing damping; 9 hip setpoint [rad] (where the active muscle reaches its
     maximum contraction); 10-11 reserved; 12-14 knee passive preload, passive stiffness, bearing damping;
     15-20 reserved; 21 x0, 22 h_st (stance foot rolling reference [m]);
-    23 heel strike only with the swing foot this far (times the leg length) in front of the stance foot; 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
+    23 a floor contact is a heel strike only with the swing foot's arc centre at least this angle [rad] in
+       front of the stance foot's, seen from the hip (below it is a mid-swing brush); 24 scuff tolerance [m] (< 0: no scuff check); 25 fall angle;
     26 knees forced locked (1.0); 27 max knee flexion [rad]; 28 reserved;
     29 knee flexion [rad] within which a landing foot's knee snaps straight (knee strike + heel strike);
     30 hip dry friction [N m]; 31 knee dry friction [N m]; 32 velocity scale of the smooth friction [rad/s];
@@ -77,12 +92,19 @@ __doc__ += """    0 regulator pressure [Pa]; 1-4 valves A-D (1.0 on); 5 outer le
     coefficient per Pa and pressure-independent part [N s/m]; 55 muscle dry friction [N]; 56 length
     dependence beta of the muscle losses; 57 muscles per valve group; 58-59 dead volume per hip/knee group
     [m^3]; 60-61 effective orifice area fill/vent [m^2]; 62 R T [J/kg]; 63 gamma; 64 atmosphere [Pa];
-    65-69 the orifice law's constants for that gas (mckibben.orifice_constants).
+    65-69 the orifice law's constants for that gas (mckibben.orifice_constants); 70 loss of compressive
+    contact is checked (1.0); 71 the stance knee yields (1.0: 4-DOF stance); 72 collapse flexion of the
+    yielding stance knee [rad]; 73 collapse height of the hip above the stance floor [m].
 
 Event codes returned by :func:`integrate`: 0 reached t_end, 1 heel strike (straight swing leg),
 2 knee strike, 3 knee unlock, 4 scuff (swing foot hit the floor behind/beside the stance foot),
 5 fall (stance leg past the fall angle or knee over-flexed), 6 landing on a bent knee,
-7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives).
+7 stance knee buckled (the locked stance leg needs more extending knee torque than its extensor gives),
+8 stance leg reversed (its rate u1 turned from forward to backward: not terminal, the apex of a backward
+roll is recorded), 9 running (the stance foot's normal force reached zero), 10 the yielding stance knee is
+back on its stop (stance knee strike). While the stance knee yields, event 5 is that knee's flexion
+(crossing zero = re-lock) and the fall event includes its collapse (flexion past C_COLLAPSE or the hip
+below C_HIPMIN).
 """
 
 # separately accounted mechanical powers [W] returned by joint_forces (their sum is the total power on the
@@ -92,7 +114,8 @@ POW_HIP_A, POW_HIP_B, POW_KNEE_EXT, POW_DAMP, POW_FRICTION = 0, 1, 2, 3, 4
 NPOW = 5
 
 EV_NONE, EV_HEEL, EV_KNEE, EV_UNLOCK, EV_SCUFF, EV_FALL, EV_BENT, EV_BUCKLE = 0, 1, 2, 3, 4, 5, 6, 7
-NEV = 6  # number of event functions
+EV_REVERSE, EV_RUNNING, EV_RELOCK = 8, 9, 10
+NEV = 8  # number of event functions
 
 
 @njit(cache=True)
@@ -115,8 +138,8 @@ def muscle_geometry(y, C):
 
     Hip (constant moment arm r, the muscle wraps a pulley): B is at its maximum contraction eps0 at
     phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
-    extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (only the swing knee
-    flexes: the stance knee is locked straight)."""
+    extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (the swing knee, and the
+    stance knee while it yields: psi_st = y[Y_PSI_ST], zero while it is locked)."""
     phi, dphi = hip_phi(y, C)
     eps = np.empty(4)
     deps = np.empty(4)
@@ -136,8 +159,9 @@ def muscle_geometry(y, C):
             eps[g] = C[C_KM_EPS0] - rk * psi
             deps[g] = -rk * dpsi
         else:
-            eps[g] = C[C_KM_EPS0]
-            deps[g] = 0.0
+            # the stance knee: straight (psi_st = 0) unless it yields
+            eps[g] = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
+            deps[g] = -rk * y[Y_DPSI_ST]
     return eps, deps
 
 
@@ -278,6 +302,90 @@ def gas_rates(y, C):
 
 
 @njit(cache=True)
+def stance_knee_forces(y, C):
+    """Extending torque [N m] at the yielding stance knee, split into (extensor static tension + passive
+    spring, viscous (muscle + bearing), dry friction (muscle + bearing)): the stance leg's extensor group
+    (C for the outer pair, D for the inner) with the same McKibben law as the swing knee's, its contraction
+    from the stance-knee flexion (muscle_geometry)."""
+    psi = y[Y_PSI_ST]
+    dpsi = y[Y_DPSI_ST]
+    g = 2 if C[C_OUTER_STANCE] > 0.5 else 3
+    eps, deps = muscle_geometry(y, C)
+    fs, fv, ff = _muscle(y[6 + g], eps[g], deps[g], C, False)
+    n = C[C_NMUS]
+    rk = C[C_KM_R]
+    t_ke = n * rk * fs - (C[C_KP0] + C[C_KP] * psi)
+    t_kd = n * rk * fv + C[C_KC] * dpsi
+    t_kf = n * rk * ff - dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
+    return t_ke, t_kd, t_kf
+
+
+@njit(cache=True)
+def q4_of(y):
+    """(stance thigh, stance shank, swing thigh, swing shank) and their rates from the state."""
+    q = np.empty(4)
+    u = np.empty(4)
+    q[0], q[1], q[2], q[3] = y[0], y[0] - y[Y_PSI_ST], y[1], y[2]
+    u[0], u[1], u[2], u[3] = y[3], y[3] - y[Y_DPSI_ST], y[4], y[5]
+    return q, u
+
+
+@njit(cache=True)
+def points(y, C, P):
+    """stance_points layout (hip, swing knee, swing foot arc centre, stance arc centre: x, y) in either phase."""
+    if C[C_YIELDING] > 0.5:
+        q, u = q4_of(y)
+        return stance4_points(q, C[C_X0], C[C_HST], P)[0:8]
+    return stance_points(y[0:3], C[C_X0], C[C_HST], P)
+
+
+@njit(cache=True)
+def accelerations4(y, locked, P, C, need_free):
+    """Yielding stance knee: (a (4): q1'' (stance thigh), q2'', q3'', psi_st''; free-knee a (4); powers)."""
+    q, u = q4_of(y)
+    M = stance4_mass(q, P)
+    h = stance4_forces(q, u, P)
+    Q3, power = joint_forces(y, C)
+    f = h.copy()
+    f[0] += Q3[0]
+    f[2] += Q3[1]
+    f[3] += Q3[2]
+    t_ke, t_kd, t_kf = stance_knee_forces(y, C)
+    tks = t_ke + t_kd + t_kf
+    f[1] += tks  # extending torque on the stance shank, reaction on the stance thigh
+    f[0] -= tks
+    dpsi = y[Y_DPSI_ST]
+    power[POW_KNEE_EXT] += -t_ke * dpsi
+    power[POW_DAMP] += -t_kd * dpsi
+    power[POW_FRICTION] += -t_kf * dpsi
+    free = np.zeros(4)
+    if (not locked) or need_free:
+        af = np.linalg.solve(M, f)
+        free[0], free[1], free[2], free[3] = af[0], af[2], af[3], af[0] - af[1]
+    if locked:
+        # swing knee on its stop: q3 = q2; reduced coordinates (qa, qb, q2), G = d(q4)/d(qr)
+        Mr = np.empty((3, 3))
+        fr = np.empty(3)
+        idx = (0, 1, 2)
+        for i in range(3):
+            fr[i] = f[i] + (f[3] if i == 2 else 0.0)
+            for j in range(3):
+                v = M[i, j]
+                if i == 2:
+                    v += M[3, j]
+                if j == 2:
+                    v += M[i, 3]
+                if i == 2 and j == 2:
+                    v += M[3, 3]
+                Mr[i, j] = v
+        ar = solve3(Mr, fr)
+        a = np.empty(4)
+        a[0], a[1], a[2], a[3] = ar[0], ar[2], ar[2], ar[0] - ar[1]
+        return a, free, power
+    return free.copy(), free, power
+
+
+@njit(cache=True)
 def solve3(M, f):
     a, b, c = M[0, 0], M[0, 1], M[0, 2]
     d, e, ff = M[1, 0], M[1, 1], M[1, 2]
@@ -295,19 +403,20 @@ def solve3(M, f):
 
 @njit(cache=True)
 def accelerations(y, locked, P, C, need_free=False):
-    """(q'' (3), free-knee q'' (3), power). With the knee locked q3'' = q2''; the free solution is for the
-    knee-unlock test."""
+    """(q'' (3), free-knee q'' (3), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
+    for the knee-unlock test."""
+    if C[C_YIELDING] > 0.5:
+        return accelerations4(y, locked, P, C, need_free)
     q = y[0:3]
     u = y[3:6]
     M = stance_mass(q, P)
     h = stance_forces(q, u, P)
-    Q, powers = joint_forces(y, C)
-    power = powers.sum()
+    Q, power = joint_forces(y, C)
     f = h + Q
-    if locked and not need_free:
-        free = np.zeros(3)
-    else:
-        free = solve3(M, f)
+    free = np.zeros(4)
+    if not (locked and not need_free):
+        fs = solve3(M, f)
+        free[0], free[1], free[2] = fs[0], fs[1], fs[2]
     if locked:
         m00 = M[0, 0]
         m01 = M[0, 1] + M[0, 2]
@@ -315,12 +424,12 @@ def accelerations(y, locked, P, C, need_free=False):
         f0 = f[0]
         f1 = f[1] + f[2]
         det = m00 * m11 - m01 * m01
-        a = np.empty(3)
+        a = np.zeros(4)
         a[0] = (m11 * f0 - m01 * f1) / det
         a[1] = (m00 * f1 - m01 * f0) / det
         a[2] = a[1]
         return a, free, power
-    return free, free, power
+    return free.copy(), free, power
 
 
 @njit(cache=True)
@@ -335,7 +444,14 @@ def rhs(y, locked, P, C):
     dy[5] = a[2]
     eps, deps = muscle_geometry(y, C)
     _gas_into(y, C, eps, deps, dy)
-    dy[Y_WORK] = power
+    tot = 0.0
+    for i in range(NPOW):
+        dy[Y_W + i] = power[i]
+        tot += power[i]
+    dy[Y_WORK] = tot
+    if C[C_YIELDING] > 0.5:
+        dy[Y_PSI_ST] = y[Y_DPSI_ST]
+        dy[Y_DPSI_ST] = a[3]
     return dy
 
 
@@ -358,18 +474,22 @@ def stance_knee_hold(y, a, C, P):
 
 @njit(cache=True)
 def events(y, locked, P, C, fx, fh):
-    """Event function values (6): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
-    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off)."""
-    pts = stance_points(y[0:3], C[C_X0], C[C_HST], P)
+    """Event function values (NEV): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
+    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
+    stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
+    foot [N] (1.0 when the running check is off)."""
+    pts = points(y, C, P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
+    yielding = C[C_YIELDING] > 0.5
     ev = np.empty(NEV)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
     need_unlock = locked and C[C_FORCELOCK] < 0.5
-    buckle = C[C_BUCKLE] > 0.5
-    if need_unlock or buckle:
+    buckle = C[C_BUCKLE] > 0.5 and not yielding
+    running = C[C_RUNNING] > 0.5 and not yielding  # (no generated 4-DOF ground reaction: off while yielding)
+    if need_unlock or buckle or running:
         a, free, power = accelerations(y, locked, P, C, need_unlock)
     else:
         a = np.zeros(3)
@@ -379,12 +499,31 @@ def events(y, locked, P, C, fx, fh):
     else:
         ev[3] = -1.0
     ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
-    if buckle:
+    if yielding:
+        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], pts[1] - C[C_HST] - C[C_HIPMIN])
+        ev[4] = min(ev[4], C[C_FALL] - abs(y[0] - y[Y_PSI_ST]))
+    if yielding:
+        ev[5] = y[Y_PSI_ST]  # back on the stop when it returns to zero
+    elif buckle:
         demand, supply = stance_knee_hold(y, a, C, P)
         ev[5] = supply - demand
     else:
         ev[5] = 1.0
+    ev[6] = -(y[3] - y[Y_DPSI_ST])  # the stance SHANK's rate: it carries the rolling foot
+    if running:
+        ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
+    else:
+        ev[7] = 1.0
     return ev
+
+
+@njit(cache=True)
+def swing_foot_ahead(y, C, P):
+    """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
+    pts = points(y, C, P)
+    a_sw = math.atan2(pts[4] - pts[0], pts[1] - pts[5])
+    a_st = math.atan2(pts[6] - pts[0], pts[1] - pts[7])
+    return a_sw - a_st
 
 
 @njit(cache=True)
@@ -455,9 +594,11 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
     e0 = events(y, locked, P, C, fx, fh)
-    if e0[5] < 0.0:
+    if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
         return t, y, EV_BUCKLE, h, 0
+    if e0[7] <= 0.0:
+        return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
     nsteps = 0
     while t < t_end:
@@ -470,16 +611,16 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         y1, err = dopri_step(y, h, locked, P, C)
         en = 0.0
         for i in range(NY):
-            if i == Y_CO2 or i == Y_VENT:
+            if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
                 # gas-mass quadratures: they feed nothing back, and the kinks of the orifice flows made them
                 # (not the dynamics) reject steps; they ride on the steps the dynamics need (the mass balance
-                # test checks them against the stored gas)
+                # test checks them against the stored gas); so do the energy-ledger integrals
                 continue
             sc = atol + rtol * max(abs(y[i]), abs(y1[i]))
             if i >= 6 and i <= 9:
                 sc = 1e-3 + rtol * max(abs(y[i]), abs(y1[i]))  # pressures in Pa: 1 mPa absolute
             en += (err[i] / sc) ** 2
-        en = math.sqrt(en / (NY - 2))
+        en = math.sqrt(en / (NY - 2 - NPOW))
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
@@ -507,8 +648,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front
                     ys, _e = dopri_step(y, s, locked, P, C)
-                    pts = stance_points(ys[0:3], C[C_X0], C[C_HST], P)
-                    ahead = (pts[4] - pts[6]) >= C[C_PHIMIN] * (P[3] + P[4])
+                    ahead = swing_foot_ahead(ys, C, P) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a
@@ -529,7 +669,11 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             elif best_k == 3:
                 code = EV_UNLOCK
             elif best_k == 5:
-                code = EV_BUCKLE
+                code = EV_RELOCK if C[C_YIELDING] > 0.5 else EV_BUCKLE
+            elif best_k == 6:
+                code = EV_REVERSE
+            elif best_k == 7:
+                code = EV_RUNNING
             else:
                 code = EV_FALL
             return t + best_s, ys, code, h, nsteps

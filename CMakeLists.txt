@@ -35,7 +35,7 @@ install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
 # The `ros2 run` executables and the `mike-ros` console entry, with the shebang of the Python that
 # this build found (the ROS install's python3, or the .venv interpreter without ROS).
 set(MIKE_ROS_PYTHON "${Python3_EXECUTABLE}")
-set(MIKE_ROS_COMMANDS sim controller experiment record replay analyze fixed-point basin bifurcation walk figures demo)
+set(MIKE_ROS_COMMANDS sim controller experiment record replay analyze fixed-point basin bifurcation walk figures animate demo)
 foreach(cmd ${MIKE_ROS_COMMANDS})
   set(MIKE_ROS_COMMAND "${cmd}")
   configure_file(scripts/command.in ${CMAKE_CURRENT_BINARY_DIR}/exe/${cmd} @ONLY)

@@ -24,6 +24,7 @@ COMMANDS = {
     "bifurcation": ("mike_ros.commands.bifurcation", "fixed point versus slope and the period-doubling cascade (paper Fig. 3)"),
     "walk": ("mike_ros.commands.walk", "simulate N steps of Mike with a given regulator pressure (no ROS)"),
     "figures": ("mike_ros.commands.figures", "regenerate the paper's Figs. 3-7 as PNG files"),
+    "animate": ("mike_ros.commands.animate", "draw Mike walking (stick figure, floor, step-downs) from a bag or the model as GIF/MP4"),
     "demo": ("mike_ros.commands.demo", "the main job: launch protocol and step-down sweep, bags and report in runs/"),
 }
 

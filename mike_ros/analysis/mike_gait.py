@@ -193,9 +193,10 @@ def fixed_point_continued(params, pressure_mpa, p_start=0.55, step=0.025):
     return fp
 
 
-def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, record=False, dt_record=0.01):
+def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, record=False, dt_record=0.01,
+         on_step=None):
     """Closed-loop walk of ``n_steps`` steps; returns a dict with the heel strikes (and a sampled trajectory
-    when ``record``)."""
+    when ``record``). ``on_step(event)`` is called at every heel strike (progress bars)."""
     model = MikeModel(params, floor=floor or Floor(), pressure_mpa=pressure_mpa)
     if ic is None:
         L = params.launch or {}
@@ -212,13 +213,15 @@ def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, 
                          energy=model.energy()["total"], **{f"p_{k}": v for k, v in model.pressures().items()}))
 
     heels = []
+    on_event = None if on_step is None else (lambda e: on_step(e) if e.kind == "heel_strike" else None)
     if record:
         sample()
         while not model.fallen and len(heels) < n_steps and model.t < t_end:
-            heels += run_closed_loop(model, ctl, n_steps=n_steps - len(heels), t_end=min(model.t + dt_record, t_end))
+            heels += run_closed_loop(model, ctl, n_steps=n_steps - len(heels), t_end=min(model.t + dt_record, t_end),
+                                     on_event=on_event)
             sample()
     else:
-        heels = run_closed_loop(model, ctl, n_steps=n_steps, t_end=t_end)
+        heels = run_closed_loop(model, ctl, n_steps=n_steps, t_end=t_end, on_event=on_event)
     steps = []
     for e in heels:
         d = e.data

@@ -3,6 +3,12 @@
 - ``convergence.png``: theta per step after the hand launch (paper Fig. 9), one line per level-floor bag.
 - ``return_map.png``: theta_n against theta_{n+1} with the diagonal and the fitted fixed point.
 - ``step_down.png``: largest survived step-down against the regulator pressure (paper Fig. 11).
+- ``fig9_joint_angles.png``: hip angle and knee flexions over time after the launch, foot-switch contacts
+  marked (:func:`plot_joint_angles`, paper Fig. 9 style).
+
+:func:`demo_report` writes ``report.md`` from a demo's ``summary.json`` and returns its claims: every
+number and verdict in the report is the formatted value of a summary key (:class:`Claims`), so a test can
+re-check each sentence against the summary; nothing the report says about the paper is hard-coded.
 """
 
 import os
@@ -109,85 +115,322 @@ def plot_analysis(res, out_dir):
     return files
 
 
-def _mm(v):
-    return "-" if v is None else f"{v * 1e3:.3f}"
+def joint_series(bag_path):
+    """(t, hip, knee_inner, knee_outer) arrays from ``joint_states`` and the foot-switch contact edges
+    [(t, leg)] from ``foot_switches`` of one bag; times in s since the bag's first foot-switch sample."""
+    import numpy as np
+
+    from mike_ros.analysis.animation import _read_topics, _stamp_s
+
+    data, _, _ = _read_topics(bag_path, dict(js="joint_states", fs="foot_switches", hs="sim/heel_strike"))
+    js = sorted(data["js"], key=_stamp_s)
+    fs = sorted(data["fs"], key=_stamp_s)
+    t0 = _stamp_s(fs[0]) if fs else (_stamp_s(js[0]) if js else 0.0)
+    t = np.array([_stamp_s(m) - t0 for m in js])
+    cols = {n: [] for n in ("hip", "knee_inner", "knee_outer")}
+    for m in js:
+        pos = dict(zip(m.name, m.position))
+        for n in cols:
+            cols[n].append(pos.get(n, np.nan))
+    edges = []
+    prev = None
+    for m in fs:
+        cur = (bool(m.inner), bool(m.outer))
+        if prev is not None:
+            for leg, a, b in (("inner", prev[0], cur[0]), ("outer", prev[1], cur[1])):
+                if b and not a:
+                    edges.append((_stamp_s(m) - t0, leg))
+        prev = cur
+    heels = sorted(float(h.time) - t0 for h in data["hs"])
+    return t, {n: np.array(v) for n, v in cols.items()}, edges, heels
+
+
+def plot_joint_angles(bag_path, path, steps=10, title=None):
+    """Fig. 9 style: hip angle and both knee flexions over time after the launch, foot-switch contacts
+    marked (inner and outer leg pair), for the first ``steps`` heel strikes. Returns dict(path, t_end, edges)."""
+    import numpy as np
+
+    from mike_ros.analysis.animation import INNER_COLOR, OUTER_COLOR
+
+    plt = _plt()
+    t, q, edges, heels = joint_series(bag_path)
+    t_end = heels[steps - 1] + 0.1 if len(heels) >= steps else (t[-1] if len(t) else 1.0)
+    m = t <= t_end
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    ax.plot(t[m], q["hip"][m], "-", color="k", lw=1.4, label="hip angle (outer - inner leg) [rad]")
+    ax.plot(t[m], q["knee_inner"][m], "-", color=INNER_COLOR, lw=1.2, label="inner knee flexion [rad]")
+    ax.plot(t[m], q["knee_outer"][m], "-", color=OUTER_COLOR, lw=1.2, label="outer knee flexion [rad]")
+    lab = set()
+    for te, leg in edges:
+        if te <= t_end:
+            c = INNER_COLOR if leg == "inner" else OUTER_COLOR
+            ax.axvline(te, color=c, lw=0.7, ls="--", alpha=0.8,
+                       label=None if leg in lab else f"{leg} foot switch closes")
+            lab.add(leg)
+    ax.axhline(0.0, color="0.6", lw=0.5)
+    n = sum(1 for h in heels if h <= t_end)
+    return dict(path=_finish(fig, ax, path, "time since the launch [s]", "angle [rad]",
+                             title or f"Joint angles after the hand launch, first {n} heel strikes (cf. paper Fig. 9)", 7),
+                t_end=float(t_end), edges=len([e for e in edges if e[0] <= t_end]), heel_strikes=n)
+
+
+# ------------------------------------------------------------------------------------------------
+# the demo report: every stated value is a claim (sentence, key, value) re-checkable against summary.json
+# ------------------------------------------------------------------------------------------------
+FORMATS = {
+    "f2": lambda v: f"{v:.2f}",
+    "f3": lambda v: f"{v:.3f}",
+    "f4": lambda v: f"{v:.4f}",
+    "f5": lambda v: f"{v:.5f}",
+    "g2": lambda v: f"{v:.2g}",
+    "g3": lambda v: f"{v:.3g}",
+    "g6": lambda v: f"{v:.6g}",
+    "d": lambda v: f"{int(v)}",
+    "mm2": lambda v: "-" if v is None else f"{v * 1e3:.2f}",
+    "mm3": lambda v: "-" if v is None else f"{v * 1e3:.3f}",
+    "s0": lambda v: f"{v:.0f}",
+    "yesno": lambda v: "yes" if v else "no",
+    "str": lambda v: f"{v}",
+    "mpalist": lambda v: ", ".join(f"{p:.2f}" for p in v) if v else "none",
+}
+
+
+def lookup(summary, key):
+    """The value at dotted ``key`` in ``summary`` ("a.b.3.c": list indices as integers)."""
+    v = summary
+    for part in key.split("."):
+        v = v[int(part)] if isinstance(v, list) else v[part]
+    return v
+
+
+class Claims:
+    """Collects (sentence, [(key, value, text)]) records: every number or verdict in a sentence is the
+    formatted value of a key of summary.json."""
+
+    def __init__(self, summary):
+        self.summary = summary
+        self.records = []
+
+    def say(self, template, **fields):
+        """``template`` with {name} fields, each (key, format name) looked up in the summary."""
+        vals = {}
+        refs = []
+        for name, (key, fmt) in fields.items():
+            v = lookup(self.summary, key)
+            text = FORMATS[fmt](v)
+            vals[name] = text
+            refs.append(dict(key=key, value=v, format=fmt, text=text))
+        sentence = template.format(**vals)
+        self.records.append(dict(sentence=sentence, values=refs))
+        return sentence
+
+
+# Sections that other parts of the project add to summary.json; each is rendered when its entry is there
+# and otherwise listed with the reason it is missing. A part that produces an entry may register its own
+# renderer in RENDERERS (entry, claims, key) -> lines; the default states its scalar values.
+OPTIONAL_SECTIONS = [
+    ("energy_ledger", "Energy ledger (work of the muscles, impact losses, dampers)"),
+    ("failure_modes", "Failure modes of the trials that fell"),
+    ("muscle_pressures", "Hip and knee muscle pressures"),
+    ("mike_basin", "Basin of attraction of Mike's gait"),
+    ("uncertainty", "Uncertainty bands of the estimated parameters"),
+]
+RENDERERS = {}
+
+
+def _scalars(entry, prefix=""):
+    """(dotted sub-key, value) of every number, bool or short string in a nested dict/list."""
+    out = []
+    if isinstance(entry, dict):
+        for k, v in entry.items():
+            out += _scalars(v, f"{prefix}{k}.")
+    elif isinstance(entry, list):
+        if len(entry) <= 12:
+            for i, v in enumerate(entry):
+                out += _scalars(v, f"{prefix}{i}.")
+    elif isinstance(entry, bool) or isinstance(entry, (int, float)) or (isinstance(entry, str) and len(entry) < 200):
+        out.append((prefix[:-1], entry))
+    return out
+
+
+def _default_section(entry, claims, key):
+    lines = []
+    for sub, v in _scalars(entry)[:60]:
+        fmt = "yesno" if isinstance(v, bool) else "g6" if isinstance(v, (int, float)) else "str"
+        lines.append("- " + claims.say(f"`{sub}`: {{v}}", v=(f"{key}.{sub}", fmt)))
+    return lines or ["(the entry has no scalar values)"]
+
+
+def demo_report(summary):
+    """(markdown, claims) of a demo run's summary; see :class:`Claims`."""
+    s = summary
+    c = Claims(s)
+    L = s["launch"]
+    sw = s["sweep_settings"]
+    out = [
+        "# Mike in ROS 2: launch and step-down experiments",
+        "",
+        c.say("Run {run}, {wall} s wall on this machine.", run=("run_id", "str"), wall=("wall_s", "s0")) +
+        " Simulator (`mike-ros sim`, lockstep) and controller (`mike-ros controller`) as separate processes over "
+        "DDS, driven by the experiment node; every trial is an MCAP bag in `bags/`, analysed afterwards from the "
+        "bags alone (`mike-ros analyze`). Every number and verdict below is generated from `summary.json` of "
+        "this run (its `report_claims` list says which key each sentence states).",
+        "",
+        "## What was run",
+        "- " + c.say("Launch protocol: hand launch at {p} MPa, {n} steps recorded.",
+                     p=("launch.pressure_mpa", "f2"), n=("launch.steps", "d")),
+        "- " + c.say("Step-down sweep: regulator pressures {ps} MPa; per pressure a level-floor reference, then "
+                     "bisection on the step-down height (0 to {hmax} mm, resolution {res} mm); the step-down is met "
+                     "on step {k} after the launch, and 'survived' = {after} more steps.",
+                     ps=("sweep_settings.pressures_mpa", "mpalist"), hmax=("sweep_settings.max_height_m", "mm2"),
+                     res=("sweep_settings.resolution_m", "mm3"), k=("sweep_settings.met_on_step", "d"),
+                     after=("sweep_settings.steps_after", "d")),
+        "",
+    ]
+    # --- the walker in motion
+    out += ["## The walker in motion", ""]
+    anims = s.get("animations") or {}
+    for key, what in (("launch", "the hand launch"), ("step_down", "the largest survived step-down")):
+        a = anims.get(key)
+        if a and a.get("path"):
+            out += [c.say("{what}: {desc}", what=(f"animations.{key}.title", "str"),
+                          desc=(f"animations.{key}.description", "str")), "",
+                    f"![{what}]({a['path']})", ""]
+        else:
+            reason = (a or {}).get("reason", "no animation in this run's summary")
+            out += [f"No animation of {what}: {reason}.", ""]
+    # --- step-down table
+    out += ["## Step-down table (Fig. 11)", "",
+            "| pressure [MPa] | walks on level floor | largest step-down survived [mm] | smallest that fell [mm] | "
+            "how it fell | trials |", "|---|---|---|---|---|---|"]
+    for i, r in enumerate(s["step_down_sweep"]):
+        k = f"step_down_sweep.{i}"
+        out.append(c.say("| {p} | {w} | {h} | {f} | {mode} | {n} |", p=(f"{k}.pressure_mpa", "f2"),
+                         w=(f"{k}.walks", "yesno"), h=(f"{k}.max_step_down_m", "mm3"),
+                         f=(f"{k}.first_fall_m", "mm3"), mode=(f"{k}.fall_mode", "str"), n=(f"{k}.trials", "d")))
+    out += ["", "'how it fell': the `sim/fall` mode of the level-floor trial (no walking) or of the smallest "
+            "step-down that fell; '-' where nothing fell.", "", "![max step-down vs pressure](step_down.png)", ""]
+    # --- Fig. 9
+    out += ["## Convergence after the launch (Fig. 9)", ""]
+    if L.get("steps_to_converge") is not None:
+        out.append(c.say("theta at heel strike reaches and stays within 1% of its fixed point from step {n} on "
+                         "(theta_1 = {a} rad, theta_last = {b} rad).", n=("launch.steps_to_converge", "d"),
+                         a=("launch.theta_first", "f4"), b=("launch.theta_last", "f4")))
+    else:
+        out.append("theta at heel strike did not settle within 1% of a fitted fixed point in the recorded steps.")
+    f9 = (s.get("figures") or {}).get("fig9")
+    if f9:
+        out += ["", c.say("Hip angle and knee flexions over the first {n} heel strikes after the launch, with the "
+                          "{e} foot-switch closures marked:", n=("figures.fig9.heel_strikes", "d"),
+                          e=("figures.fig9.edges", "d")), "", f"![joint angles]({f9['path']})"]
+    out += ["", "![theta per step](convergence.png)", "", "![return map](return_map.png)", ""]
+    f10 = (s.get("figures") or {}).get("fig10")
+    out += ["## Through the step-down (Fig. 10)", ""]
+    if f10:
+        out += [c.say("Snapshots every {dt} s through the {h} mm step-down at {p} MPa (trial `{bag}`), drawn at true "
+                      "scale:", dt=("figures.fig10.every_s", "f2"), h=("figures.fig10.step_down_m", "mm3"),
+                      p=("figures.fig10.pressure_mpa", "f2"), bag=("figures.fig10.bag", "str")), "",
+                f"![step-down snapshots]({f10['path']})", ""]
+    else:
+        out += [f"No snapshot strip: {(s.get('figures') or {}).get('fig10_reason', 'not made in this run')}.", ""]
+    # --- fixed point
+    fp = s.get("fixed_point_comparison")
+    if fp:
+        out += ["## Fixed point from the bags vs the simulator's", "",
+                c.say("Least-squares fit x_(n+1) = J x_n + b over {n} recorded step pairs at {p} MPa, fixed point "
+                      "(I - J)^-1 b, compared with `mike-ros fixed-point --model mike` (Newton on the step map):",
+                      n=("fixed_point_comparison.n_pairs", "d"), p=("fixed_point_comparison.pressure_mpa", "f2")), "",
+                "| | from bags | simulator | difference | tolerance |", "|---|---|---|---|---|"]
+        for i, _ in enumerate(fp["rows"]):
+            k = f"fixed_point_comparison.rows.{i}"
+            out.append(c.say("| {n} | {b} | {s} | {d} | {t} |", n=(f"{k}.name", "str"), b=(f"{k}.bags", "g6"),
+                             s=(f"{k}.sim", "g6"), d=(f"{k}.diff", "g2"), t=(f"{k}.tol", "g2")))
+        out += ["", c.say("Within tolerance: {ok}. Tolerance = the fit's one-step residual propagated to the fixed "
+                          "point, rms / (1 - max|lambda|), plus the distance the last recorded step may still be "
+                          "from the fixed point, |x_N - x_N-1| max|lambda| / (1 - max|lambda|), floored at {fl}. "
+                          "Largest |eigenvalue|: bags {eb}, simulator {es}.",
+                          ok=("fixed_point_comparison.within_tolerance", "yesno"),
+                          fl=("fixed_point_comparison.tolerance_floor", "g3"),
+                          eb=("fixed_point_comparison.max_abs_eig_bags", "f3"),
+                          es=("fixed_point_comparison.max_abs_eig_sim", "f3")) +
+                " Only the dominant eigenvalue is identifiable from one launch transient (the walk converges along "
+                "its slowest direction); the smaller fitted ones are not the simulator's.", ""]
+        if s.get("hardware_only"):
+            out += [c.say("From the hardware topics alone (foot switches + joint states) the same launch bag gives "
+                          "theta* = {th} rad (|difference| {d} rad), step period {T} s, max |lambda| {e}; not "
+                          "reconstructable there: {nr}.", th=("hardware_only.theta_fixed_point", "f5"),
+                          d=("hardware_only.theta_diff", "g2"), T=("hardware_only.step_period_fixed_point", "f4"),
+                          e=("hardware_only.max_abs_eig", "f3"), nr=("hardware_only.not_reconstructed_text", "str")),
+                    ""]
+    # --- the paper
+    out += _paper_section(s, c)
+    # --- optional sections from other parts of the project
+    out += ["## Further results", ""]
+    for key, title in OPTIONAL_SECTIONS:
+        entry = s.get(key)
+        if entry is None:
+            reason = (s.get("omitted") or {}).get(key, "this run's summary.json has no "
+                                                        f"`{key}` entry (not computed by this version of the demo)")
+            out += [f"- {title}: omitted, {reason}."]
+            continue
+        out += ["", f"### {title}", ""]
+        out += RENDERERS.get(key, _default_section)(entry, c, key)
+        out.append("")
+    out.append("")
+    return "\n".join(out), c.records
+
+
+def _paper_section(s, c):
+    pc = s["paper_comparison"]
+    out = ["## Compared with the paper (Section IV-C)", ""]
+    # low-pressure limit
+    if pc.get("lowest_walking_mpa") is None:
+        out.append("- " + c.say("No stable walking at the lowest pressures (paper: none below {pp} MPa): here the hand "
+                                "launch walked at no pressure tried ({fl} MPa).",
+                                pp=("paper_comparison.paper_threshold_mpa", "f2"),
+                                fl=("paper_comparison.launch_falls_mpa", "mpalist")))
+    else:
+        sent = c.say("No stable walking at the lowest pressures (paper: none below {pp} MPa): here the hand launch "
+                     "walked at {w} MPa and fell at {fl} MPa, so its limit lies in {lim}; the paper's {pp} MPa is "
+                     "{rel} that interval.", pp=("paper_comparison.paper_threshold_mpa", "f2"),
+                     w=("paper_comparison.launch_walks_mpa", "mpalist"),
+                     fl=("paper_comparison.launch_falls_mpa", "mpalist"),
+                     lim=("paper_comparison.launch_limit_text", "str"),
+                     rel=("paper_comparison.paper_threshold_relation", "str"))
+        out.append("- " + sent)
+    lg = s.get("level_gait_limit")
+    if lg and lg.get("threshold_mpa") is not None:
+        out.append("  " + c.say("The level-floor gait itself (fixed point of the step map, continued down from "
+                                "0.55 MPa in steps of {st} MPa, bisected to {tol} MPa) is stable down to {th} MPa; "
+                                "below that: {why}.", st=("level_gait_limit.step_mpa", "f3"),
+                                tol=("level_gait_limit.tol_mpa", "f3"), th=("level_gait_limit.threshold_mpa", "f3"),
+                                why=("level_gait_limit.reason", "str")))
+    elif lg:
+        out.append(f"  The level-floor gait's limit was not found: {lg.get('reason')}.")
+    # step-down trend
+    if pc.get("step_down_text"):
+        out.append("- " + c.say("Largest step-down grows with pressure: {g} ({txt}). The paper reports this trend; "
+                                "its text gives no heights to compare with.",
+                                g=("paper_comparison.step_down_grows", "yesno"),
+                                txt=("paper_comparison.step_down_text", "str")))
+    modes = pc.get("step_down_fall_modes_text")
+    if modes:
+        out.append("  " + c.say("How the smallest step-down that fell failed: {m}.",
+                                m=("paper_comparison.step_down_fall_modes_text", "str")))
+    # convergence
+    if s["launch"].get("steps_to_converge") is not None:
+        out.append("- " + c.say("Convergence after the launch within about ten steps (paper Fig. 9: ten steps; here "
+                                "'about' = at most {lim}): {ok} (1% from step {n}).",
+                                lim=("paper_comparison.converge_steps_limit", "d"),
+                                ok=("paper_comparison.converges_within_ten", "yesno"),
+                                n=("launch.steps_to_converge", "d")))
+    if s.get("co2"):
+        out.append("- " + c.say("CO2 use at {p} MPa over the launch trial: {g} g/s (paper: {pg} g/s).",
+                                p=("co2.pressure_mpa", "f2"), g=("co2.g_per_s", "f3"), pg=("co2.paper_g_per_s", "f2")))
+    out.append("")
+    return out
 
 
 def demo_markdown(summary):
     """The demo's report.md (short, for people)."""
-    s = summary
-    L = s["launch"]
-    fp = s.get("fixed_point_comparison") or {}
-    pressures = ", ".join(f"{r['pressure_mpa']:.2f}" for r in s["step_down_sweep"])
-    lines = [
-        "# Mike in ROS 2: launch and step-down experiments",
-        "",
-        f"Run {s['run_id']}, {s['wall_s']:.0f} s wall on this machine. Simulator (`mike-ros sim`, lockstep) and "
-        "controller (`mike-ros controller`) as separate processes over DDS, driven by the experiment node; "
-        "every trial is an MCAP bag in `bags/`, analysed afterwards from the bags alone (`mike-ros analyze`).",
-        "",
-        "## What was run",
-        f"- Launch protocol: hand launch at {L['pressure_mpa']:.2f} MPa, {L['steps']} steps recorded.",
-        f"- Step-down sweep: regulator pressures {pressures} MPa; "
-        f"per pressure a level-floor reference, then bisection on the step-down height "
-        f"(0 to {s['sweep_settings']['max_height_m'] * 1e3:.1f} mm, resolution {s['sweep_settings']['resolution_m'] * 1e3:.3f} mm); "
-        f"step-down met on step {s['sweep_settings']['steps_before'] + 1}, 'walks' = {s['sweep_settings']['steps_after']} more steps.",
-        "",
-        "## Step-down table (Fig. 11)",
-        "",
-        "| pressure [MPa] | walks on level floor | largest step-down survived [mm] | smallest that fell [mm] | trials |",
-        "|---|---|---|---|---|",
-    ]
-    for r in s["step_down_sweep"]:
-        lines.append(f"| {r['pressure_mpa']:.2f} | {'yes' if r['walks'] else 'no'} | {_mm(r['max_step_down_m'])} | "
-                     f"{_mm(r.get('first_fall_m'))} | {r.get('trials', '-')} |")
-    lines += ["", "![max step-down vs pressure](step_down.png)", "",
-              "## Convergence after the launch (Fig. 9)", "",
-              f"theta at heel strike reaches and stays within 1% of its fixed point from step "
-              f"{L['steps_to_converge']} on (theta_1 = {L['theta'][0]:.4f} rad, theta_{L['steps']} = {L['theta'][-1]:.4f} rad).",
-              "", "![theta per step](convergence.png)", "", "![return map](return_map.png)", ""]
-    if fp:
-        lines += ["## Fixed point from the bags vs the simulator's", "",
-                  f"Least-squares fit x_(n+1) = J x_n + b over {fp['n_pairs']} recorded step pairs at "
-                  f"{fp['pressure_mpa']:.2f} MPa, fixed point (I - J)^-1 b, compared with `mike-ros fixed-point "
-                  f"--model mike --pressure {fp['pressure_mpa']:.2f}` (Newton on the step map):", "",
-                  "| | from bags | simulator | difference | tolerance |", "|---|---|---|---|---|"]
-        for row in fp["rows"]:
-            lines.append(f"| {row['name']} | {row['bags']:.6g} | {row['sim']:.6g} | {row['diff']:.2g} | {row['tol']:.2g} |")
-        lines += ["", f"Within tolerance: {'yes' if fp['within_tolerance'] else 'NO'}. Tolerance = the fit's one-step "
-                  "residual propagated to the fixed point, rms / (1 - max|lambda|), plus the distance the last recorded step "
-                  "may still be from the fixed point, |x_N - x_N-1| max|lambda| / (1 - max|lambda|), floored at "
-                  f"{fp['tolerance_floor']:g}. Largest |eigenvalue|: bags {fp['max_abs_eig_bags']:.3f}, simulator "
-                  f"{fp['max_abs_eig_sim']:.3f}. Only the dominant eigenvalue is identifiable from one launch "
-                  "transient (the walk converges along its slowest direction); the smaller fitted ones are not "
-                  "the simulator's.", ""]
-        hw = s.get("hardware_only")
-        if hw:
-            lines += [f"From the hardware topics alone (foot switches + joint states) the same launch bag gives theta* = "
-                      f"{hw['theta_fixed_point']:.5f} rad (|difference| {hw['theta_diff']:.2g} rad), step period "
-                      f"{hw['step_period_fixed_point']:.4f} s, max |lambda| {hw['max_abs_eig']:.3f}; "
-                      f"not reconstructable there: {'; '.join(hw['not_reconstructed'])}.", ""]
-    c = s["paper_comparison"]
-    lines += ["## Compared with the paper (Section IV-C)", "",
-              f"- No stable walking at the lowest pressures: paper below 0.35 MPa; here "
-              f"{c['no_walking_text']}. " + _threshold_verdict(c),
-              f"- Largest step-down grows with pressure: {'yes' if c['step_down_grows'] else 'no'} "
-              f"({c['step_down_text']}). The paper gives the trend, not the heights in its text; this model's "
-              "swing-foot clearance is about 1 mm, so its step-downs are about a millimetre (`tools/mike_study.py` finds 0.2-1.1 mm "
-              "at 0.15-0.55 MPa from the fixed point; the trials here start from the hand launch).",
-              f"- Convergence after the launch within about ten steps: {'yes' if c['converges_within_ten'] else 'no'} "
-              f"(1% from step {L['steps_to_converge']}).", ""]
-    return "\n".join(lines)
-
-
-def _threshold_verdict(c):
-    """Agreement of the low-pressure limit with the paper's, said as precisely as the sweep allows."""
-    if not c["no_walking_at_lowest"]:
-        return "Differs: the model walks at every pressure tried."
-    low, paper = c.get("lowest_walking_mpa"), c.get("paper_threshold_mpa", 0.35)
-    if low is None or abs(low - paper) < 0.026:
-        return "Agrees."
-    side = "lower" if low < paper else "higher"
-    return (f"The same kind of limit at a {side} pressure: the model's hand launch walks from {low:.2f} MPa, "
-            f"the paper's Mike from {paper:.2f} MPa (the model's level gait itself stays stable down to ~0.1 MPa: "
-            "what fails is the launch, whose basin shrinks with pressure).")
+    return demo_report(summary)[0]

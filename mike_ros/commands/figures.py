@@ -37,11 +37,23 @@ def main(argv, prog="mike-ros figures"):
     except OSError as exc:
         raise UserError(f"cannot create output directory '{args.out}': {exc.strerror}; give a writable --out")
     want = set(args.only or ["3", "4", "5", "6", "7"])
-    say = (lambda m: None) if args.quiet else (lambda m: sa.progress(f"{prog}: {m}"))
     m = cfg.get("model", {})
     gamma = m.get("gamma", 0.004)
     phi_sp = m.get("phi_sp", 0.3)
     ks = m.get("k_values", [25, 50, 100])
+    # progress: one tick per computation below (tqdm on stderr with ETA; silent off a terminal or --quiet)
+    from mike_ros.progress import bar
+
+    n_tasks = 2 * ("3" in want) + bool(want & {"4", "5"}) + ("6" in want) + len(ks) * ("7" in want)
+    pbar = bar(total=n_tasks, desc="figures", unit="task", quiet=args.quiet)
+    started = []
+
+    def say(msg):
+        if started:
+            pbar.update(1)
+        started.append(msg)
+        pbar.set_postfix_str(msg)
+
     alpha = cfg.get("rimless", {}).get("alpha", 0.15)
     summary = {"grid": args.grid, "gamma": gamma}
     files = []
@@ -105,6 +117,9 @@ def main(argv, prog="mike-ros figures"):
         plots.plot_stiffness(results, path, fixed_point=fp0xy,
                              title=f"Fig. 7: hip spring, phi_sp = {phi_sp}, c = 2 sqrt(k)")
         files.append(path)
+    if started:
+        pbar.update(1)
+    pbar.close()
     summary["files"] = files
     summary["seconds"] = time.perf_counter() - t0
     with open(os.path.join(args.out, "figures.json"), "w") as f:

@@ -107,6 +107,7 @@ def walk_main(argv, prog="mike-ros walk"):
     p.add_argument("--theta", type=float, default=None, help="launch stance-leg angle [rad] (default config)")
     p.add_argument("--theta-dot", type=float, default=None, help="launch stance-leg rate [rad/s] (default config)")
     p.add_argument("--swing-rate", type=float, default=None, help="launch swing-leg rate [rad/s] (default config)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (it shows only when stderr is a terminal)")
     args = p.parse_args(argv)
     if args.steps < 1 or args.steps > 100000:
         raise UserError(f"--steps {args.steps} must be between 1 and 100000")
@@ -124,7 +125,11 @@ def walk_main(argv, prog="mike-ros walk"):
         swing_rate=_finite("--swing-rate", args.swing_rate if args.swing_rate is not None else L["swing_rate_rad_s"]))
     if not (0.0 < ic.theta < 0.8):
         raise UserError(f"--theta {ic.theta} rad must be in (0, 0.8): the stance foot starts in front of the hip")
-    res = walk(params, args.pressure, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot))
+    from mike_ros.progress import bar
+
+    with bar(total=args.steps, desc="walk", unit="step", quiet=args.quiet) as b:
+        res = walk(params, args.pressure, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot),
+                   on_step=lambda e: b.update(1))
     steps = res["steps"]
     t_total = res["t"]
     dist = (steps[-1]["x"] - 0.0) if steps else 0.0

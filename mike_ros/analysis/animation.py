@@ -13,11 +13,13 @@ Sources:
 - :func:`frames_from_model`: a closed-loop walk of :class:`mike_ros.models.mike.MikeModel` with the
   feet-forward controller (the same code as ``mike-ros walk``), sampled every ``1/fps`` s.
 - :func:`frames_from_bag`: ``sim/markers`` (visualization_msgs/MarkerArray, LINE_LIST in frame
-  ``world``) when the bag has it, else a reconstruction from ``sim/walker`` (hip position, stance leg)
+  ``world``) when the bag has it without gaps, else a reconstruction from ``sim/walker`` (hip position, stance leg)
   and ``joint_states`` (hip angle, knee flexions): the stance leg angle theta from the hip height,
   y_hip = h + R + (l - R) cos(theta) for a foot arc rolling on a floor at height h, signed so that the arc's
   contact point x0 = x_hip + R theta + (l - R) sin(theta) stays fixed during a step (rolling without slip,
   the model's contact law); then the swing thigh = theta +- hip angle, the swing shank = thigh - knee flexion.
+  A bag with neither (or with gaps: a recorder that fell behind loses messages) is re-simulated in-process
+  from its trial record (:func:`frames_from_replay`) and drawn only if that reproduces its heel strikes.
 
 Rendering (:func:`render`): matplotlib with blitting, frames written by Pillow (GIF) or by
 ``imageio-ffmpeg`` (MP4, the ffmpeg binary its wheel ships). matplotlib.animation's writers redraw the whole
@@ -165,25 +167,25 @@ def frames_from_bag(path, fps=15.0, params=None, prefer="markers"):
     floor, meta = bag_floor(data["trial"], geo["l"])
     raw = []
     source = None
-    if data["markers"] and prefer == "markers":
+    data["markers"] = [ma for ma in data["markers"] if ma.markers]
+    if prefer == "markers" and _covered(data["markers"], lambda ma: _stamp_s(ma.markers[0])):
         stance_at = _stance_lookup(data["walker"], data["hs"])
         for ma in data["markers"]:
             for mk in ma.markers:
                 if mk.ns == "walker" and len(mk.points) >= 6:
                     p = mk.points
                     segs = [((p[i].x, p[i].z), (p[i + 1].x, p[i + 1].z)) for i in range(0, 6, 2)]
-                    t = _stamp_s(mk.header)
+                    t = _stamp_s(mk)
                     raw.append(dict(t=t, segments=segs, stance=stance_at(t)))
         source = "sim/markers"
-    elif data["walker"] and data["js"]:
+    elif _covered(data["walker"], _stamp_s) and data["js"]:
         raw = reconstruct_from_walker(data["walker"], data["js"], geo, floor)
         source = "sim/walker + joint_states (reconstructed stance angle)"
     if not raw:
-        have = ", ".join(topics) or "none"
-        raise UserError(f"bag '{path}' has neither sim/markers nor sim/walker with joint_states to draw "
-                        f"(topics: {have}); record with the experiment node (record_markers:=true) or the demo")
+        return frames_from_replay(path, fps)
     raw.sort(key=lambda f: f["t"])
     frames = _subsample(raw, fps)
+    t_origin = _trial_start(data, raw[0]["t"])
     pressure = meta.get("pressure_mpa")
     if pressure is None and data["mus"]:
         pressure = round(data["mus"][len(data["mus"]) // 2].regulator_pressure / 1e6, 6)
@@ -192,7 +194,85 @@ def frames_from_bag(path, fps=15.0, params=None, prefer="markers"):
     return dict(frames=frames, floor=floor, heel_strikes=heels, fell=fall is not None,
                 fall_reason=(f"{fall.mode}: {fall.detail}" if fall else None), geometry=geo,
                 pressure_mpa=pressure, source=f"{os.path.basename(os.fspath(path))} ({source})",
-                meta=meta, warnings=warns)
+                meta=meta, warnings=warns, t_origin=t_origin)
+
+
+class _RecordingPlant:
+    """A plant that records a frame after every advance (delegates everything else to the plant)."""
+
+    def __init__(self, plant):
+        self._plant = plant
+        self.frames = []
+
+    def __getattr__(self, name):
+        return getattr(self._plant, name)
+
+    def advance(self, t_target):
+        res = self._plant.advance(t_target)
+        segs = self._plant.segments()
+        self.frames.append(dict(t=self._plant.t, stance=self._plant.model.stance,
+                                segments=[tuple((float(a), float(b)) for a, b in s) for s in segs]))
+        return res
+
+
+def frames_from_replay(path, fps=15.0, tol=1e-6):
+    """Frames of a recorded trial re-simulated in-process: the sim's plant and lockstep schedule with the
+    controller core (:func:`mike_ros.simulation.run_closed_loop`, what the graph runs), from the same hand
+    launch at the bag's pressure with its step-down. Used when the bag has no usable sim/markers or
+    sim/walker; checked against the bag's own heel-strike sections (refused beyond ``tol``)."""
+    from mike_ros.control.valve_controller import ValveControllerCore
+    from mike_ros.simulation import MikePlant, run_closed_loop
+
+    data, topics, warns = _read_topics(path, dict(trial="experiment/trial", hs="sim/heel_strike"))
+    hs = sorted(data["hs"], key=lambda h: h.time)
+    floor, meta = bag_floor(data["trial"])
+    p = meta.get("pressure_mpa")
+    if p is None or not hs:
+        raise UserError(f"bag '{path}' has no sim/markers, no sim/walker + joint_states and no trial record with "
+                        "heel strikes to re-simulate it from; nothing to draw")
+    plant = MikePlant(pressure_mpa=float(p))
+    plant.reset(t=0.0)
+    for x, h in floor.step_downs:
+        plant.inject_step_down(x, h)
+    rec = _RecordingPlant(plant)
+    core = run_closed_loop(rec, ValveControllerCore(), steps=len(hs))
+    n = min(len(hs), len(core.heel_strikes))
+    t_off = float(hs[0].time) - core.heel_strikes[0].time if n else 0.0
+    diff = max((abs(a - b) for h, r in zip(hs[:n], core.heel_strikes[:n]) for a, b in zip(h.section[:3], r.section[:3])),
+               default=math.inf)
+    if n < len(hs) or not diff <= tol:
+        raise UserError(f"bag '{path}': its trial could not be reproduced in-process (heel strikes {n} of {len(hs)}, "
+                        f"largest section difference {diff:.2g}); not drawing a different walk")
+    frames = [dict(f, t=f["t"] + t_off) for f in rec.frames]
+    t_origin = t_off  # the replay starts its trial at t = 0
+    geo = geometry(plant.params)
+    return dict(frames=_subsample(frames, fps), floor=floor, heel_strikes=[float(h.time) for h in hs],
+                fell=core.fall is not None, fall_reason=core.fall[1] if core.fall else None, geometry=geo,
+                pressure_mpa=float(p), meta=meta, warnings=warns, replay_section_diff=diff, t_origin=t_origin,
+                source=f"{os.path.basename(os.fspath(path))} (re-simulated in-process: its sim/markers and sim/walker "
+                       f"records have gaps or are missing; heel strikes agree with the bag's to {diff:.1g})")
+
+
+def _trial_start(data, t_first):
+    """The trial's start [s]: its reset time from /experiment/trial when recorded, else the first frame."""
+    for m in data.get("trial", []):
+        try:
+            d = json.loads(m.data)
+        except (ValueError, AttributeError):
+            continue
+        for k in ("t_reset_s", "reset_time_s", "t_start_s"):
+            if d.get(k) is not None:
+                return float(d[k])
+    return t_first
+
+
+def _covered(msgs, stamp, max_gap_s=0.25):
+    """True if the messages cover their time span without a gap longer than ``max_gap_s`` (a recorder that
+    fell behind loses messages; a GIF of such a record would jump)."""
+    if len(msgs) < 2:
+        return False
+    ts = np.sort([stamp(m) for m in msgs])
+    return float(np.max(np.diff(ts))) <= max_gap_s
 
 
 def _stance_lookup(walker_msgs, hs_msgs):
@@ -325,14 +405,15 @@ def draw_floor(ax, floor, x_lo, x_hi, depth=0.05):
     ax.plot(xs, ys, "-", color="0.3", lw=1.2, zorder=2)
 
 
-def step_down_note(floor):
+def step_down_note(floor, inset=True):
     """Text for the step-downs (height in mm and position) or None on a level floor."""
     if not floor.step_downs:
         return None
     parts = [f"{h * 1e3:.2f} mm at x = {x:.3f} m" for x, h in floor.step_downs]
     small = any(h < 0.01 for _, h in floor.step_downs)
-    return "step-down " + "; ".join(parts) + (" (true scale: too small to see here; see the inset in mm)"
-                                              if small else "")
+    return "step-down " + "; ".join(parts) + ((" (true scale: too small to see here; see the inset in mm)" if inset
+                                               else " (drawn at true scale: too small to see; the red dotted line "
+                                                    "marks its edge)") if small else "")
 
 
 def add_step_inset(fig, ax_main, floor, rect=(0.66, 0.56, 0.3, 0.3)):
@@ -347,7 +428,7 @@ def add_step_inset(fig, ax_main, floor, rect=(0.66, 0.56, 0.3, 0.3)):
     ins.set_xlabel("x [m]", fontsize=6, labelpad=1)
     ins.set_ylabel("floor [mm]", fontsize=6, labelpad=1)
     ins.tick_params(labelsize=6, pad=1)
-    ins.set_title(f"step-down {h * 1e3:.2f} mm, v = stance foot", fontsize=6, pad=2)
+    ins.set_title(f"{h * 1e3:.2f} mm (v: stance foot)", fontsize=6, pad=2)
     mark, = ins.plot([], [], "v", color="k", ms=4)
     return ins, mark
 
@@ -401,11 +482,12 @@ def render(anim, out, title=None, fps=None, dpi=90, page_m=1.6, progress=None):
     if note:
         fig.text(0.5, 0.012, note, ha="center", fontsize=7, color="r")
         if floor.step_downs[0][1] < 0.01:
-            _, mark = add_step_inset(fig, ax, floor, rect=(0.83, 0.2, 0.15, 0.3))
+            _, mark = add_step_inset(fig, ax, floor, rect=(0.82, 0.2, 0.15, 0.3))
             mark.set_animated(True)
             dyn.append(mark)
     heels = np.array(anim.get("heel_strikes") or [])
     t_end = frames[-1]["t"]
+    t_origin = anim.get("t_origin", 0.0)  # the trial's start: a bag's sim clock runs on across resets
     p = anim.get("pressure_mpa")
     canvas = fig.canvas
     page = [None, None]  # [x_left, background]
@@ -431,7 +513,7 @@ def render(anim, out, title=None, fps=None, dpi=90, page_m=1.6, progress=None):
         hip_pt.set_data([hip[0]], [hip[1]])
         n = int(np.sum(heels <= f["t"] + 1e-9))
         fell = anim.get("fell") and i == len(frames) - 1
-        txt.set_text(f"t = {f['t']:6.2f} s   heel strikes {n:3d}" + (f"   {p:.2f} MPa" if p else "")
+        txt.set_text(f"t = {f['t'] - t_origin:6.2f} s   heel strikes {n:3d}" + (f"   {p:.2f} MPa" if p else "")
                      + ("   FELL" if fell else ""))
         if mark is not None:
             st = f["segments"][2][1]
@@ -467,50 +549,53 @@ def render(anim, out, title=None, fps=None, dpi=90, page_m=1.6, progress=None):
     return dict(path=out, frames=len(frames), seconds=t_end - frames[0]["t"], fps=fps)
 
 
-def snapshot_strip(anim, path, t0, t1, every_s=0.12, title=None, mark_heels=True):
-    """Fig. 10 style: stick figures from t0 to t1 every ``every_s`` at their true positions on one axis,
-    lighter = earlier, with the floor and the step-down marked. Writes a PNG; returns its path."""
+def snapshot_strip(anim, path, t0, t1, n=8, title=None):
+    """Fig. 10 style: a strip of ``n`` stick-figure snapshots evenly spaced from t0 to t1 [s], one small
+    panel each (true scale, 0.7 m wide around the hip), with the floor, the step-down edge (red dotted
+    line) and the time of each. Writes a PNG; returns dict(path, times)."""
     plt = _plt()
     R = anim["geometry"]["R"]
     floor = anim["floor"]
     fr = [f for f in anim["frames"] if t0 - 1e-9 <= f["t"] <= t1 + 1e-9]
     if not fr:
         raise UserError("no frames in the requested time window")
-    keep = [fr[0]]
-    for f in fr[1:]:
-        if f["t"] >= keep[-1]["t"] + every_s * 0.999:
-            keep.append(f)
-    fig, ax = plt.subplots(figsize=(9.0, 3.4))
-    xs = [p[0] for f in keep for s in f["segments"] for p in s]
-    lo, hi = min(xs) - 0.1, max(xs) + 0.1
-    draw_floor(ax, floor, lo, hi)
-    n = len(keep)
-    for k, f in enumerate(keep):
-        a = 0.25 + 0.75 * (k / max(1, n - 1))
+    want = np.linspace(fr[0]["t"], fr[-1]["t"], n)
+    keep = [min(fr, key=lambda f: abs(f["t"] - tw)) for tw in want]
+    fig, axes = plt.subplots(1, n, figsize=(1.5 * n, 2.3), sharey=True)
+    axes = np.atleast_1d(axes)
+    hips = [f["segments"][0][0][0] for f in keep]
+    lo, hi = min(hips) - 0.33, max(hips) + 0.33  # one fixed window: the walker moves, the floor stays
+    for k, (ax, f) in enumerate(zip(axes, keep)):
+        hip = f["segments"][0][0]
+        draw_floor(ax, floor, lo - 0.5, hi + 0.5)
         (sx, sy), (tx, ty) = leg_lines(f, R)
         c_sw, c_st = leg_colors(f["stance"])
-        ax.plot(sx, sy, "-", color=c_sw, alpha=a, lw=1.6, zorder=3)
-        ax.plot(tx, ty, "-", color=c_st, alpha=a, lw=1.6, zorder=4)
-        hip = f["segments"][0][0]
-        ax.plot([hip[0]], [hip[1]], "o", color="k", alpha=a, ms=3, zorder=5)
-    for x, h in floor.step_downs:
-        if lo < x < hi:
-            ax.axvline(x, color="r", lw=0.8, ls=":", zorder=1)
-            ax.annotate(f"step-down {h * 1e3:.2f} mm\n(true scale)", xy=(x, floor.height(x)), xytext=(x + 0.02, 0.66),
-                        fontsize=7, color="r", arrowprops=dict(arrowstyle="->", color="r", lw=0.8))
+        ax.plot(sx, sy, "-", color=c_sw, lw=2.2, solid_capstyle="round", zorder=3)
+        ax.plot(tx, ty, "-", color=c_st, lw=2.2, solid_capstyle="round", zorder=4)
+        ax.plot([hip[0]], [hip[1]], "o", color="k", ms=4, zorder=5)
+        for x, h in floor.step_downs:
+            if lo - 0.5 < x < hi + 0.5:
+                ax.axvline(x, color="r", lw=0.9, ls=":", zorder=2)
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(min(floor.heights) - 0.05, 0.72)
+        ax.set_aspect("equal")
+        ax.set_title(f"t = {f['t'] - keep[0]['t']:.2f} s", fontsize=7)
+        ax.tick_params(labelsize=6)
+        ax.set_xticks(np.round(np.linspace(lo + 0.08, hi - 0.08, 3), 2))
+        if k == 0:
+            ax.set_ylabel("height [m]", fontsize=7)
     from matplotlib.lines import Line2D
 
-    ax.legend(handles=[Line2D([], [], color=INNER_COLOR, lw=2, label="inner leg pair"),
-                       Line2D([], [], color=OUTER_COLOR, lw=2, label="outer leg pair")],
-              loc="upper left", fontsize=7, ncol=2, frameon=False)
-    ax.set_xlim(lo, hi)
-    ax.set_ylim(min(floor.heights) - 0.05, 0.75)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x along the floor [m]")
-    ax.set_ylabel("height [m]")
-    ax.set_title(title or f"Snapshots every {every_s:.2f} s, t = {keep[0]['t']:.2f}-{keep[-1]['t']:.2f} s "
-                 "(lighter = earlier)", fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    handles = [Line2D([], [], color=INNER_COLOR, lw=2, label="inner leg pair"),
+               Line2D([], [], color=OUTER_COLOR, lw=2, label="outer leg pair")]
+    note = step_down_note(floor, inset=False)
+    if note:
+        handles.append(Line2D([], [], color="r", lw=0.9, ls=":", label="step-down edge"))
+    fig.legend(handles=handles, loc="lower left", ncol=3, fontsize=7, frameon=False, bbox_to_anchor=(0.01, 0.0))
+    fig.text(0.99, 0.02, ("x along the floor [m]; " + note) if note else "x along the floor [m]", ha="right",
+             fontsize=6.5, color="r" if note else "k")
+    fig.suptitle(title or f"Snapshots from t = {keep[0]['t']:.2f} s", fontsize=8)
+    fig.tight_layout(rect=(0, 0.08, 1, 0.95), w_pad=0.4)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
-    return path
+    return dict(path=path, times=[f["t"] for f in keep])

@@ -156,7 +156,7 @@ def plot_joint_angles(bag_path, path, steps=10, title=None):
     t, q, edges, heels = joint_series(bag_path)
     t_end = heels[steps - 1] + 0.1 if len(heels) >= steps else (t[-1] if len(t) else 1.0)
     m = t <= t_end
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    fig, ax = plt.subplots(figsize=(7.0, 4.6))
     ax.plot(t[m], q["hip"][m], "-", color="k", lw=1.4, label="hip angle (outer - inner leg) [rad]")
     ax.plot(t[m], q["knee_inner"][m], "-", color=INNER_COLOR, lw=1.2, label="inner knee flexion [rad]")
     ax.plot(t[m], q["knee_outer"][m], "-", color=OUTER_COLOR, lw=1.2, label="outer knee flexion [rad]")
@@ -169,8 +169,9 @@ def plot_joint_angles(bag_path, path, steps=10, title=None):
             lab.add(leg)
     ax.axhline(0.0, color="0.6", lw=0.5)
     n = sum(1 for h in heels if h <= t_end)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, frameon=False)
     return dict(path=_finish(fig, ax, path, "time since the launch [s]", "angle [rad]",
-                             title or f"Joint angles after the hand launch, first {n} heel strikes (cf. paper Fig. 9)", 7),
+                             title or f"Joint angles after the hand launch, first {n} heel strikes (cf. paper Fig. 9)"),
                 t_end=float(t_end), edges=len([e for e in edges if e[0] <= t_end]), heel_strikes=n)
 
 
@@ -327,9 +328,10 @@ def demo_report(summary):
     f10 = (s.get("figures") or {}).get("fig10")
     out += ["## Through the step-down (Fig. 10)", ""]
     if f10:
-        out += [c.say("Snapshots every {dt} s through the {h} mm step-down at {p} MPa (trial `{bag}`), drawn at true "
-                      "scale:", dt=("figures.fig10.every_s", "f2"), h=("figures.fig10.step_down_m", "mm3"),
-                      p=("figures.fig10.pressure_mpa", "f2"), bag=("figures.fig10.bag", "str")), "",
+        out += [c.say("{n} snapshots, {dt} s apart, through the {h} mm step-down at {p} MPa (the step that meets the "
+                      "edge and the next), drawn at true scale from {src}:", n=("figures.fig10.snapshots", "d"),
+                      dt=("figures.fig10.every_s", "f2"), h=("figures.fig10.step_down_m", "mm3"),
+                      p=("figures.fig10.pressure_mpa", "f2"), src=("figures.fig10.source", "str")), "",
                 f"![step-down snapshots]({f10['path']})", ""]
     else:
         out += [f"No snapshot strip: {(s.get('figures') or {}).get('fig10_reason', 'not made in this run')}.", ""]

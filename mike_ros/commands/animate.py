@@ -72,7 +72,7 @@ def main(argv, prog="mike-ros animate"):
     if a.t0 is not None or a.t1 is not None:
         anim = an.window(anim, a.t0, a.t1)
     with bar(total=len(anim["frames"]), desc="frames", unit="frame", quiet=a.quiet) as b:
-        res = an.render(anim, a.out, fps=a.fps, progress=b.update)
+        res = an.render(anim, a.out, progress=b.update)  # playback rate from the frames: real time
     out = dict(path=a.out, frames=res["frames"], simulated_s=res["seconds"], fps=res["fps"], source=anim["source"],
                fell=anim["fell"], fall_reason=anim["fall_reason"],
                step_downs=[dict(x_m=x, height_m=h) for x, h in anim["floor"].step_downs])

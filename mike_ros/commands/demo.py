@@ -19,7 +19,10 @@ import time
 
 from mike_ros.errors import UserError
 
-PAPER_THRESHOLD_MPA = 0.35
+PAPER_THRESHOLD_MPA = 0.35     # PAPER IV-C: "lower than 0.35 MPa did not provide stable walking at all"
+PAPER_CO2_G_PER_S = 0.4        # PAPER IV-A: "it uses 0.4 g of compressed CO2 per second"
+CONVERGE_STEPS_LIMIT = 12      # "about ten steps" (paper Fig. 9: ten steps) taken as at most 12
+MARKER_RATE_HZ = 25.0          # sim/markers per simulated second: the animations' frame source
 TOL_FLOOR = 1e-6  # [rad, rad/s]: the fixed point is only known to ~1e-10 (Newton residual); 1e-6 = no false precision
 
 
@@ -75,7 +78,8 @@ class Graph:
 
 
 def run_experiment(graph, cmd, args, out, name):
-    argv = cmd + ["experiment"] + args + ["--out", out]
+    # sim/markers recorded too: the report's animations and snapshot strip are drawn from the bags
+    argv = cmd + ["experiment"] + args + ["--out", out, "--ros-args", "-p", "record_markers:=true"]
     p = subprocess.Popen(argv, env=graph.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     graph.procs.append((name, p, open(os.devnull, "w")))
@@ -141,7 +145,7 @@ def main(argv, prog="mike-ros demo"):
     old = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         graph.start("controller", cmd + ["controller"])
-        graph.start("sim", cmd + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", "marker_rate_hz:=0.0"])
+        graph.start("sim", cmd + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", f"marker_rate_hz:={MARKER_RATE_HZ}"])
         progress("sim (lockstep) and controller started; launch protocol at 0.55 MPa")
         launch = run_experiment(graph, cmd, ["--protocol", "launch", "--pressures", "0.55", "--steps", "40"], bags,
                                 "experiment-launch")
@@ -154,7 +158,7 @@ def main(argv, prog="mike-ros demo"):
     t_exp = time.monotonic() - t0
     progress(f"experiments done in {t_exp:.0f} s; analysing the bags")
     from mike_ros.analysis.bag_analysis import analyze_bags, jsonable
-    from mike_ros.analysis.report import demo_markdown, plot_analysis
+    from mike_ros.analysis.report import plot_analysis
 
     import glob
 
@@ -203,52 +207,60 @@ def main(argv, prog="mike-ros demo"):
                 not row["walks"] or abs((b["max_step_down_m"] or 0) - (row["max_step_down_m"] or 0)) < 1e-12)
             row["recover_steps"] = b["recover_steps"]
         table.append(row)
-    walking = [r for r in table if r["walks"]]
-    lows = [r for r in table if not r["walks"]]
-    grows = len(walking) >= 2 and all(b["max_step_down_m"] >= a_["max_step_down_m"] for a_, b in zip(walking, walking[1:])) \
-        and walking[-1]["max_step_down_m"] > walking[0]["max_step_down_m"]
-    lowest_walk = walking[0]["pressure_mpa"] if walking else None
-    no_walk_low = bool(lows) and all(r["pressure_mpa"] < (lowest_walk or 1.0) for r in lows)
-    conv = launch_bag.get("steps_to_converge")
-    low_text = ", ".join(f"{r['pressure_mpa']:.2f}" for r in lows)
+    # how each row's trial fell (sim/fall mode): the level reference when it does not walk, else the
+    # smallest step-down that fell
+    for row in table:
+        row["fall_mode"] = "-"
+        want_h = 0.0 if not row["walks"] else row.get("first_fall_m")
+        if want_h is None:
+            continue
+        for b in res["bags"]:
+            if (b.get("pressure_mpa") == row["pressure_mpa"] and b.get("fall") and b["meta"].get("protocol") != "launch"
+                    and abs(b["step_down_m"] - want_h) < 1e-9):
+                row["fall_mode"] = b["fall"].get("mode") or "fall"
+                break
     summary = dict(
         run_id=os.path.basename(run_dir), wall_s=None, quick=a.quick,
         ros_domain_id=int(env["ROS_DOMAIN_ID"]),
         launch=dict(pressure_mpa=0.55, steps=len(launch_bag["theta"]), walked=launch_bag["walked"],
-                    steps_to_converge=conv, converge_criterion="|theta_n - theta*| <= 1% of theta* from step n on",
-                    theta=launch_bag["theta"], step_periods=launch_bag["step_periods"],
-                    bag=os.path.relpath(launch_bag["path"], run_dir)),
+                    steps_to_converge=launch_bag.get("steps_to_converge"),
+                    converge_criterion="|theta_n - theta*| <= 1% of theta* from step n on",
+                    theta=launch_bag["theta"], theta_first=launch_bag["theta"][0] if launch_bag["theta"] else None,
+                    theta_last=launch_bag["theta"][-1] if launch_bag["theta"] else None,
+                    step_periods=launch_bag["step_periods"], bag=os.path.relpath(launch_bag["path"], run_dir)),
         step_down_sweep=table,
-        sweep_settings={k: sweep["parameters"][k] for k in ("max_height_m", "resolution_m", "steps_before",
-                                                            "steps_after", "pressures_mpa")},
+        sweep_settings=dict({k: sweep["parameters"][k] for k in ("max_height_m", "resolution_m", "steps_before",
+                                                                 "steps_after", "pressures_mpa")},
+                            met_on_step=sweep["parameters"]["steps_before"] + 1),
         fixed_point_comparison=comparison,
         simulator_fixed_point=simfp,
         hardware_only=hw,
         fits=[{k: f.get(k) for k in ("source", "pressure_mpa", "coordinates", "n_pairs", "fixed_point",
                                      "tolerance", "eigenvalues", "max_abs_eig", "error")} for f in res["fits"]],
-        paper_comparison=dict(
-            no_walking_at_lowest=no_walk_low,
-            lowest_walking_mpa=lowest_walk if walking else None,
-            no_walking_text=(f"no walking at {low_text} MPa, walking from "
-                             f"{lowest_walk:.2f} MPa" if lows and lowest_walk else
-                             "walking at every pressure tried" if walking else "no walking at all"),
-            step_down_grows=grows,
-            step_down_text=", ".join(f"{r['pressure_mpa']:.2f} MPa: {r['max_step_down_m'] * 1e3:.2f} mm"
-                                     for r in walking),
-            converges_within_ten=conv is not None and conv <= 12,
-            paper_threshold_mpa=PAPER_THRESHOLD_MPA),
+        paper_comparison=paper_comparison(table, launch_bag.get("steps_to_converge")),
         experiment_wall_s=dict(launch=launch["wall_s"], sweep=sweep["wall_s"]),
         trials=len(launch["trials"]) + len(sweep["trials"]),
         analysis_errors=errors,
     )
+    if hw:
+        hw["not_reconstructed_text"] = "; ".join(hw["not_reconstructed"]) or "nothing"
+    progress("the level gait's low-pressure limit (fixed-point continuation)")
+    summary["level_gait_limit"] = level_gait_limit(a.quick)
+    summary["co2"] = co2_rate(launch_bag["path"])
     plot_analysis(dict(bags=[b for b in res["bags"] if b["meta"].get("protocol") == "launch"] +
                        [b for b in res["bags"] if b["meta"].get("protocol") != "launch"],
                        fits=res["fits"], step_down_table=res["step_down_table"]), run_dir)
+    progress("figures and animations from the bags")
+    summary["figures"], summary["animations"] = pictures(run_dir, launch_bag, res["bags"], table, summary)
     summary["wall_s"] = time.monotonic() - t0
+    from mike_ros.analysis.report import demo_report
+
+    text, claims = demo_report(jsonable(summary))
+    summary["report_claims"] = claims
     with open(os.path.join(run_dir, "summary.json"), "w", encoding="utf-8") as f:
         json.dump(jsonable(summary), f, indent=1)
     with open(os.path.join(run_dir, "report.md"), "w", encoding="utf-8") as f:
-        f.write(demo_markdown(summary))
+        f.write(text)
     latest = os.path.join(os.path.dirname(run_dir), "latest")
     try:
         if os.path.islink(latest) or os.path.exists(latest):
@@ -265,3 +277,138 @@ def main(argv, prog="mike-ros demo"):
     if comparison:
         progress(f"  fixed point from bags vs simulator within tolerance: {comparison['within_tolerance']}")
     return 0
+
+
+def paper_comparison(table, steps_to_converge):
+    """Verdicts of the run against paper Section IV-C, computed from the sweep table (values, not prose)."""
+    walking = [r for r in table if r["walks"]]
+    falls = [r for r in table if not r["walks"]]
+    grows = len(walking) >= 2 and all(b["max_step_down_m"] >= a_["max_step_down_m"]
+                                      for a_, b in zip(walking, walking[1:])) \
+        and walking[-1]["max_step_down_m"] > walking[0]["max_step_down_m"]
+    low = walking[0]["pressure_mpa"] if walking else None
+    below = [r["pressure_mpa"] for r in falls if low is not None and r["pressure_mpa"] < low]
+    above = [r["pressure_mpa"] for r in falls if low is not None and r["pressure_mpa"] > low]
+    paper = PAPER_THRESHOLD_MPA
+    if low is None:
+        limit_text, rel = "above every pressure tried", "not comparable (no walking)"
+        lo_b, hi_b = (max(r["pressure_mpa"] for r in falls) if falls else None), None
+    else:
+        lo_b = max(below) if below else None
+        hi_b = low
+        limit_text = (f"({lo_b:.2f}, {low:.2f}] MPa" if lo_b is not None else
+                      f"at or below {low:.2f} MPa (no lower pressure tried)")
+        if above:
+            limit_text += f", although it also fell at {', '.join(f'{p:.2f}' for p in above)} MPa"
+        if paper > hi_b:
+            rel = "above that interval"
+        elif lo_b is not None and paper <= lo_b:
+            rel = "below that interval"
+        elif lo_b is None:
+            rel = "at or below the lowest pressure tried, so not separable from it"
+        else:
+            rel = "inside that interval"
+    fall_modes = [f"{r['pressure_mpa']:.2f} MPa: {r['fall_mode']} at {r['first_fall_m'] * 1e3:.3f} mm"
+                  for r in walking if r.get("first_fall_m") is not None and r.get("fall_mode", "-") != "-"]
+    return dict(
+        paper_threshold_mpa=paper,
+        launch_walks_mpa=[r["pressure_mpa"] for r in walking],
+        launch_falls_mpa=[r["pressure_mpa"] for r in falls],
+        lowest_walking_mpa=low, launch_limit_interval_mpa=[lo_b, hi_b], launch_limit_text=limit_text,
+        paper_threshold_relation=rel,
+        step_down_grows=grows,
+        step_down_text=", ".join(f"{r['pressure_mpa']:.2f} MPa: {r['max_step_down_m'] * 1e3:.2f} mm" for r in walking),
+        step_down_fall_modes_text="; ".join(fall_modes) or None,
+        converge_steps_limit=CONVERGE_STEPS_LIMIT,
+        converges_within_ten=steps_to_converge is not None and steps_to_converge <= CONVERGE_STEPS_LIMIT,
+    )
+
+
+def level_gait_limit(quick):
+    """The lowest pressure with a stable level-floor fixed point (mike_gait.pressure_threshold), measured."""
+    from mike_ros.analysis.mike_gait import pressure_threshold
+    from mike_ros.models.mike import load_params
+
+    step, tol = (0.05, 0.01) if quick else (0.025, 0.0025)
+    r = pressure_threshold(load_params(), p_hi=0.55, step=step, tol=tol)
+    return dict(threshold_mpa=r["threshold_mpa"], reason=str(r["reason"]).strip().rstrip("."), step_mpa=step,
+                tol_mpa=tol, branch=[list(b) for b in r["branch"]])
+
+
+def co2_rate(bag_path, pressure_mpa=0.55):
+    """CO2 use [g/s] over a trial from its sim/muscles record (co2_used since the reset)."""
+    from mike_ros.analysis.animation import _read_topics, _stamp_s
+
+    data, _, _ = _read_topics(bag_path, dict(mus="sim/muscles"))
+    m = sorted(data["mus"], key=_stamp_s)
+    if len(m) < 2 or _stamp_s(m[-1]) <= _stamp_s(m[0]):
+        return None
+    dt = _stamp_s(m[-1]) - _stamp_s(m[0])
+    return dict(pressure_mpa=pressure_mpa, g_per_s=(m[-1].co2_used - m[0].co2_used) * 1e3 / dt, seconds=dt,
+                paper_g_per_s=PAPER_CO2_G_PER_S, bag=os.path.basename(bag_path))
+
+
+def pictures(run_dir, launch_bag, bags, table, summary):
+    """Fig. 9 and Fig. 10 style PNGs and the two GIFs (launch; largest survived step-down at 0.55 MPa),
+    all from the run's bags. Returns (figures, animations) summary entries."""
+    from mike_ros.analysis import animation as an
+    from mike_ros.analysis.report import plot_joint_angles
+
+    figures, anims = {}, {}
+    try:
+        f9 = plot_joint_angles(launch_bag["path"], os.path.join(run_dir, "fig9_joint_angles.png"), steps=10)
+        figures["fig9"] = dict(path="fig9_joint_angles.png", heel_strikes=f9["heel_strikes"], edges=f9["edges"],
+                               t_end_s=f9["t_end"], bag=os.path.basename(launch_bag["path"]))
+    except UserError as exc:
+        figures["fig9_reason"] = str(exc)
+    try:
+        la = an.frames_from_bag(launch_bag["path"], fps=12.0)
+        heels = la["heel_strikes"]
+        t1 = heels[9] + 0.2 if len(heels) >= 10 else None
+        an.render(an.window(la, None, t1), os.path.join(run_dir, "launch.gif"),
+                  title="Hand launch at 0.55 MPa, first 10 steps (from the launch bag's sim/markers)")
+        anims["launch"] = dict(path="launch.gif", title="The hand launch at 0.55 MPa",
+                               description=f"the first {min(10, len(heels))} heel strikes of "
+                                           f"`{os.path.basename(launch_bag['path'])}`, drawn from its "
+                                           f"{la['source'].split('(')[-1].rstrip(')')}, real time.")
+    except UserError as exc:
+        anims["launch"] = dict(reason=str(exc))
+    # the largest step-down survived at 0.55 MPa: its bag
+    row = next((r for r in table if abs(r["pressure_mpa"] - 0.55) < 1e-9), None)
+    if not row or not row["walks"] or not row.get("max_step_down_m"):
+        why = "no step-down was survived at 0.55 MPa in this run" if row else "0.55 MPa was not in the sweep"
+        anims["step_down"] = dict(reason=why)
+        figures["fig10_reason"] = why
+        return figures, anims
+    h = row["max_step_down_m"]
+    bag = next((b for b in bags if b.get("pressure_mpa") == row["pressure_mpa"] and b.get("walked")
+                and abs(b["step_down_m"] - h) < 1e-12), None)
+    if bag is None:
+        anims["step_down"] = dict(reason=f"no bag of the {h * 1e3:.3f} mm trial at 0.55 MPa")
+        figures["fig10_reason"] = anims["step_down"]["reason"]
+        return figures, anims
+    try:
+        sd = an.frames_from_bag(bag["path"], fps=12.0)
+        k = summary["sweep_settings"]["steps_before"]
+        hs = sd["heel_strikes"]
+        t0 = hs[k - 3] if len(hs) >= k - 2 and k >= 3 else None
+        t1 = hs[k + 3] + 0.2 if len(hs) > k + 3 else None
+        an.render(an.window(sd, t0, t1), os.path.join(run_dir, "step_down.gif"),
+                  title=f"Step-down of {h * 1e3:.3f} mm at 0.55 MPa, the largest survived (trial bag's sim/markers)")
+        anims["step_down"] = dict(path="step_down.gif", title="The largest survived step-down at 0.55 MPa",
+                                  description=f"{h * 1e3:.3f} mm, `{os.path.basename(bag['path'])}`, from two steps "
+                                              "before the edge to four after it, real time; the floor at true "
+                                              "scale with the step height in an mm inset.", step_down_m=h)
+        ts0 = hs[k - 1] if len(hs) >= k else sd["frames"][0]["t"]
+        ts1 = hs[k + 1] if len(hs) > k + 1 else sd["frames"][-1]["t"]
+        strip = an.snapshot_strip(sd, os.path.join(run_dir, "fig10_step_down_strip.png"), ts0, ts1, n=8,
+                                  title=f"Through the {h * 1e3:.3f} mm step-down at 0.55 MPa: the step onto it "
+                                        "and the next, 8 snapshots at true scale")
+        figures["fig10"] = dict(path="fig10_step_down_strip.png", snapshots=len(strip["times"]),
+                                every_s=(strip["times"][-1] - strip["times"][0]) / max(1, len(strip["times"]) - 1),
+                                step_down_m=h, pressure_mpa=0.55, bag=os.path.basename(bag["path"]), t0_s=ts0,
+                                t1_s=ts1, source=sd["source"])
+    except UserError as exc:
+        anims["step_down"] = dict(reason=str(exc))
+        figures["fig10_reason"] = str(exc)
+    return figures, anims

@@ -394,7 +394,7 @@ def _paper_section(s, c):
     else:
         sent = c.say("No stable walking at the lowest pressures (paper: none below {pp} MPa): here the hand launch "
                      "walked at {w} MPa and fell at {fl} MPa, so its limit lies in {lim}; the paper's {pp} MPa is "
-                     "{rel} that interval.", pp=("paper_comparison.paper_threshold_mpa", "f2"),
+                     "{rel}.", pp=("paper_comparison.paper_threshold_mpa", "f2"),
                      w=("paper_comparison.launch_walks_mpa", "mpalist"),
                      fl=("paper_comparison.launch_falls_mpa", "mpalist"),
                      lim=("paper_comparison.launch_limit_text", "str"),
@@ -403,8 +403,9 @@ def _paper_section(s, c):
     lg = s.get("level_gait_limit")
     if lg and lg.get("threshold_mpa") is not None:
         out.append("  " + c.say("The level-floor gait itself (fixed point of the step map, continued down from "
-                                "0.55 MPa in steps of {st} MPa, bisected to {tol} MPa) is stable down to {th} MPa; "
-                                "below that: {why}.", st=("level_gait_limit.step_mpa", "f3"),
+                                "{hi} MPa in steps of {st} MPa, bisected to {tol} MPa) is stable down to {th} MPa; "
+                                "below that: {why}.", hi=("level_gait_limit.p_hi_mpa", "f2"),
+                                st=("level_gait_limit.step_mpa", "f3"),
                                 tol=("level_gait_limit.tol_mpa", "f3"), th=("level_gait_limit.threshold_mpa", "f3"),
                                 why=("level_gait_limit.reason", "str")))
     elif lg:

@@ -4,7 +4,9 @@ Starts the simulator (``time_mode:=lockstep``) and the controller as separate pr
 isolated ROS_DOMAIN_ID unless ROS_DOMAIN_ID is set, localhost discovery), runs the experiment node (a
 third process) with the launch protocol at 0.55 MPa and a step-down sweep over 0.30-0.55 MPa, stops the
 graph (also on Ctrl-C), analyses the bags (:mod:`mike_ros.analysis.bag_analysis`) and writes
-``runs/<timestamp>/`` (+ ``runs/latest``): ``bags/``, ``summary.json``, ``report.md``, ``convergence.png``,
+``runs/<timestamp>/`` (+ ``runs/latest``): ``bags/`` (with ``sim/markers``), ``summary.json``, ``report.md``
+(generated from the summary only: :func:`mike_ros.analysis.report.demo_report`), ``launch.gif``,
+``step_down.gif``, ``fig9_joint_angles.png``, ``fig10_step_down_strip.png``, ``convergence.png``,
 ``step_down.png``, ``return_map.png``. ``--quick``: three pressures and a coarse bisection (for tests).
 """
 
@@ -330,8 +332,8 @@ def level_gait_limit(quick):
     from mike_ros.models.mike import load_params
 
     step, tol = (0.05, 0.01) if quick else (0.025, 0.0025)
-    r = pressure_threshold(load_params(), p_hi=0.55, step=step, tol=tol)
-    return dict(threshold_mpa=r["threshold_mpa"], reason=str(r["reason"]).strip().rstrip("."), step_mpa=step,
+    r = pressure_threshold(load_params(), p_hi=0.55, step=step, tol=tol)  # p_hi: the paper's muscle limit
+    return dict(threshold_mpa=r["threshold_mpa"], reason=str(r["reason"]).strip().rstrip("."), p_hi_mpa=0.55, step_mpa=step,
                 tol_mpa=tol, branch=[list(b) for b in r["branch"]])
 
 

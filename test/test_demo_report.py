@@ -1,0 +1,239 @@
+"""The quick demo end to end: its report states only values of its summary.json, its verdicts follow from
+the measured data, its pictures are real images, and the Foxglove layout's topics and fields exist in
+its bags. One quick demo run (real sim, controller and experiment processes) serves every test here."""
+
+import json
+import os
+import re
+import subprocess
+
+import pytest
+
+from conftest import PYTHON, REPO
+
+LAYOUT = os.path.join(REPO, "config", "foxglove", "mike_ros.json")
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    runs = tmp_path_factory.mktemp("runs")
+    env = dict(os.environ, PYTHONPATH=REPO, MPLBACKEND="Agg")
+    # a hang guard only (the run takes one to three minutes on this machine), not a timing threshold
+    p = subprocess.run([PYTHON, "-m", "mike_ros.cli", "demo", "--quick", "--runs", str(runs)], env=env,
+                       capture_output=True, text=True, timeout=1800)
+    assert p.returncode == 0, p.stderr[-3000:]
+    run = os.path.realpath(os.path.join(runs, "latest"))
+    with open(os.path.join(run, "summary.json"), encoding="utf-8") as f:
+        summary = json.load(f)
+    with open(os.path.join(run, "report.md"), encoding="utf-8") as f:
+        report = f.read()
+    return dict(dir=run, summary=summary, report=report)
+
+
+# ------------------------------------------------------------------------------------------------
+# the report tells the truth
+# ------------------------------------------------------------------------------------------------
+def test_every_claim_is_a_summary_value(demo_run):
+    from mike_ros.analysis.report import FORMATS, demo_report, lookup
+
+    s, report = demo_run["summary"], demo_run["report"]
+    claims = s["report_claims"]
+    assert len(claims) > 15
+    base = {k: v for k, v in s.items() if k != "report_claims"}
+    text, again = demo_report(base)
+    assert text == report  # report.md is exactly what the generator makes of summary.json
+    assert again == claims
+    for c in claims:
+        assert c["sentence"] in report, c["sentence"]
+        for v in c["values"]:
+            assert lookup(s, v["key"]) == v["value"], (v["key"], c["sentence"])
+            assert FORMATS[v["format"]](v["value"]) == v["text"]
+            assert v["text"] in c["sentence"]
+
+
+def test_no_decimal_number_outside_a_claim(demo_run):
+    """Every decimal number in the report's prose and tables is the text of a claimed value on that line."""
+    claims = demo_run["summary"]["report_claims"]
+    by_line = {}
+    for line in demo_run["report"].splitlines():
+        if line.startswith("![") or not re.search(r"\d\.\d", line):
+            continue
+        texts = " ".join(v["text"] for c in claims if c["sentence"] in line for v in c["values"])
+        for num in re.findall(r"(?<![\w.])-?\d+\.\d+(?:e-?\d+)?", line):
+            if num not in texts:
+                by_line.setdefault(line, []).append(num)
+    assert not by_line, by_line
+
+
+def test_no_stale_hard_coded_claims(demo_run):
+    r = demo_run["report"]
+    for stale in ("~0.1 MPa", "about 1 mm", "about a millimetre", "swing-foot clearance"):
+        assert stale not in r
+
+
+def test_verdicts_follow_from_the_data(demo_run):
+    s = demo_run["summary"]
+    table = s["step_down_sweep"]
+    pc = s["paper_comparison"]
+    walking = [r for r in table if r["walks"]]
+    assert pc["launch_walks_mpa"] == [r["pressure_mpa"] for r in walking]
+    assert pc["launch_falls_mpa"] == [r["pressure_mpa"] for r in table if not r["walks"]]
+    hs = [r["max_step_down_m"] for r in walking]
+    assert pc["step_down_grows"] == (len(hs) >= 2 and all(b >= a for a, b in zip(hs, hs[1:])) and hs[-1] > hs[0])
+    lo, hi = pc["launch_limit_interval_mpa"]
+    paper = pc["paper_threshold_mpa"]
+    assert paper == 0.35
+    if lo is not None and hi is not None:
+        inside = lo < paper <= hi
+        assert (pc["paper_threshold_relation"] == "inside that interval") == inside
+    n = s["launch"]["steps_to_converge"]
+    assert pc["converges_within_ten"] == (n is not None and n <= pc["converge_steps_limit"])
+    # the level gait's limit is below the lowest pressure tried if the gait exists there
+    lg = s["level_gait_limit"]
+    assert lg["threshold_mpa"] is not None and 0.1 <= lg["threshold_mpa"] <= 0.55
+    assert lg["branch"] and all(b[1] < 1.0 for b in lg["branch"])  # stable along the continuation
+
+
+def test_fall_modes_and_co2_are_the_bags(demo_run):
+    """The table's 'how it fell' and the CO2 rate, recomputed from the bags with the bag reader."""
+    from mike_ros.analysis.bag_analysis import read_bag
+
+    s, run = demo_run["summary"], demo_run["dir"]
+    bags = [read_bag(os.path.join(run, "bags", f)) for f in sorted(os.listdir(os.path.join(run, "bags")))
+            if f.endswith(".mcap")]
+    for row in s["step_down_sweep"]:
+        h = 0.0 if not row["walks"] else row["first_fall_m"]
+        if h is None:
+            assert row["fall_mode"] == "-"
+            continue
+        b = next(b for b in bags if b["pressure_mpa"] == row["pressure_mpa"] and abs(b["step_down_m"] - h) < 1e-9
+                 and b["meta"].get("protocol") != "launch")
+        assert b["fall"] and b["fall"]["mode"] == row["fall_mode"]
+    from mike_ros.analysis.animation import _read_topics, _stamp_s
+
+    d, _, _ = _read_topics(os.path.join(run, s["launch"]["bag"]), dict(mus="sim/muscles"))
+    m = sorted(d["mus"], key=_stamp_s)
+    rate = (m[-1].co2_used - m[0].co2_used) * 1e3 / (_stamp_s(m[-1]) - _stamp_s(m[0]))
+    assert abs(rate - s["co2"]["g_per_s"]) < 1e-12
+
+
+def test_optional_sections_omitted_with_a_reason(demo_run):
+    from mike_ros.analysis.report import OPTIONAL_SECTIONS, demo_report
+
+    s = {k: v for k, v in demo_run["summary"].items() if k != "report_claims"}
+    for key, title in OPTIONAL_SECTIONS:
+        if key not in s:
+            assert f"- {title}: omitted, " in demo_run["report"]
+    # an entry, when present, becomes a section whose values are claims
+    s2 = dict(s, energy_ledger={"heel_strike_loss_j": 0.123456, "balanced": True})
+    text, claims = demo_report(s2)
+    assert "### Energy ledger" in text and "0.123456" in text
+    assert any(v["key"] == "energy_ledger.heel_strike_loss_j" for c in claims for v in c["values"])
+
+
+# ------------------------------------------------------------------------------------------------
+# the pictures
+# ------------------------------------------------------------------------------------------------
+def test_report_pictures_are_real_images(demo_run):
+    from PIL import Image
+
+    run, report = demo_run["dir"], demo_run["report"]
+    shown = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
+    for name in ("launch.gif", "step_down.gif", "fig9_joint_angles.png", "fig10_step_down_strip.png",
+                 "step_down.png", "convergence.png"):
+        assert name in shown, name
+    for name in shown:
+        with Image.open(os.path.join(run, name)) as im:
+            assert im.size[0] >= 400 and im.size[1] >= 200
+            if name.endswith(".gif"):
+                assert im.n_frames >= 20
+                # the walker moves: first and last frames differ
+                im.seek(0)
+                a = im.convert("RGB").tobytes()
+                im.seek(im.n_frames - 1)
+                assert im.convert("RGB").tobytes() != a
+
+
+def test_walker_reconstruction_matches_markers(demo_run):
+    """sim/walker + joint_states give the same stick figure as sim/markers (launch bag, level floor)."""
+    import numpy as np
+
+    from mike_ros.analysis import animation as an
+
+    path = os.path.join(demo_run["dir"], demo_run["summary"]["launch"]["bag"])
+    m = an.frames_from_bag(path, fps=50, prefer="markers")
+    w = an.frames_from_bag(path, fps=50, prefer="walker")
+    assert "sim/markers" in m["source"] and "sim/walker" in w["source"]
+    wt = {round(f["t"], 6): f for f in w["frames"]}
+    common = [(f, wt[round(f["t"], 6)]) for f in m["frames"] if round(f["t"], 6) in wt]
+    assert len(common) > 50
+    err = max(np.max(np.abs(np.array(a["segments"]) - np.array(b["segments"]))) for a, b in common)
+    assert err < 1e-6, err
+
+
+# ------------------------------------------------------------------------------------------------
+# the Foxglove layout
+# ------------------------------------------------------------------------------------------------
+def _layout_paths(layout):
+    """(panel id, kind, message path) of every topic or field the layout references."""
+    out = []
+    for pid, cfg in layout["configById"].items():
+        kind = pid.split("!")[0]
+        if kind == "3D":
+            out += [(pid, "topic", t) for t in cfg.get("topics", {})]
+        elif kind in ("Plot", "StateTransitions"):
+            out += [(pid, "field", p["value"]) for p in cfg.get("paths", [])]
+        elif kind in ("Table", "RawMessages"):
+            out.append((pid, "topic", cfg["topicPath"]))
+        else:
+            raise AssertionError(f"panel {pid}: no check for this panel kind")
+    return out
+
+
+def _resolve(msg, fields):
+    """Follow Foxglove message-path fields (``a.b[2].c``) through a decoded message."""
+    v = msg
+    for part in fields:
+        m = re.fullmatch(r"([A-Za-z_]\w*)((?:\[\d+\])*)", part)
+        assert m, f"unsupported message-path part {part!r}"
+        v = getattr(v, m.group(1))
+        for idx in re.findall(r"\[(\d+)\]", m.group(2)):
+            v = v[int(idx)]
+    return v
+
+
+def _panel_ids(node):
+    if isinstance(node, str):
+        return [node]
+    return _panel_ids(node["first"]) + _panel_ids(node["second"])
+
+
+def test_foxglove_layout_refers_to_what_the_demo_records(demo_run):
+    from mike_ros.analysis.animation import _read_topics
+
+    with open(LAYOUT, encoding="utf-8") as f:
+        layout = json.load(f)
+    assert sorted(_panel_ids(layout["layout"])) == sorted(layout["configById"])
+    bag = os.path.join(demo_run["dir"], demo_run["summary"]["launch"]["bag"])
+    refs = _layout_paths(layout)
+    topics = sorted({r[2].split(".")[0] for r in refs})
+    for need in ("/sim/markers", "/joint_states", "/valve_command", "/foot_switches", "/sim/heel_strike"):
+        assert need in topics
+    data, bag_topics, _ = _read_topics(bag, {t: t.lstrip("/") for t in topics})
+    for t in topics:
+        assert t in bag_topics, f"{t} is not a topic of {bag}: {bag_topics}"
+        assert data[t], f"no decodable message on {t}"
+    for pid, kind, path in refs:
+        topic, *fields = path.split(".")
+        for msg in data[topic][:5] + data[topic][-5:]:
+            v = _resolve(msg, fields)
+            if kind == "field":
+                assert isinstance(v, (bool, int, float)), (pid, path, type(v))
+    # the joint indices the plot uses are the joints it names
+    js = data["/joint_states"][0]
+    assert list(js.name) == ["hip", "knee_inner", "knee_outer"]
+    # the 3D panel shows sim/markers in its display frame
+    d3 = next(c for p, c in layout["configById"].items() if p.startswith("3D!"))
+    assert d3["followTf"] == "world"
+    frames = {mk.header.frame_id for ma in data["/sim/markers"] for mk in ma.markers}
+    assert frames == {"world"}

@@ -154,21 +154,32 @@ def test_report_pictures_are_real_images(demo_run):
                 assert im.convert("RGB").tobytes() != a
 
 
-def test_walker_reconstruction_matches_markers(demo_run):
-    """sim/walker + joint_states give the same stick figure as sim/markers (launch bag, level floor)."""
+def _by_stamp(frames):
+    return {round(f["t"], 6): f for f in frames}
+
+
+def _max_diff(a, b):
     import numpy as np
 
+    common = [(f, b[k]) for k, f in a.items() if k in b]
+    assert len(common) > 50, len(common)
+    return max(float(np.max(np.abs(np.array(x["segments"]) - np.array(y["segments"])))) for x, y in common)
+
+
+def test_walker_reconstruction_and_replay_match_markers(demo_run):
+    """The two fallbacks give the stick figure sim/markers gives (launch bag, level floor): sim/walker +
+    joint_states reconstructed, and the in-process re-simulation of the trial."""
     from mike_ros.analysis import animation as an
+    from mike_ros.models.terrain import Floor
 
     path = os.path.join(demo_run["dir"], demo_run["summary"]["launch"]["bag"])
-    m = an.frames_from_bag(path, fps=50, prefer="markers")
-    w = an.frames_from_bag(path, fps=50, prefer="walker")
-    assert "sim/markers" in m["source"] and "sim/walker" in w["source"]
-    wt = {round(f["t"], 6): f for f in w["frames"]}
-    common = [(f, wt[round(f["t"], 6)]) for f in m["frames"] if round(f["t"], 6) in wt]
-    assert len(common) > 50
-    err = max(np.max(np.abs(np.array(a["segments"]) - np.array(b["segments"]))) for a, b in common)
-    assert err < 1e-6, err
+    d, _, _ = an._read_topics(path, dict(markers="sim/markers", walker="sim/walker", js="joint_states"))
+    markers = _by_stamp(an.marker_frames(d["markers"]))
+    walker = _by_stamp(an.reconstruct_from_walker(d["walker"], d["js"], an.geometry(), Floor()))
+    assert _max_diff(markers, walker) < 1e-6
+    rep = an.frames_from_replay(path, fps=1000.0)
+    assert rep["replay_section_diff"] < 1e-6
+    assert _max_diff(markers, _by_stamp(rep["frames"])) < 1e-6
 
 
 # ------------------------------------------------------------------------------------------------

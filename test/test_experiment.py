@@ -81,7 +81,8 @@ def test_experiment_without_sim_is_one_line(tmp_path):
 
 
 def test_demo_quick(tmp_path):
-    r = run(CLI + ["demo", "--quick", "--runs", str(tmp_path / "runs")], env=ENV, cwd=REPO, timeout=150)
+    # a hang guard (the quick demo also draws its GIFs and continues the level gait: 1-3 minutes here)
+    r = run(CLI + ["demo", "--quick", "--runs", str(tmp_path / "runs")], env=ENV, cwd=REPO, timeout=900)
     assert r.returncode == 0, r.stderr[-3000:]
     latest = tmp_path / "runs" / "latest"
     assert latest.is_symlink()

@@ -168,17 +168,11 @@ def frames_from_bag(path, fps=15.0, params=None, prefer="markers"):
     raw = []
     source = None
     data["markers"] = [ma for ma in data["markers"] if ma.markers]
-    if prefer == "markers" and _covered(data["markers"], lambda ma: _stamp_s(ma.markers[0])):
-        stance_at = _stance_lookup(data["walker"], data["hs"])
-        for ma in data["markers"]:
-            for mk in ma.markers:
-                if mk.ns == "walker" and len(mk.points) >= 6:
-                    p = mk.points
-                    segs = [((p[i].x, p[i].z), (p[i + 1].x, p[i + 1].z)) for i in range(0, 6, 2)]
-                    t = _stamp_s(mk)
-                    raw.append(dict(t=t, segments=segs, stance=stance_at(t)))
+    t_last = max([float(h.time) for h in data["hs"]] + [float(f.time) for f in data["fall"]], default=None)
+    if prefer == "markers" and _covered(data["markers"], lambda ma: _stamp_s(ma.markers[0]), t_last):
+        raw = marker_frames(data["markers"], _stance_lookup(data["walker"], data["hs"]))
         source = "sim/markers"
-    elif _covered(data["walker"], _stamp_s) and data["js"]:
+    elif _covered(data["walker"], _stamp_s, t_last) and _covered(data["js"], _stamp_s, t_last):
         raw = reconstruct_from_walker(data["walker"], data["js"], geo, floor)
         source = "sim/walker + joint_states (reconstructed stance angle)"
     if not raw:
@@ -253,6 +247,19 @@ def frames_from_replay(path, fps=15.0, tol=1e-6):
                        f"records have gaps or are missing; heel strikes agree with the bag's to {diff:.1g})")
 
 
+def marker_frames(marker_arrays, stance_at=lambda t: None):
+    """Frames from sim/markers MarkerArrays: the 'walker' LINE_LIST's three segments (x, z) [m]."""
+    raw = []
+    for ma in marker_arrays:
+        for mk in ma.markers:
+            if mk.ns == "walker" and len(mk.points) >= 6:
+                p = mk.points
+                segs = [((p[i].x, p[i].z), (p[i + 1].x, p[i + 1].z)) for i in range(0, 6, 2)]
+                t = _stamp_s(mk)
+                raw.append(dict(t=t, segments=segs, stance=stance_at(t)))
+    return raw
+
+
 def _trial_start(data, t_first):
     """The trial's start [s]: its reset time from /experiment/trial when recorded, else the first frame."""
     for m in data.get("trial", []):
@@ -266,12 +273,15 @@ def _trial_start(data, t_first):
     return t_first
 
 
-def _covered(msgs, stamp, max_gap_s=0.25):
-    """True if the messages cover their time span without a gap longer than ``max_gap_s`` (a recorder that
-    fell behind loses messages; a GIF of such a record would jump)."""
+def _covered(msgs, stamp, t_end=None, max_gap_s=0.25):
+    """True if the messages cover their time span, and up to ``t_end`` [s] (the trial's last heel strike),
+    without a gap longer than ``max_gap_s`` (a recorder that fell behind loses messages, often the trial's
+    tail; a GIF of such a record would jump or stop early)."""
     if len(msgs) < 2:
         return False
     ts = np.sort([stamp(m) for m in msgs])
+    if t_end is not None and ts[-1] < t_end - max_gap_s:
+        return False
     return float(np.max(np.diff(ts))) <= max_gap_s
 
 
@@ -453,7 +463,7 @@ def render(anim, out, title=None, fps=None, dpi=90, page_m=1.6, progress=None):
     fps = float(min(max(fps, 1.0), 50.0))
     R = anim["geometry"]["R"]
     floor = anim["floor"]
-    fig = plt.figure(figsize=(7.6, 3.5), dpi=dpi)
+    fig = plt.figure(figsize=(7.6, 3.6), dpi=dpi)  # 684 x 324 px at 90 dpi: even, as H.264 wants
     ax = fig.add_axes([0.075, 0.17, 0.68, 0.72])
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x along the floor [m]", fontsize=8)

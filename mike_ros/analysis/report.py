@@ -156,6 +156,12 @@ def plot_joint_angles(bag_path, path, steps=10, title=None):
     t, q, edges, heels = joint_series(bag_path)
     t_end = heels[steps - 1] + 0.1 if len(heels) >= steps else (t[-1] if len(t) else 1.0)
     m = t <= t_end
+    gaps = np.diff(np.r_[t[m], t_end]) if m.any() else np.array([np.inf])
+    if not m.any() or gaps.max() > 0.25:
+        from mike_ros.errors import UserError
+
+        raise UserError(f"the joint_states record of {os.path.basename(bag_path)} has a gap of {gaps.max():.2f} s "
+                        f"in the first {steps} steps (the recorder lost messages); no Fig. 9 drawn from it")
     fig, ax = plt.subplots(figsize=(7.0, 4.6))
     ax.plot(t[m], q["hip"][m], "-", color="k", lw=1.4, label="hip angle (outer - inner leg) [rad]")
     ax.plot(t[m], q["knee_inner"][m], "-", color=INNER_COLOR, lw=1.2, label="inner knee flexion [rad]")

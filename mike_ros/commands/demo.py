@@ -317,6 +317,7 @@ def paper_comparison(table, steps_to_converge):
         launch_walks_mpa=[r["pressure_mpa"] for r in walking],
         launch_falls_mpa=[r["pressure_mpa"] for r in falls],
         lowest_walking_mpa=low, launch_limit_interval_mpa=[lo_b, hi_b], launch_limit_text=limit_text,
+        no_walking_at_lowest=bool(falls) and low is not None and not above,
         paper_threshold_relation=rel,
         step_down_grows=grows,
         step_down_text=", ".join(f"{r['pressure_mpa']:.2f} MPa: {r['max_step_down_m'] * 1e3:.2f} mm" for r in walking),

@@ -25,8 +25,8 @@ def main(argv, prog="mike-ros animate"):
     p.add_argument("--steps", type=int, default=10, help="heel strikes to walk (--model), default 10")
     p.add_argument("--step-down", action="append", default=[], metavar="H@X",
                    help="a step-down of H m at x = X m (--model; repeatable)")
-    p.add_argument("--t0", type=float, help="start at this simulation time [s]")
-    p.add_argument("--t1", type=float, help="stop at this simulation time [s]")
+    p.add_argument("--t0", type=float, help="start this long after the trial's start [s]")
+    p.add_argument("--t1", type=float, help="stop this long after the trial's start [s]")
     p.add_argument("--fps", type=float, default=15.0, help="frames per second of simulated time (default 15)")
     p.add_argument("--source", choices=["markers", "walker"], default="markers",
                    help="bag topic to draw from when both are there (default markers)")
@@ -70,7 +70,8 @@ def main(argv, prog="mike-ros animate"):
         for w in anim.get("warnings", []):
             sys.stderr.write(f"{prog}: warning: {w}\n")
     if a.t0 is not None or a.t1 is not None:
-        anim = an.window(anim, a.t0, a.t1)
+        t00 = anim.get("t_origin", 0.0)  # a bag's sim clock runs on across resets
+        anim = an.window(anim, None if a.t0 is None else t00 + a.t0, None if a.t1 is None else t00 + a.t1)
     with bar(total=len(anim["frames"]), desc="frames", unit="frame", quiet=a.quiet) as b:
         res = an.render(anim, a.out, progress=b.update)  # playback rate from the frames: real time
     out = dict(path=a.out, frames=res["frames"], simulated_s=res["seconds"], fps=res["fps"], source=anim["source"],

@@ -65,7 +65,7 @@ def plot_return_map(res, path):
     cmap = plt.get_cmap("viridis")
     color = {p: cmap(i / max(1, len(pressures) - 1)) for i, p in enumerate(pressures)}
     labelled = set()
-    for b in res["bags"]:
+    for b in sorted(res["bags"], key=lambda b: b.get("pressure_mpa") or 0.0):  # legend in pressure order
         th = [t for t in (b.get("theta") or [])]
         if len(th) < 2 or not b.get("source"):
             continue
@@ -90,7 +90,7 @@ def plot_return_map(res, path):
                    "Return map at heel strike (o: level floor, x: step-down trials,\n+: fitted fixed points)", 7)
 
 
-def plot_step_down(table, path):
+def plot_step_down(table, path, paper_threshold_mpa=None):
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
     ps = [r["pressure_mpa"] for r in table if r.get("walks") and r.get("max_step_down_m") is not None]
@@ -101,17 +101,21 @@ def plot_step_down(table, path):
         ax.plot([f[0] for f in fails], [f[1] for f in fails], "x", color="r", label="smallest step-down that fell")
     nowalk = [r["pressure_mpa"] for r in table if r.get("walks") is False]
     if nowalk:
-        ax.plot(nowalk, [0.0] * len(nowalk), "s", color="gray", label="no walking on level floor")
+        ax.plot(nowalk, [0.0] * len(nowalk), "s", color="gray", label="no walking on level floor (height not a result)")
+    if paper_threshold_mpa is not None:
+        ax.axvline(paper_threshold_mpa, color="0.4", ls="--", lw=0.9,
+                   label=f"paper: no stable walking below {paper_threshold_mpa:.2f} MPa")
     return _finish(fig, ax, path, "regulator pressure [MPa]", "step-down height [mm]",
                    "Largest survivable step-down vs hip pressure (cf. paper Fig. 11)", 8)
 
 
-def plot_analysis(res, out_dir):
+def plot_analysis(res, out_dir, paper_threshold_mpa=None):
     os.makedirs(out_dir, exist_ok=True)
     files = [plot_convergence(res, os.path.join(out_dir, "convergence.png")),
              plot_return_map(res, os.path.join(out_dir, "return_map.png"))]
     if res.get("step_down_table"):
-        files.append(plot_step_down(res["step_down_table"], os.path.join(out_dir, "step_down.png")))
+        files.append(plot_step_down(res["step_down_table"], os.path.join(out_dir, "step_down.png"),
+                                    paper_threshold_mpa))
     return files
 
 
@@ -411,8 +415,8 @@ def _paper_section(s, c):
         out.append("  " + c.say("The level-floor gait itself (fixed point of the step map, continued down from "
                                 "{hi} MPa in steps of {st} MPa, bisected to {tol} MPa) is stable down to {th} MPa; "
                                 "below that: {why}.", hi=("level_gait_limit.p_hi_mpa", "f2"),
-                                st=("level_gait_limit.step_mpa", "f3"),
-                                tol=("level_gait_limit.tol_mpa", "f3"), th=("level_gait_limit.threshold_mpa", "f3"),
+                                st=("level_gait_limit.step_mpa", "g3"),
+                                tol=("level_gait_limit.tol_mpa", "g3"), th=("level_gait_limit.threshold_mpa", "f3"),
                                 why=("level_gait_limit.reason", "str")))
     elif lg:
         out.append(f"  The level-floor gait's limit was not found: {lg.get('reason')}.")

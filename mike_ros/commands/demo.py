@@ -251,7 +251,7 @@ def main(argv, prog="mike-ros demo"):
     summary["co2"] = co2_rate(launch_bag["path"])
     plot_analysis(dict(bags=[b for b in res["bags"] if b["meta"].get("protocol") == "launch"] +
                        [b for b in res["bags"] if b["meta"].get("protocol") != "launch"],
-                       fits=res["fits"], step_down_table=res["step_down_table"]), run_dir)
+                       fits=res["fits"], step_down_table=res["step_down_table"]), run_dir, PAPER_THRESHOLD_MPA)
     progress("figures and animations from the bags")
     summary["figures"], summary["animations"] = pictures(run_dir, launch_bag, res["bags"], table, summary)
     summary["wall_s"] = time.monotonic() - t0

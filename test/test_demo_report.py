@@ -180,6 +180,22 @@ def test_walker_reconstruction_and_replay_match_markers(demo_run):
     rep = an.frames_from_replay(path, fps=1000.0)
     assert rep["replay_section_diff"] < 1e-6
     assert _max_diff(markers, _by_stamp(rep["frames"])) < 1e-6
+    # through a step-down too (the stance foot's level changes at the edge)
+    bags = os.path.join(demo_run["dir"], "bags")
+    checked = 0
+    for name in sorted(os.listdir(bags)):
+        if not name.endswith("mm.mcap") or name.endswith("_0.0000mm.mcap"):
+            continue
+        d, _, _ = an._read_topics(os.path.join(bags, name), dict(markers="sim/markers", walker="sim/walker",
+                                                                 js="joint_states", trial="experiment/trial"))
+        floor, _ = an.bag_floor(d["trial"])
+        assert floor.step_downs
+        m, w = _by_stamp(an.marker_frames(d["markers"])), _by_stamp(an.reconstruct_from_walker(
+            d["walker"], d["js"], an.geometry(), floor))
+        if sum(k in w for k in m) > 50:
+            assert _max_diff(m, w) < 1e-6, name
+            checked += 1
+    assert checked >= 1
 
 
 # ------------------------------------------------------------------------------------------------

@@ -319,12 +319,17 @@ def reconstruct_from_walker(walker_msgs, js_msgs, geo, floor):
         m = js[i][1]
         pos = dict(zip(m.name, m.position))
         hip, ki, ko = pos.get("hip", 0.0), pos.get("knee_inner", 0.0), pos.get("knee_outer", 0.0)
-        h = floor.height(w.hip_x)
+        if w.stance_leg != last_stance or x0 is None:
+            # a step starts with the stance foot in front; the foot rolls on the level it landed on
+            # (terrain.py), so that level, found where the arc touches, holds for the whole step
+            h = floor.height(w.hip_x)
+            for _ in range(2):
+                a = math.acos(float(np.clip((w.hip_y - h - R) / lr, -1.0, 1.0)))
+                x0 = w.hip_x + R * a + lr * math.sin(a)
+                h = floor.height(x0 - R * a)  # the contact point under the arc centre
+            last_stance = w.stance_leg
         c = float(np.clip((w.hip_y - h - R) / lr, -1.0, 1.0))
         a = math.acos(c)
-        if w.stance_leg != last_stance or x0 is None:
-            x0 = w.hip_x + R * a + lr * math.sin(a)  # a step starts with the stance foot in front
-            last_stance = w.stance_leg
         cands = [s * a for s in (1.0, -1.0)]
         q1 = min(cands, key=lambda q: abs(w.hip_x + R * q + lr * math.sin(q) - x0))
         if w.stance_leg == "inner":

@@ -36,13 +36,16 @@ def main(argv, prog="mike-ros animate"):
     a = p.parse_args(argv)
     if (a.bag is None) == (a.model is None):
         raise UserError("give either a BAG or --model mike")
-    if os.path.splitext(a.out)[1].lower() not in (".gif", ".mp4"):
+    from mike_ros.fsutil import check_output_file, require_regular_file
+
+    ext = os.path.splitext(a.out)[1].lower()
+    if ext not in (".gif", ".mp4"):
         raise UserError(f"--out {a.out}: give a .gif or .mp4 file name")
+    check_output_file(a.out, "--out", ext)
     if not (0.5 <= a.fps <= 50):
         raise UserError(f"--fps {a.fps} must be between 0.5 and 50")
-    out_dir = os.path.dirname(os.path.abspath(a.out))
-    if not os.path.isdir(out_dir):
-        raise UserError(f"--out {a.out}: directory {out_dir} does not exist")
+    if a.bag is not None:
+        require_regular_file(a.bag, "bag")
     from mike_ros.analysis import animation as an
     from mike_ros.progress import bar
 
@@ -64,8 +67,6 @@ def main(argv, prog="mike-ros animate"):
             anim = an.frames_from_model(a.pressure, a.steps, floor=floor, fps=a.fps, params=params,
                                         progress=b.update)
     else:
-        if not os.path.exists(a.bag):
-            raise UserError(f"bag '{a.bag}' does not exist")
         anim = an.frames_from_bag(a.bag, fps=a.fps, prefer=a.source)
         for w in anim.get("warnings", []):
             sys.stderr.write(f"{prog}: warning: {w}\n")

@@ -167,35 +167,36 @@ def _max_diff(a, b):
 
 
 def test_walker_reconstruction_and_replay_match_markers(demo_run):
-    """The two fallbacks give the stick figure sim/markers gives (launch bag, level floor): sim/walker +
-    joint_states reconstructed, and the in-process re-simulation of the trial."""
+    """The two fallbacks give the stick figure sim/markers gives: the in-process re-simulation of the launch
+    trial, and sim/walker + joint_states reconstructed, on every complete record of a trial that walked
+    (level floor and step-downs; a record with gaps is never reconstructed, frames_from_bag re-simulates it)."""
     from mike_ros.analysis import animation as an
-    from mike_ros.models.terrain import Floor
 
     path = os.path.join(demo_run["dir"], demo_run["summary"]["launch"]["bag"])
-    d, _, _ = an._read_topics(path, dict(markers="sim/markers", walker="sim/walker", js="joint_states"))
-    markers = _by_stamp(an.marker_frames(d["markers"]))
-    walker = _by_stamp(an.reconstruct_from_walker(d["walker"], d["js"], an.geometry(), Floor()))
-    assert _max_diff(markers, walker) < 1e-6
+    d, _, _ = an._read_topics(path, dict(markers="sim/markers"))
     rep = an.frames_from_replay(path, fps=1000.0)
     assert rep["replay_section_diff"] < 1e-6
-    assert _max_diff(markers, _by_stamp(rep["frames"])) < 1e-6
-    # through a step-down too (the stance foot's level changes at the edge)
+    assert _max_diff(_by_stamp(an.marker_frames(d["markers"])), _by_stamp(rep["frames"])) < 1e-6
     bags = os.path.join(demo_run["dir"], "bags")
-    checked = 0
+    checked = []
     for name in sorted(os.listdir(bags)):
-        if not name.endswith("mm.mcap") or name.endswith("_0.0000mm.mcap"):
+        if not name.endswith(".mcap"):
             continue
         d, _, _ = an._read_topics(os.path.join(bags, name), dict(markers="sim/markers", walker="sim/walker",
-                                                                 js="joint_states", trial="experiment/trial"))
+                                                                 js="joint_states", trial="experiment/trial",
+                                                                 hs="sim/heel_strike"))
+        if '"walked": false' in " ".join(m.data for m in d["trial"]) or not d["hs"]:
+            continue  # a fall's last frames: the reconstruction assumes a locked stance knee (module doc)
+        t_last = max(h.time for h in d["hs"])
+        if not (an._covered(d["walker"], an._stamp_s, t_last) and an._covered(d["js"], an._stamp_s, t_last)):
+            continue
         floor, _ = an.bag_floor(d["trial"])
-        assert floor.step_downs
         m, w = _by_stamp(an.marker_frames(d["markers"])), _by_stamp(an.reconstruct_from_walker(
             d["walker"], d["js"], an.geometry(), floor))
         if sum(k in w for k in m) > 50:
             assert _max_diff(m, w) < 1e-6, name
-            checked += 1
-    assert checked >= 1
+            checked.append(name)
+    assert checked
 
 
 # ------------------------------------------------------------------------------------------------

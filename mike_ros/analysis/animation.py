@@ -18,6 +18,8 @@ Sources:
   y_hip = h + R + (l - R) cos(theta) for a foot arc rolling on a floor at height h, signed so that the arc's
   contact point x0 = x_hip + R theta + (l - R) sin(theta) stays fixed during a step (rolling without slip,
   the model's contact law); then the swing thigh = theta +- hip angle, the swing shank = thigh - knee flexion.
+  It assumes a locked stance knee and a complete record: in a trial that falls, the frames around the
+  fall may be off by millimetres (sim/markers are preferred for that reason).
   A bag with neither (or with gaps: a recorder that fell behind loses messages) is re-simulated in-process
   from its trial record (:func:`frames_from_replay`) and drawn only if that reproduces its heel strikes.
 

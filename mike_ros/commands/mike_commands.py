@@ -152,6 +152,7 @@ def walk_main(argv, prog="mike-ros walk"):
     p.add_argument("--theta", type=float, default=None, help="launch stance-leg angle [rad] (default config)")
     p.add_argument("--theta-dot", type=float, default=None, help="launch stance-leg rate [rad/s] (default config)")
     p.add_argument("--swing-rate", type=float, default=None, help="launch swing-leg rate [rad/s] (default config)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar (it shows only when stderr is a terminal)")
     args = p.parse_args(argv)
     if args.plot is not None:
         from mike_ros.fsutil import check_output_file
@@ -174,8 +175,11 @@ def walk_main(argv, prog="mike-ros walk"):
     if not (0.0 < ic.theta < 0.8):
         raise UserError(f"--theta {ic.theta} rad must be in (0, 0.8): the stance foot starts in front of the hip")
     check_launch_rates(ic.theta_dot, ic.swing_rate, params)
-    res = walk(params, args.hip, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot),
-               knee_pressure_mpa=args.knee)
+    from mike_ros.progress import bar
+
+    with bar(total=args.steps, desc="walk", unit="step", quiet=args.quiet) as b:
+        res = walk(params, args.hip, n_steps=args.steps, ic=ic, floor=floor, record=bool(args.plot),
+                   knee_pressure_mpa=args.knee, on_step=lambda e: b.update(1))
     steps = res["steps"]
     t_total = res["t"]
     dist = (steps[-1]["x"] - 0.0) if steps else 0.0

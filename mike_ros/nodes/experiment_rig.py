@@ -37,6 +37,10 @@ TOPICS = [
     ("sim/walker", "mike_ros/msg/WalkerState", "reliable"),
 ]
 MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
+# topics the sim (and the controller, answering every sample) publish on and on while simulated time runs:
+# one of them stamped at or after a trial's end means all of that topic's messages of the trial have arrived
+# (a reliable topic keeps its order). /clock is best effort by convention: recorded, never waited for.
+RUNNING_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/muscles", "sim/walker", "sim/markers")
 TRIAL_TOPIC = "/experiment/trial"
 
 
@@ -72,6 +76,7 @@ class _Trial:
         self.walker = []  # (t [s], hip_x [m])
         self.pending = []  # messages received before the launch time was known
         self.last_event_wall = time.monotonic()
+        self.incomplete = []  # topics whose end of trial did not arrive (named in the bag's end record)
 
     def accept(self, stamp_ns):
         if stamp_ns is None or stamp_ns < self.t_start_ns:
@@ -111,6 +116,7 @@ class RosRig:
         self.opened = None
         self.bag_paths = set()  # every bag of this rig: no two trials may share one
         self.seen = {}
+        self.high_ns = {}  # latest stamp received per topic
         self.walker_ns = -1  # latest sim/walker stamp received
         self.subs = []
         for topic, type_name, rel in self.topics:
@@ -127,8 +133,11 @@ class RosRig:
 
         def cb(data, info=None):
             self.seen[full] = self.seen.get(full, 0) + 1
+            st = stamp_ns_of(data, offset)
+            if st is not None and st > self.high_ns.get(full, -1):
+                self.high_ns[full] = st
             if is_walker:
-                self.walker_ns = max(self.walker_ns, stamp_ns_of(data, offset) or 0)
+                self.walker_ns = max(self.walker_ns, st or 0)
             tr = self.trial
             if tr is None:
                 return
@@ -281,10 +290,18 @@ class RosRig:
         t_end_walker = int(round(t_end * 1e9)) - 1000
         self.spin_for(lambda: self.walker_ns >= t_end_walker, self.stall_timeout_s,
                       f"no sim/walker message after t = {t_end:.3f} s within {self.stall_timeout_s:.0f} s")
-        # let the other messages stamped up to the end arrive (the sim runs on meanwhile)
-        t_wait = time.monotonic() + 0.05
-        while time.monotonic() < t_wait:
-            self.rclpy.spin_once(self.node, timeout_sec=0.01)
+        # every running topic that published during the trial: wait for one of its messages stamped at or after
+        # the end (walking, the sim runs on; after a fall it republishes its frozen state at the fall time), so
+        # none of the trial's messages is still queued when the next trial starts (each topic keeps its order)
+        running = [self.node.resolve_topic_name(t) for t, _, _ in self.topics if t in RUNNING_TOPICS]
+        running = [f for f in running if self.high_ns.get(f, -1) >= tr.t_start_ns]
+        try:
+            self.spin_for(lambda: all(self.high_ns.get(f, -1) >= t_end_walker for f in running),
+                          self.stall_timeout_s, "")
+        except UserError:
+            tr.incomplete = sorted(f for f in running if self.high_ns.get(f, -1) < t_end_walker)
+            self.node.get_logger().warning(f"trial {tr.name}: no message after the trial's end on {tr.incomplete} "
+                                           f"within {self.stall_timeout_s:.0f} s; their last messages may be missing")
         for h in tr.heel:
             h.hip_x = self._hip_x_at(tr, h.time)
         return Observation(launch_time=tr.t_launch, heel_strikes=list(tr.heel), fall=tr.fall)
@@ -304,7 +321,8 @@ class RosRig:
         tr = self.trial
         if tr is not None and tr.t_end_ns is not None:
             self._write_trial_msg(tr, tr.t_end_ns, dict(tr.meta, event="end", walked=result["walked"],
-                                                        steps=result["steps"], fall=result["fall"]))
+                                                        steps=result["steps"], fall=result["fall"],
+                                                        incomplete_topics=tr.incomplete))
         self.close()
 
     def close(self):

@@ -3,12 +3,13 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup test demo bench clean distclean help
+.PHONY: setup test test-stress demo bench clean distclean help
 
 help:
 	@echo "make setup   create .venv (ROS 2 Jazzy wheels + deps) and build mike_ros into it (idempotent)"
 	@echo "make demo    the main job: launch protocol + step-down sweep, results in runs/latest/"
 	@echo "make test    set up if needed, then run the whole test suite (pytest over test/)"
+	@echo "make test-stress  the same suite beside two CPU hogs (STRESS_TESTS=test/test_graph_walk.py for a part)"
 	@echo "make bench   run the benchmarks in bench/ (JSON on stdout)"
 	@echo "make clean   remove build/ (the next setup rebuilds the package); distclean also removes .venv/"
 
@@ -17,6 +18,15 @@ setup:
 
 test: setup
 	$(PY) -m pytest test/ $(PYTEST_ARGS)
+
+# The suite beside two busy loops (one per core of the 2-vCPU machines it must pass on). The hogs are
+# killed whatever happens: at the end, on failure, on Ctrl-C or SIGTERM (the shell's EXIT trap).
+STRESS_TESTS ?= test/
+test-stress: setup
+	@hogs=""; trap 'kill $$hogs 2>/dev/null; wait $$hogs 2>/dev/null' EXIT; trap 'exit 130' INT; trap 'exit 143' TERM; \
+	for i in 1 2; do $(PY) -c 'while 1: pass' & hogs="$$hogs $$!"; done; \
+	echo "make test-stress: CPU hogs$$hogs running beside the tests" >&2; \
+	$(PY) -m pytest $(STRESS_TESTS) $(PYTEST_ARGS)
 
 demo: setup
 	$(VENV)/bin/mike-ros demo

@@ -29,20 +29,31 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MIKE_ROS = os.path.join(REPO, ".venv", "bin", "mike-ros")
 
 
+# every node this bench starts is in its own process group and is stopped (SIGINT, SIGTERM, SIGKILL)
+# when the walk ends, when the bench fails, exits, or gets SIGTERM/SIGHUP (mike_ros.procgroup)
+sys.path.insert(0, REPO)
+from mike_ros.procgroup import ProcessGroup  # noqa: E402
+
+CHILDREN = None  # the ProcessGroup of main()
+
+
 def walk(mode, steps, extra_sim=(), extra_ctl=()):
     with tempfile.TemporaryDirectory() as d:
         stats = os.path.join(d, "stats.json")
-        ctl = subprocess.Popen([MIKE_ROS, "controller", "--ros-args", *extra_ctl], stderr=subprocess.DEVNULL,
-                               start_new_session=True)
+        ctl = CHILDREN.start([MIKE_ROS, "controller", "--ros-args", *extra_ctl], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+        sim = CHILDREN.start([MIKE_ROS, "sim", "--ros-args", "-p", f"time_mode:={mode}", "-p", "exit_on_fall:=true",
+                              "-p", f"stop_after_steps:={steps}", "-p", f"stats_file:={stats}", *extra_sim],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         try:
-            sim = subprocess.run([MIKE_ROS, "sim", "--ros-args", "-p", f"time_mode:={mode}", "-p", "exit_on_fall:=true",
-                                  "-p", f"stop_after_steps:={steps}", "-p", f"stats_file:={stats}", *extra_sim],
-                                 stderr=subprocess.PIPE, text=True, timeout=steps * 2.0 + 120)
+            _, err = sim.communicate(timeout=steps * 2.0 + 120)
             if sim.returncode != 0:
-                raise SystemExit(f"bench/graph.py: sim failed: {sim.stderr[-500:]}")
+                raise SystemExit(f"bench/graph.py: sim failed: {err[-500:]}")
+        except subprocess.TimeoutExpired:
+            raise SystemExit(f"bench/graph.py: the {mode} walk of {steps} steps did not end in time") from None
         finally:
-            os.killpg(ctl.pid, 2)
-            ctl.wait(timeout=10)
+            CHILDREN.stop(sim)
+            CHILDREN.stop(ctl)
         with open(stats) as f:
             return json.load(f)
 
@@ -55,7 +66,8 @@ def main():
                     help="the nodes' realtime_priority in the realtime walk (SCHED_FIFO; 0 = ordinary scheduling)")
     ap.add_argument("--no-lock-memory", action="store_true", help="do not mlockall() the nodes in the realtime walk")
     args = ap.parse_args()
-    sys.path.insert(0, REPO)
+    global CHILDREN
+    CHILDREN = ProcessGroup(timeouts=(10.0, 5.0, 5.0))
     from mike_ros.rosenv import isolate
 
     global _DOMAIN_LOCK

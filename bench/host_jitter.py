@@ -68,21 +68,31 @@ class HiccupMeter:
         self.hiccups = None
 
     def __enter__(self):
+        # the meters run at real-time priority: each in its own process group, stopped by __exit__ and, if
+        # this program dies first, by the group's atexit hook (mike_ros.procgroup)
+        sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        from mike_ros.procgroup import ProcessGroup
+
+        self._group = ProcessGroup(handle_signals=False)
         self._dir = tempfile.TemporaryDirectory()
         self._outs, self._procs = [], []
         for cpu in sorted(os.sched_getaffinity(0)):
             out = os.path.join(self._dir.name, f"hiccups_{cpu}.json")
             self._outs.append(out)
-            self._procs.append(subprocess.Popen([sys.executable, os.path.abspath(__file__), "--meter", out,
-                                                 "--cpu", str(cpu), "--threshold-ms", str(self.threshold_ms)]))
+            self._procs.append(self._group.start([sys.executable, os.path.abspath(__file__), "--meter", out,
+                                                  "--cpu", str(cpu), "--threshold-ms", str(self.threshold_ms)]))
         time.sleep(0.2)
         return self
 
     def __exit__(self, *exc):
-        for p in self._procs:
-            p.terminate()
-        for p in self._procs:
-            p.wait(timeout=10)
+        from mike_ros.procgroup import stop
+
+        for p in self._procs:  # SIGTERM is the meter's "write your record and stop"
+            stop(p, timeouts=(None, 10.0, 5.0))
+        self._group.close()
+        if exc[0] is not None:
+            self._dir.cleanup()
+            return False
         self.per_cpu = []
         for out in self._outs:
             with open(out) as f:

@@ -1,29 +1,36 @@
 """Simulator + valve controller (topic profile "sim"), for a ROS 2 Jazzy install.
 
     ros2 launch mike_ros sim.launch.py                      # real time, Mike at 0.55 MPa
-    ros2 launch mike_ros sim.launch.py time_mode:=lockstep  # deterministic, as fast as possible
+    ros2 launch mike_ros sim.launch.py time_mode:=lockstep  # deterministic, as fast as possible; sim time
     ros2 launch mike_ros sim.launch.py model:=simplest
+
+``use_sim_time`` (true | false | auto) goes to every node; ``auto`` (the default) is true exactly for
+``time_mode:=lockstep``, where the sim is the graph's clock. Which node gets which parameters is decided
+by :func:`mike_ros.launch_config.sim_graph` (tested without ``launch``).
 """
 
 import os
 
-from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+
+def _nodes(context):
+    from ament_index_python.packages import get_package_share_directory
+    from launch_ros.actions import Node
+
+    from mike_ros.launch_config import SIM_ARGUMENTS, sim_graph
+
+    config = os.path.join(get_package_share_directory("mike_ros"), "config")
+    args = {name: context.launch_configurations[name] for name in SIM_ARGUMENTS}
+    return [Node(package="mike_ros", executable=n["executable"], name=n["name"], output="screen",
+                 parameters=n["parameters"]) for n in sim_graph(config, **args)]
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory("mike_ros"), "config")
-    return LaunchDescription([
-        DeclareLaunchArgument("time_mode", default_value="realtime", description="realtime or lockstep"),
-        DeclareLaunchArgument("model", default_value="mike", description="mike or simplest"),
-        DeclareLaunchArgument("pressure_mpa", default_value="0.55", description="regulator pressure [MPa]"),
-        Node(package="mike_ros", executable="sim", name="mike_sim", output="screen",
-             parameters=[os.path.join(config, "sim.yaml"),
-                         {"time_mode": LaunchConfiguration("time_mode"), "model": LaunchConfiguration("model"),
-                          "pressure_mpa": LaunchConfiguration("pressure_mpa")}]),
-        Node(package="mike_ros", executable="controller", name="mike_controller", output="screen",
-             parameters=[os.path.join(config, "controller.yaml"), os.path.join(config, "topics_sim.yaml")]),
-    ])
+    from launch import LaunchDescription
+    from launch.actions import DeclareLaunchArgument, OpaqueFunction
+
+    from mike_ros.launch_config import SIM_ARGUMENTS
+
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=description)
+         for name, (default, description) in SIM_ARGUMENTS.items()]
+        + [OpaqueFunction(function=_nodes)])

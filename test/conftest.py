@@ -51,27 +51,29 @@ class Procs:
         return p
 
     def stop(self, p, sig=signal.SIGINT, timeout=10.0):
-        """Ask ``p`` to stop with ``sig``; kill its process group if it does not; returns (out, err)."""
-        if p.poll() is None:
+        """Ask ``p`` to stop with ``sig``; then SIGTERM and SIGKILL to its process group if it does not
+        (mike_ros.procgroup's escalation); returns (out, err)."""
+        from mike_ros.procgroup import stop
+
+        timeouts = {signal.SIGINT: (timeout, 3.0, 5.0), signal.SIGTERM: (None, timeout, 5.0),
+                    signal.SIGKILL: (None, None, timeout)}.get(sig)
+        if timeouts is None:  # another signal: send it, then the usual escalation
             try:
                 os.killpg(p.pid, sig)
             except ProcessLookupError:
                 pass
-        try:
-            return p.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            return p.communicate()
+            timeouts = (timeout, 3.0, 5.0)
+        out, err = stop(p, timeouts, communicate=True)
+        return out or "", err or ""
 
     def stop_all(self):
-        for p in self.procs:
-            if p.poll() is None:
-                try:
-                    os.killpg(p.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
+        """Every process still running: SIGINT, SIGTERM, SIGKILL to its group (the last started first),
+        so that nodes close cleanly and nothing is left behind whatever the test did."""
+        from mike_ros.procgroup import stop
+
+        for p in reversed(self.procs):
             try:
-                p.communicate(timeout=5)
+                stop(p, timeouts=(5.0, 3.0, 5.0), communicate=True)
             except Exception:
                 pass
 

@@ -48,21 +48,12 @@ class Graph:
         return p
 
     def stop(self):
+        """SIGINT, then SIGTERM, then SIGKILL to each process group (mike_ros.procgroup), the last started
+        first."""
+        from mike_ros.procgroup import stop
+
         for name, p, log in reversed(self.procs):
-            if p.poll() is None:
-                try:
-                    os.killpg(p.pid, signal.SIGINT)
-                except ProcessLookupError:
-                    pass
-        for name, p, log in reversed(self.procs):
-            try:
-                p.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(p.pid, signal.SIGKILL)
-                except ProcessLookupError:
-                    pass
-                p.wait()
+            stop(p, timeouts=(5.0, 3.0, 3.0))
             log.close()
         self.procs = []
 
@@ -74,8 +65,8 @@ class Graph:
                                 f"{self.log_dir}/{name}.log")
 
 
-def run_experiment(graph, cmd, args, out, name):
-    argv = cmd + ["experiment"] + args + ["--out", out]
+def run_experiment(graph, cmd, args, out, name, ros_args=()):
+    argv = cmd + ["experiment"] + args + ["--out", out] + (["--ros-args", *ros_args] if ros_args else [])
     p = subprocess.Popen(argv, env=graph.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     graph.procs.append((name, p, open(os.devnull, "w")))
@@ -130,6 +121,11 @@ def main(argv, prog="mike-ros demo"):
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     cmd = [sys.executable, "-m", "mike_ros.cli"]
+    from mike_ros.launch_config import ros_params, use_sim_time_for
+
+    # the lockstep sim is the graph's clock: every node runs on it (launch_config's rule, as in
+    # sim.launch.py); the sim holds the walker until the experiment's recorder is matched
+    sim_time = ros_params({"use_sim_time": use_sim_time_for("lockstep")})
     # the paper's 0.30-0.55 MPa, plus 0.25 MPa: the model's hand launch stops walking at ~0.28 MPa
     # (issue 4), so the sweep shows where its low-pressure limit lies
     pressures = a.pressures or ("0.25,0.40,0.55" if a.quick else "0.25,0.30,0.35,0.40,0.45,0.50,0.55")
@@ -140,14 +136,15 @@ def main(argv, prog="mike-ros demo"):
     graph = Graph(env, logs)
     old = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
-        graph.start("controller", cmd + ["controller"])
-        graph.start("sim", cmd + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", "marker_rate_hz:=0.0"])
+        graph.start("controller", cmd + ["controller", "--ros-args", *sim_time])
+        graph.start("sim", cmd + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", "marker_rate_hz:=0.0",
+                                  "-p", "wait_for_subscribers:=[sim/heel_strike]", *sim_time])
         progress("sim (lockstep) and controller started; launch protocol at 0.55 MPa")
         launch = run_experiment(graph, cmd, ["--protocol", "launch", "--pressures", "0.55", "--steps", "40"], bags,
-                                "experiment-launch")
+                                "experiment-launch", sim_time)
         graph.check_alive()
         progress(f"step-down sweep over {pressures} MPa")
-        sweep = run_experiment(graph, cmd, sweep_args, bags, "experiment-sweep")
+        sweep = run_experiment(graph, cmd, sweep_args, bags, "experiment-sweep", sim_time)
     finally:
         graph.stop()
         signal.signal(signal.SIGTERM, old)

@@ -119,49 +119,95 @@ def apply_realtime(node, priority, lock_memory):
                                f"{'locked' if lock_memory else 'not locked'}")
 
 
-def run_node(make_node, ros_argv, prog, default_params=()):
-    """Jazzy main() idiom: init, build the node, spin, clean shutdown on Ctrl-C or SIGTERM.
+class StoppableNode:
+    """Mixin for the package's rclpy ``Node`` subclasses: a SIGINT or SIGTERM asks the node to stop
+    (:meth:`request_stop`) and its spin loop returns at the next check of :meth:`running`, so that
+    ``close()`` still runs with a live context (its log lines reach /rosout, its last messages go out)
+    and nothing is published on a context that is already shut down."""
 
-    ``default_params``: config/ files loaded first, so that a node started with no arguments runs with
-    the package defaults and every value can still be overridden with --params-file or -p."""
+    _stop_requested = False
+
+    def request_stop(self):
+        self._stop_requested = True
+
+    def running(self):
+        return not self._stop_requested and self.context.ok()
+
+
+class _StopOnSignal:
+    """SIGINT/SIGTERM handler of :func:`run_node`. The first signal asks a :class:`StoppableNode` to stop;
+    before there is one (start-up), for other nodes, and on a second signal it raises KeyboardInterrupt."""
+
+    def __init__(self):
+        self.node = None
+        self.count = 0
+
+    def __call__(self, signum, frame):
+        self.count += 1
+        node = self.node
+        if self.count == 1 and node is not None and hasattr(node, "request_stop"):
+            node.request_stop()
+            return
+        raise KeyboardInterrupt
+
+
+def run_node(make_node, ros_argv, prog, default_params=()):
+    """The ``main()`` of every node (demo_nodes_py's idiom: init, build the node, spin, destroy it,
+    ``try_shutdown``), with one difference: rclpy's own signal handlers are off. rclpy's SIGINT handler
+    shuts the context down at once, wherever the node is, and a callback that publishes after that raises
+    ``RCLError``, and a log line no longer reaches /rosout. Here SIGINT and SIGTERM (what ``ros2 launch``
+    sends) ask the node to stop; it leaves its spin loop, closes with a live context, and only then is the
+    context shut down.
+
+    ``make_node``: a callable returning the node (a class or a factory). ``default_params``: config/
+    files loaded first, so that a node started with no arguments runs with the package defaults and every
+    value can still be overridden with --params-file or -p."""
+    import gc
     import signal
 
     import rclpy
     from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     ros_argv = (default_params_args(*default_params) if default_params else []) + list(ros_argv)
     try:
-        rclpy.init(args=["mike_ros"] + ros_argv)
+        rclpy.init(args=["mike_ros"] + ros_argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # malformed --ros-args
         raise UserError(f"bad ROS arguments {' '.join(ros_argv)!r}: {exc}") from None
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
+    stopper = _StopOnSignal()
+    old = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = make_node()
+        stopper.node = node
         # Everything imported and compiled so far (numba, numpy, rclpy: a large heap) is moved out of the
         # garbage collector's reach, so that a full collection never pauses a callback for tens of ms.
-        import gc
-
         gc.collect()
         gc.freeze()
-        node.spin()
+        if stopper.count == 0:
+            node.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
-            try:
-                node.close()
-            except Exception:
-                pass
-            node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            if node is not None:
+                try:
+                    node.close()
+                finally:
+                    node.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
     return 0
 
 
 def warn_unknown_parameters(node, known):
-    """Parameters given for this node that it does not know are a typo: refuse them with a clear line."""
+    """Parameters given for this node that it does not declare are ignored with one warning line (the
+    ROS convention: a shared ``/**:`` params file, ``qos_overrides.*`` keys, another node's settings)."""
     overrides = getattr(node, "_parameter_overrides", {}) or {}
     unknown = sorted(set(overrides) - set(known) - {"use_sim_time", "start_type_description_service"})
     if unknown:
-        raise UserError(f"unknown parameter(s) {', '.join(unknown)} for node '{node.get_name()}'; "
-                        f"known: {', '.join(sorted(known))}")
+        shown = ", ".join(unknown[:12]) + (f" and {len(unknown) - 12} more" if len(unknown) > 12 else "")
+        node.get_logger().warn(f"ignoring {len(unknown)} parameter(s) this node does not declare: {shown}")
+    return unknown

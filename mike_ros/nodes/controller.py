@@ -9,10 +9,17 @@ imports anything of the simulator: which side of the wire it is on is a matter o
 (``config/topics_sim.yaml`` / ``config/topics_hardware.yaml``).
 """
 
+import sys
+
+import rclpy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+
 from mike_ros.control.valve_controller import ControllerParams, ValveControllerCore
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import REALTIME_PARAMS, apply_realtime, declare, parse_cli, reliable_qos, run_node, \
-    s_to_stamp, stamp_to_s, warn_unknown_parameters
+from mike_ros.msg import FootSwitches, ValveCommand
+from mike_ros.nodes._common import REALTIME_PARAMS, StoppableNode, apply_realtime, declare, parse_cli, reliable_qos, \
+    run_node, s_to_stamp, stamp_to_s, warn_unknown_parameters
 
 PARAMS = {
     # name: (default, description)
@@ -46,133 +53,129 @@ def _params_from(values):
     )
 
 
-def make_node():
-    from rcl_interfaces.msg import SetParametersResult
-    from rclpy.node import Node
+class ControllerNode(StoppableNode, Node):
+    """The valve controller: every FootSwitches sample in, one ValveCommand out; timers for the knee
+    release and the watchdog."""
 
-    from mike_ros.msg import FootSwitches, ValveCommand
+    def __init__(self):
+        super().__init__("mike_controller")
+        warn_unknown_parameters(self, PARAMS)
+        values = {}
+        for name, (default, desc) in PARAMS.items():
+            values[name] = declare(self, name, default, desc, read_only=_read_only(name))
+        params = _params_from(values)
+        reason = params.validate()
+        if reason:
+            raise UserError(f"parameter refused: {reason}")
+        self.core = ValveControllerCore(params)
+        self.values = values
+        self.pub = self.create_publisher(ValveCommand, values["valve_command_topic"], reliable_qos())
+        self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
+                                            reliable_qos())
+        self.deadline_timer = None
+        self.armed_deadline = None
+        self.last_stamp = None
+        self.clock_at_last = None
+        self.watchdog_timer = self.create_timer(params.watchdog_timeout_s / 5.0, self.on_watchdog)
+        self.add_on_set_parameters_callback(self.on_set_parameters)
+        apply_realtime(self, values["realtime_priority"], values["lock_memory"])
+        self.get_logger().info(
+            f"feet-forward controller: {values['foot_switch_topic']} -> {values['valve_command_topic']}, "
+            f"knee release {params.knee_release_s:.3f} s, clock "
+            f"{'sim' if self.get_parameter('use_sim_time').value else 'wall'}")
 
-    class ControllerNode(Node):
-        def __init__(self):
-            super().__init__("mike_controller")
-            warn_unknown_parameters(self, PARAMS)
-            values = {}
-            for name, (default, desc) in PARAMS.items():
-                values[name] = declare(self, name, default, desc, read_only=_read_only(name))
-            params = _params_from(values)
-            reason = params.validate()
-            if reason:
-                raise UserError(f"parameter refused: {reason}")
-            self.core = ValveControllerCore(params)
-            self.values = values
-            self.pub = self.create_publisher(ValveCommand, values["valve_command_topic"], reliable_qos())
-            self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
-                                                reliable_qos())
-            self.deadline_timer = None
-            self.armed_deadline = None
-            self.last_stamp = None
-            self.clock_at_last = None
-            self.watchdog_timer = self.create_timer(params.watchdog_timeout_s / 5.0, self.on_watchdog)
-            self.add_on_set_parameters_callback(self.on_set_parameters)
-            self.ValveCommand = ValveCommand
-            self.SetParametersResult = SetParametersResult
-            apply_realtime(self, values["realtime_priority"], values["lock_memory"])
-            self.get_logger().info(
-                f"feet-forward controller: {values['foot_switch_topic']} -> {values['valve_command_topic']}, "
-                f"knee release {params.knee_release_s:.3f} s, clock "
-                f"{'sim' if self.get_parameter('use_sim_time').value else 'wall'}")
+    def clock_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
 
-        def clock_s(self):
-            return self.get_clock().now().nanoseconds * 1e-9
+    def now_s(self):
+        """Current time in the samples' time base: the last stamp plus node-clock time since it.
 
-        def now_s(self):
-            """Current time in the samples' time base: the last stamp plus node-clock time since it.
+        Event times are the samples' stamps (sim time, or the hardware driver's clock); the node
+        clock (wall or /clock) only measures how long ago the last sample was."""
+        if self.last_stamp is None:
+            return self.clock_s()
+        return self.last_stamp + (self.clock_s() - self.clock_at_last)
 
-            Event times are the samples' stamps (sim time, or the hardware driver's clock); the node
-            clock (wall or /clock) only measures how long ago the last sample was."""
-            if self.last_stamp is None:
-                return self.clock_s()
-            return self.last_stamp + (self.clock_s() - self.clock_at_last)
+    def publish(self, out, t):
+        v = out.valves
+        msg = ValveCommand(hip_a=v.a, hip_b=v.b, knee_c=v.c, knee_d=v.d,
+                                foot_switch_seq=self.core.last_seq, reason=out.reason)
+        msg.header.stamp = s_to_stamp(t)
+        deadline = self.core.next_deadline()
+        if deadline is not None:
+            msg.next_deadline = s_to_stamp(deadline)
+        self.pub.publish(msg)
+        for level, text in out.log:
+            if level == "warn":
+                self.get_logger().warn(text)
+            else:
+                self.get_logger().info(text)
+        self.arm_deadline(deadline)
 
-        def publish(self, out, t):
-            v = out.valves
-            msg = self.ValveCommand(hip_a=v.a, hip_b=v.b, knee_c=v.c, knee_d=v.d,
-                                    foot_switch_seq=self.core.last_seq, reason=out.reason)
-            msg.header.stamp = s_to_stamp(t)
-            deadline = self.core.next_deadline()
-            if deadline is not None:
-                msg.next_deadline = s_to_stamp(deadline)
-            self.pub.publish(msg)
-            for level, text in out.log:
-                if level == "warn":
-                    self.get_logger().warn(text)
-                else:
-                    self.get_logger().info(text)
-            self.arm_deadline(deadline)
-
-        def arm_deadline(self, deadline):
-            if deadline == self.armed_deadline and self.deadline_timer is not None:
-                return  # already armed: re-creating a timer per sample only churns the executor's wait set
-            self.armed_deadline = deadline
-            if self.deadline_timer is not None:
-                self.destroy_timer(self.deadline_timer)
-                self.deadline_timer = None
-            if deadline is not None:
-                dt = max(deadline - self.now_s(), 1e-4)
-                self.deadline_timer = self.create_timer(dt, self.on_deadline)
-
-        def on_deadline(self):
+    def arm_deadline(self, deadline):
+        if deadline == self.armed_deadline and self.deadline_timer is not None:
+            return  # already armed: re-creating a timer per sample only churns the executor's wait set
+        self.armed_deadline = deadline
+        if self.deadline_timer is not None:
             self.destroy_timer(self.deadline_timer)
             self.deadline_timer = None
-            t = self.now_s()
-            out = self.core.on_time(t)
-            if out is not None:
-                self.publish(out, t)
-            else:
-                self.arm_deadline(self.core.next_deadline())
+        if deadline is not None:
+            dt = max(deadline - self.now_s(), 1e-4)
+            self.deadline_timer = self.create_timer(dt, self.on_deadline)
 
-        def on_watchdog(self):
-            t = self.now_s()
-            out = self.core.on_time(t)
-            if out is not None:
-                self.publish(out, t)
+    def on_deadline(self):
+        self.destroy_timer(self.deadline_timer)
+        self.deadline_timer = None
+        t = self.now_s()
+        out = self.core.on_time(t)
+        if out is not None:
+            self.publish(out, t)
+        else:
+            self.arm_deadline(self.core.next_deadline())
 
-        def on_sample(self, msg):
-            t = stamp_to_s(msg.header.stamp)  # drivers stamp every sample; sim time may start at 0
-            self.last_stamp, self.clock_at_last = t, self.clock_s()
-            out = self.core.on_sample(t, msg.inner, msg.outer, msg.seq)
+    def on_watchdog(self):
+        t = self.now_s()
+        out = self.core.on_time(t)
+        if out is not None:
             self.publish(out, t)
 
-        def on_set_parameters(self, params):
-            values = dict(self.values)
-            for p in params:
-                if p.name in PARAMS:
-                    if _read_only(p.name):
-                        return self.SetParametersResult(successful=False, reason=f"{p.name} is read-only")
-                    values[p.name] = p.value
-            try:
-                new = _params_from(values)
-            except (TypeError, ValueError) as exc:
-                return self.SetParametersResult(successful=False, reason=f"bad value: {exc}")
-            reason = self.core.set_params(new)
-            if reason:
-                self.get_logger().warn(f"parameter change refused: {reason}")
-                return self.SetParametersResult(successful=False, reason=reason)
-            self.values = values
-            return self.SetParametersResult(successful=True)
+    def on_sample(self, msg):
+        t = stamp_to_s(msg.header.stamp)  # drivers stamp every sample; sim time may start at 0
+        self.last_stamp, self.clock_at_last = t, self.clock_s()
+        out = self.core.on_sample(t, msg.inner, msg.outer, msg.seq)
+        self.publish(out, t)
 
-        def spin(self):
-            import rclpy
+    def on_set_parameters(self, params):
+        values = dict(self.values)
+        for p in params:
+            if p.name in PARAMS:
+                if _read_only(p.name):
+                    return SetParametersResult(successful=False, reason=f"{p.name} is read-only")
+                values[p.name] = p.value
+        try:
+            new = _params_from(values)
+        except (TypeError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=f"bad value: {exc}")
+        reason = self.core.set_params(new)
+        if reason:
+            self.get_logger().warn(f"parameter change refused: {reason}")
+            return SetParametersResult(successful=False, reason=reason)
+        self.values = values
+        return SetParametersResult(successful=True)
 
-            rclpy.spin(self)
+    def spin(self):
+        # rclpy.spin(), stopping at a SIGINT/SIGTERM (run_node): the watchdog timer wakes the wait set
+        # every watchdog_timeout_s / 5 anyway, so the 0.1 s bound costs nothing
+        while self.running():
+            rclpy.spin_once(self, timeout_sec=0.1)
 
-        def close(self):
-            pass
-
-    return ControllerNode()
+    def close(self):
+        pass
 
 
-def main(argv, prog="mike-ros controller"):
-    _, ros_argv = parse_cli(argv, prog, "Valve-controller node: feet-forward hip switching (paper Section "
+def main(args=None, prog="mike-ros controller"):
+    """``ros2 run mike_ros controller`` / ``mike-ros controller``: ``args`` = the command line after the
+    program name."""
+    _, ros_argv = parse_cli(sys.argv[1:] if args is None else args, prog, "Valve-controller node: feet-forward hip switching (paper Section "
                                         "IV-B), the 400 ms knee timer, debounce and watchdog.")
-    return run_node(make_node, ros_argv, prog, default_params=("controller.yaml",))
+    return run_node(ControllerNode, ros_argv, prog, default_params=("controller.yaml",))

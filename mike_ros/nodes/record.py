@@ -43,12 +43,18 @@ stays readable; exit 2. A progress line goes to stderr every 5 s unless ``--quie
 import bisect
 import importlib
 import os
-import signal
 import sys
 import time
 
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from mike_ros.bag import BagWriter, QosProfile as BagQos, message_definition, split_path
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import parse_cli, run_node, warn_unknown_parameters
+from mike_ros.nodes._common import StoppableNode, parse_cli, run_node, warn_unknown_parameters
 
 DISCOVERY_PERIOD_S = 0.5
 FLUSH_PERIOD_S = 1.0
@@ -128,8 +134,6 @@ def check_args(args):
     if not out.endswith(".mcap"):
         out += ".mcap"
     split = args.max_bag_size is not None or args.max_bag_duration is not None
-    from mike_ros.bag import split_path
-
     first = split_path(out, 0) if split else out
     if os.path.exists(first):
         raise UserError(f"bag {first} already exists; choose another -o OUT.mcap (recordings are never "
@@ -140,250 +144,236 @@ def check_args(args):
     return out
 
 
-def make_node(args, output, prog):
-    from rclpy.clock import Clock, ClockType
-    from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+class RecorderNode(StoppableNode, Node):
+    """The recorder: raw subscriptions to the wanted topics, written as they come into a BagWriter.
 
-    from mike_ros.bag import BagWriter, QosProfile as BagQos, message_definition
+    ``args``: the parsed command line (see :func:`_add_arguments`); ``output``: the bag path."""
 
-    def say(text):
-        print(f"{prog}: {text}", file=sys.stderr, flush=True)
+    def __init__(self, args, output, prog):
+        super().__init__("mike_recorder")
+        self.args = args
+        self.prog = prog
+        warn_unknown_parameters(self, {})
+        self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
+        if self.use_sim_time:
+            self.watch_clock()
+        self.wanted = None
+        if self.args.topics:
+            self.wanted = list(dict.fromkeys(self.resolve_topic_name(t) for t in self.args.topics))
+        self.writer = BagWriter(output, compression=self.args.compression,
+                                split_size_bytes=self.args.max_bag_size,
+                                split_duration_s=self.args.max_bag_duration)
+        self.subs = {}
+        self.received = {}
+        self.skipped = {}
+        self.close_error = None
+        self.closed = False
+        self.fatal = False
+        self.t_start = time.monotonic()
+        self.last_progress = (self.t_start, 0)
+        # housekeeping runs on the steady clock: with use_sim_time a stalled /clock must not stop
+        # discovery or chunk flushing
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(DISCOVERY_PERIOD_S, self.discover, clock=steady)
+        self.create_timer(FLUSH_PERIOD_S, self.writer.maybe_flush, clock=steady)
+        if not self.args.quiet:
+            self.create_timer(PROGRESS_PERIOD_S, self.progress, clock=steady)
+        what = ("all topics" + (" (hidden included)" if self.args.include_hidden else "")
+                if self.wanted is None else " ".join(self.wanted))
+        if not self.args.quiet:
+            self.say(f"recording {what} to {output} (Ctrl-C to stop)")
 
-    class RecorderNode(Node):
-        def __init__(self):
-            super().__init__("mike_recorder")
-            warn_unknown_parameters(self, {})
-            self.use_sim_time = bool(self.get_parameter("use_sim_time").value)
-            if self.use_sim_time:
-                self.watch_clock()
-            self.wanted = None
-            if args.topics:
-                self.wanted = list(dict.fromkeys(self.resolve_topic_name(t) for t in args.topics))
-            self.writer = BagWriter(output, compression=args.compression,
-                                    split_size_bytes=args.max_bag_size,
-                                    split_duration_s=args.max_bag_duration)
-            self.subs = {}
-            self.received = {}
-            self.skipped = {}
-            self.close_error = None
-            self.closed = False
-            self.stop_requested = False
-            self.fatal = False
-            self.t_start = time.monotonic()
-            self.last_progress = (self.t_start, 0)
-            # housekeeping runs on the steady clock: with use_sim_time a stalled /clock must not stop
-            # discovery or chunk flushing
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self.create_timer(DISCOVERY_PERIOD_S, self.discover, clock=steady)
-            self.create_timer(FLUSH_PERIOD_S, self.writer.maybe_flush, clock=steady)
-            if not args.quiet:
-                self.create_timer(PROGRESS_PERIOD_S, self.progress, clock=steady)
-            what = ("all topics" + (" (hidden included)" if args.include_hidden else "")
-                    if self.wanted is None else " ".join(self.wanted))
-            if not args.quiet:
-                say(f"recording {what} to {output} (Ctrl-C to stop)")
+    # -- sim time ---------------------------------------------------------------------------
+    def watch_clock(self):
+        """With use_sim_time a message's log time is the /clock value that was current when the
+        message was *received* (receive timestamps of both), not when its callback ran: a recorder
+        that falls behind, or a lockstep simulator far faster than real time, must not shift them."""
+        self.clock_wall = []  # receive times of /clock messages (wall ns)
+        self.clock_sim = []  # their values (ns)
+        qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 
-        # -- sim time ---------------------------------------------------------------------------
-        def watch_clock(self):
-            """With use_sim_time a message's log time is the /clock value that was current when the
-            message was *received* (receive timestamps of both), not when its callback ran: a recorder
-            that falls behind, or a lockstep simulator far faster than real time, must not shift them."""
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
-            from rosgraph_msgs.msg import Clock
+        def on_clock(msg, info):
+            self.add_clock(info.get("received_timestamp") or time.time_ns(),
+                           msg.clock.sec * 10**9 + msg.clock.nanosec)
 
-            self.clock_wall = []  # receive times of /clock messages (wall ns)
-            self.clock_sim = []  # their values (ns)
-            qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.clock_sub = self.create_subscription(ClockMsg, "/clock", on_clock, qos)
 
-            def on_clock(msg, info):
+    def add_clock(self, recv, value):
+        if self.clock_wall and recv < self.clock_wall[-1]:
+            i = bisect.bisect_right(self.clock_wall, recv)
+            self.clock_wall.insert(i, recv)
+            self.clock_sim.insert(i, value)
+        else:
+            self.clock_wall.append(recv)
+            self.clock_sim.append(value)
+        if len(self.clock_wall) > 20000:
+            del self.clock_wall[:10000], self.clock_sim[:10000]
+
+    def sim_time(self, recv):
+        handle = self.clock_sub.handle
+        try:  # /clock messages already received but not yet taken come first
+            for _ in range(TAKE_BATCH):
+                with handle:
+                    got = handle.take_message(self.clock_sub.msg_type, False)
+                if got is None:
+                    break
+                msg, info = got
                 self.add_clock(info.get("received_timestamp") or time.time_ns(),
                                msg.clock.sec * 10**9 + msg.clock.nanosec)
+        except (AttributeError, TypeError):
+            pass
+        i = bisect.bisect_right(self.clock_wall, recv) - 1
+        return self.clock_sim[i] if i >= 0 else 0
 
-            self.clock_sub = self.create_subscription(Clock, "/clock", on_clock, qos)
+    # -- discovery --------------------------------------------------------------------------
+    def skip(self, topic, reason):
+        if topic not in self.skipped:
+            self.skipped[topic] = reason
+            self.say(f"warning: skipping topic {topic}: {reason}")
 
-        def add_clock(self, recv, value):
-            if self.clock_wall and recv < self.clock_wall[-1]:
-                i = bisect.bisect_right(self.clock_wall, recv)
-                self.clock_wall.insert(i, recv)
-                self.clock_sim.insert(i, value)
-            else:
-                self.clock_wall.append(recv)
-                self.clock_sim.append(value)
-            if len(self.clock_wall) > 20000:
-                del self.clock_wall[:10000], self.clock_sim[:10000]
+    def discover(self):
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subs or topic in self.skipped:
+                continue
+            if self.wanted is not None:
+                if topic not in self.wanted:
+                    continue
+            elif is_hidden(topic) and not self.args.include_hidden:
+                continue
+            infos = self.get_publishers_info_by_topic(topic)
+            if not infos:
+                continue  # only subscribers so far: wait for a publisher (its type and QoS)
+            type_name = infos[0].topic_type
+            if len(set(types)) > 1:
+                self.say(f"warning: topic {topic} has several types ({', '.join(types)}); recording "
+                    f"{type_name}")
+            try:
+                cls = resolve_type(type_name)
+                definition = message_definition(type_name)
+            except UserError as e:
+                self.skip(topic, str(e))
+                continue
+            offered = [BagQos.from_profile(i.qos_profile) for i in infos if i.topic_type == type_name]
+            self.subscribe(topic, type_name, cls, definition, offered)
+        if self.wanted is not None and all(t in self.skipped for t in self.wanted):
+            self.fatal = True
+            raise UserError(f"nothing to record: every requested topic was skipped "
+                            f"({', '.join(self.wanted)}); see the warnings above")
 
-        def sim_time(self, recv):
-            handle = self.clock_sub.handle
-            try:  # /clock messages already received but not yet taken come first
+    def subscribe(self, topic, type_name, cls, definition, offered):
+        reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
+        latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=self.args.queue_depth,
+            reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        self.writer.add_topic(topic, type_name, qos=offered, definition=definition)
+        self.received[topic] = 0
+        write = self.writer.write
+        received = self.received
+        sim_time = self.sim_time if self.use_sim_time else None
+
+        holder = []
+
+        def store(data, info):
+            received[topic] += 1
+            recv = info.get("received_timestamp") or time.time_ns()
+            log = recv if sim_time is None else sim_time(recv)
+            write(topic, data, log, info.get("source_timestamp") or log)
+
+        def on_message(data, info):
+            store(data, info)
+            # Take what else is waiting on this subscription right here: the executor's per-message
+            # cost (wait set, task) is several times that of taking and writing a message.
+            if not holder:
+                return
+            handle = holder[0].handle
+            try:
                 for _ in range(TAKE_BATCH):
                     with handle:
-                        got = handle.take_message(self.clock_sub.msg_type, False)
+                        got = handle.take_message(cls, True)
                     if got is None:
                         break
-                    msg, info = got
-                    self.add_clock(info.get("received_timestamp") or time.time_ns(),
-                                   msg.clock.sec * 10**9 + msg.clock.nanosec)
-            except (AttributeError, TypeError):
-                pass
-            i = bisect.bisect_right(self.clock_wall, recv) - 1
-            return self.clock_sim[i] if i >= 0 else 0
+                    store(*got)
+            except (AttributeError, TypeError):  # rclpy internals differ: one message per callback
+                holder.clear()
 
-        # -- discovery --------------------------------------------------------------------------
-        def skip(self, topic, reason):
-            if topic not in self.skipped:
-                self.skipped[topic] = reason
-                say(f"warning: skipping topic {topic}: {reason}")
+        self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        holder.append(self.subs[topic])
+        if not self.args.quiet:
+            self.say(f"subscribed {topic} [{type_name}] ({'reliable' if reliable else 'best_effort'}, "
+                f"{'transient_local' if latched else 'volatile'}, {len(offered)} publisher(s))")
 
-        def discover(self):
-            for topic, types in self.get_topic_names_and_types():
-                if topic in self.subs or topic in self.skipped:
-                    continue
-                if self.wanted is not None:
-                    if topic not in self.wanted:
-                        continue
-                elif is_hidden(topic) and not args.include_hidden:
-                    continue
-                infos = self.get_publishers_info_by_topic(topic)
-                if not infos:
-                    continue  # only subscribers so far: wait for a publisher (its type and QoS)
-                type_name = infos[0].topic_type
-                if len(set(types)) > 1:
-                    say(f"warning: topic {topic} has several types ({', '.join(types)}); recording "
-                        f"{type_name}")
-                try:
-                    cls = resolve_type(type_name)
-                    definition = message_definition(type_name)
-                except UserError as e:
-                    self.skip(topic, str(e))
-                    continue
-                offered = [BagQos.from_profile(i.qos_profile) for i in infos if i.topic_type == type_name]
-                self.subscribe(topic, type_name, cls, definition, offered)
-            if self.wanted is not None and all(t in self.skipped for t in self.wanted):
-                self.fatal = True
-                raise UserError(f"nothing to record: every requested topic was skipped "
-                                f"({', '.join(self.wanted)}); see the warnings above")
+    # -- reporting --------------------------------------------------------------------------
+    def progress(self):
+        now = time.monotonic()
+        n = self.writer.message_count
+        t0, n0 = self.last_progress
+        self.last_progress = (now, n)
+        rate = (n - n0) / max(now - t0, 1e-9)
+        self.say(f"recording: {n} messages on {len(self.subs)} topic(s) ({rate:.0f}/s), "
+            f"{_fmt_bytes(self.writer.bytes_written)} -> {self.writer.paths[-1]}")
 
-        def subscribe(self, topic, type_name, cls, definition, offered):
-            reliable = bool(offered) and all(q.reliability == "reliable" for q in offered)
-            latched = bool(offered) and all(q.durability == "transient_local" for q in offered)
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST, depth=args.queue_depth,
-                reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-            self.writer.add_topic(topic, type_name, qos=offered, definition=definition)
-            self.received[topic] = 0
-            write = self.writer.write
-            received = self.received
-            sim_time = self.sim_time if self.use_sim_time else None
+    def summary(self):
+        written = self.writer.counts
+        parts = [f"{t} {self.received.get(t, 0)}/{written.get(t, 0)}" for t in sorted(self.received)]
+        paths = self.writer.paths
+        where = paths[0] if len(paths) == 1 else f"{paths[0]} .. {paths[-1]} ({len(paths)} files)"
+        size = sum(os.path.getsize(p) for p in paths if os.path.exists(p))
+        text = (f"wrote {self.writer.message_count} messages to {where} ({_fmt_bytes(size)}, "
+                f"{time.monotonic() - self.t_start:.1f} s); received/written: "
+                f"{', '.join(parts) if parts else 'no topics'}")
+        if self.skipped:
+            text += f"; skipped: {', '.join(sorted(self.skipped))}"
+        unseen = [t for t in self.wanted or () if t not in self.subs and t not in self.skipped]
+        if unseen:
+            text += f"; no publisher seen on: {', '.join(unseen)}"
+        return text
 
-            holder = []
+    def say(self, text):
+        print(f"{self.prog}: {text}", file=sys.stderr, flush=True)
 
-            def store(data, info):
-                received[topic] += 1
-                recv = info.get("received_timestamp") or time.time_ns()
-                log = recv if sim_time is None else sim_time(recv)
-                write(topic, data, log, info.get("source_timestamp") or log)
+    def spin(self):
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
+        self.discover()
+        while self.running():
+            executor.spin_once(timeout_sec=0.25)
+        # take what the middleware already holds for us (bounded: a busy topic never ends)
+        deadline = time.monotonic() + DRAIN_S
+        while self.context.ok() and time.monotonic() < deadline:
+            before = sum(self.received.values())
+            executor.spin_once(timeout_sec=0.05)
+            if sum(self.received.values()) == before:
+                break
 
-            def on_message(data, info):
-                store(data, info)
-                # Take what else is waiting on this subscription right here: the executor's per-message
-                # cost (wait set, task) is several times that of taking and writing a message.
-                if not holder:
-                    return
-                handle = holder[0].handle
-                try:
-                    for _ in range(TAKE_BATCH):
-                        with handle:
-                            got = handle.take_message(cls, True)
-                        if got is None:
-                            break
-                        store(*got)
-                except (AttributeError, TypeError):  # rclpy internals differ: one message per callback
-                    holder.clear()
-
-            self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
-            holder.append(self.subs[topic])
-            if not args.quiet:
-                say(f"subscribed {topic} [{type_name}] ({'reliable' if reliable else 'best_effort'}, "
-                    f"{'transient_local' if latched else 'volatile'}, {len(offered)} publisher(s))")
-
-        # -- reporting --------------------------------------------------------------------------
-        def progress(self):
-            now = time.monotonic()
-            n = self.writer.message_count
-            t0, n0 = self.last_progress
-            self.last_progress = (now, n)
-            rate = (n - n0) / max(now - t0, 1e-9)
-            say(f"recording: {n} messages on {len(self.subs)} topic(s) ({rate:.0f}/s), "
-                f"{_fmt_bytes(self.writer.bytes_written)} -> {self.writer.paths[-1]}")
-
-        def summary(self):
-            written = self.writer.counts
-            parts = [f"{t} {self.received.get(t, 0)}/{written.get(t, 0)}" for t in sorted(self.received)]
-            paths = self.writer.paths
-            where = paths[0] if len(paths) == 1 else f"{paths[0]} .. {paths[-1]} ({len(paths)} files)"
-            size = sum(os.path.getsize(p) for p in paths if os.path.exists(p))
-            text = (f"wrote {self.writer.message_count} messages to {where} ({_fmt_bytes(size)}, "
-                    f"{time.monotonic() - self.t_start:.1f} s); received/written: "
-                    f"{', '.join(parts) if parts else 'no topics'}")
-            if self.skipped:
-                text += f"; skipped: {', '.join(sorted(self.skipped))}"
-            unseen = [t for t in self.wanted or () if t not in self.subs and t not in self.skipped]
-            if unseen:
-                text += f"; no publisher seen on: {', '.join(unseen)}"
-            return text
-
-        def spin(self):
-            from rclpy.executors import SingleThreadedExecutor
-
-            executor = SingleThreadedExecutor(context=self.context)
-            executor.add_node(self)
-            self.discover()
-            while not self.stop_requested and self.context.ok():
-                executor.spin_once(timeout_sec=0.25)
-            # take what the middleware already holds for us (bounded: a busy topic never ends)
-            deadline = time.monotonic() + DRAIN_S
-            while self.context.ok() and time.monotonic() < deadline:
-                before = sum(self.received.values())
-                executor.spin_once(timeout_sec=0.05)
-                if sum(self.received.values()) == before:
-                    break
-
-        def close(self):
-            if self.closed:
-                return
-            self.closed = True
-            for sub in self.subs.values():
-                self.destroy_subscription(sub)
-            try:
-                self.writer.close()
-            except UserError as e:
-                self.close_error = str(e)
-            if not (self.fatal and self.writer.message_count == 0):
-                say(self.summary())
-
-    return RecorderNode()
+    def close(self):
+        if self.closed:
+            return
+        self.closed = True
+        for sub in self.subs.values():
+            self.destroy_subscription(sub)
+        try:
+            self.writer.close()
+        except UserError as e:
+            self.close_error = str(e)
+        if not (self.fatal and self.writer.message_count == 0):
+            self.say(self.summary())
 
 
-def main(argv, prog="mike-ros record"):
-    args, ros_argv = parse_cli(argv, prog, "Record topics into a rosbag2-compatible MCAP bag (raw CDR, full "
-                                           "schemas, QoS metadata, receive and send times).", _add_arguments)
+def main(args=None, prog="mike-ros record"):
+    """``ros2 run mike_ros record`` / ``mike-ros record``: ``args`` = the command line after the program
+    name. SIGINT and SIGTERM end the spin loop (within 0.25 s) instead of raising KeyboardInterrupt at an
+    arbitrary point, e.g. in the middle of a write; then run_node closes the bag."""
+    args, ros_argv = parse_cli(sys.argv[1:] if args is None else args, prog,
+                               "Record topics into a rosbag2-compatible MCAP bag (raw CDR, full "
+                               "schemas, QoS metadata, receive and send times).", _add_arguments)
     output = check_args(args)
     holder = []
 
     def build():
-        node = make_node(args, output, prog)
-        holder.append(node)
-
-        # SIGINT and SIGTERM end the spin loop (within 0.25 s) instead of raising KeyboardInterrupt at an
-        # arbitrary point, e.g. in the middle of a write; then run_node calls close().
-        def stop(*_):
-            node.stop_requested = True
-
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, stop)
-        return node
+        holder.append(RecorderNode(args, output, prog))
+        return holder[0]
 
     try:
         run_node(build, ros_argv, prog)

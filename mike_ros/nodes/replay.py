@@ -32,13 +32,19 @@ name of a split bag (``run.mcap`` for ``run_0.mcap``, ``run_1.mcap``, ...).
 """
 
 import queue
-import signal
 import sys
 import threading
 import time
 
+from builtin_interfaces.msg import Time
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from mike_ros.bag import DURATION_INFINITE_NS, BagReader
 from mike_ros.errors import UserError
-from mike_ros.nodes._common import parse_cli, run_node, warn_unknown_parameters
+from mike_ros.nodes._common import StoppableNode, parse_cli, run_node, warn_unknown_parameters
 from mike_ros.nodes.record import resolve_type
 
 MIN_DEPTH = 100
@@ -75,8 +81,6 @@ class Plan:
     """What to play, worked out from the bag before any ROS is started."""
 
     def __init__(self, args, say):
-        from mike_ros.bag import BagReader
-
         self.say = say
         if not args.rate > 0:
             raise UserError(f"--rate {args.rate} must be positive")
@@ -148,11 +152,6 @@ class Plan:
 
 def rclpy_qos(profiles):
     """rclpy QoSProfile for republishing a topic recorded with these offered profiles."""
-    from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    from mike_ros.bag import DURATION_INFINITE_NS
-
     reliable = all(p.reliability != "best_effort" for p in profiles)
     latched = bool(profiles) and all(p.durability == "transient_local" for p in profiles)
     depth = max([p.depth for p in profiles if p.history == "keep_last"] or [0])
@@ -167,190 +166,181 @@ def rclpy_qos(profiles):
     return QoSProfile(**kw)
 
 
-def make_node(args, plan, prog, say):
-    from rclpy.node import Node
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
+class ReplayNode(StoppableNode, Node):
+    """The player: one publisher per played topic (its recorded QoS), raw payloads in log-time order
+    from a reader thread, paced by the wall clock; optional /clock from the bag's log time."""
 
-    class ReplayNode(Node):
-        def __init__(self):
-            super().__init__("mike_replay")
-            warn_unknown_parameters(self, {})
-            self.pubs = {}
-            self.reliable = []
-            for t in plan.topics:
-                qos = rclpy_qos(plan.qos[t])
-                out = plan.remap.get(t, t)
-                self.pubs[t] = self.create_publisher(plan.types[t], out, qos)
-                if qos.reliability == ReliabilityPolicy.RELIABLE:
-                    self.reliable.append(self.pubs[t])
-            self.clock_pub = None
-            if args.clock is not None:
-                from rosgraph_msgs.msg import Clock
+    def __init__(self, args, plan, say):
+        super().__init__("mike_replay")
+        self.args, self.plan, self.say = args, plan, say
+        warn_unknown_parameters(self, {})
+        self.pubs = {}
+        self.reliable = []
+        for t in self.plan.topics:
+            qos = rclpy_qos(self.plan.qos[t])
+            out = self.plan.remap.get(t, t)
+            self.pubs[t] = self.create_publisher(self.plan.types[t], out, qos)
+            if qos.reliability == ReliabilityPolicy.RELIABLE:
+                self.reliable.append(self.pubs[t])
+        self.clock_pub = None
+        if self.args.clock is not None:
+            self.clock_pub = self.create_publisher(
+                Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self.played = {t: 0 for t in self.plan.topics}
+        self.stop = threading.Event()
+        self.context.on_shutdown(self.stop.set)
+        self.closed = False
+        self.t_start = time.monotonic()
+        self.loops = 0
 
-                self.Clock = Clock
-                self.clock_pub = self.create_publisher(
-                    Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
-            self.played = {t: 0 for t in plan.topics}
-            self.stop = threading.Event()
-            self.context.on_shutdown(self.stop.set)
-            self.closed = False
-            self.t_start = time.monotonic()
-            self.loops = 0
+    def request_stop(self):
+        super().request_stop()
+        self.stop.set()
 
-        # -- helpers ----------------------------------------------------------------------------
-        def sleep(self, dt):
-            if dt > 0:
-                self.stop.wait(dt)
-            return not self.stop.is_set()
+    # -- helpers ----------------------------------------------------------------------------
+    def sleep(self, dt):
+        if dt > 0:
+            self.stop.wait(dt)
+        return not self.stop.is_set()
 
-        def publish_clock(self, bag_ns):
-            from builtin_interfaces.msg import Time
+    def publish_clock(self, bag_ns):
+        self.clock_ns = bag_ns
+        self.clock_pub.publish(Clock(clock=Time(sec=bag_ns // 10**9, nanosec=bag_ns % 10**9)))
 
-            self.clock_ns = bag_ns
-            self.clock_pub.publish(self.Clock(clock=Time(sec=bag_ns // 10**9, nanosec=bag_ns % 10**9)))
+    def wait_for_subscribers(self):
+        deadline = time.monotonic() + self.args.wait_for_subscribers
+        while self.sleep(0.02):
+            lonely = [t for t, p in self.pubs.items()
+                      if self.plan.counts[t] and p.get_subscription_count() == 0]
+            if not lonely:
+                return
+            if time.monotonic() >= deadline:
+                self.say(f"warning: no subscriber after {self.args.wait_for_subscribers:g} s on "
+                    f"{', '.join(self.plan.remap.get(t, t) for t in lonely)}; playing anyway")
+                return
 
-        def wait_for_subscribers(self):
-            deadline = time.monotonic() + args.wait_for_subscribers
-            while self.sleep(0.02):
-                lonely = [t for t, p in self.pubs.items()
-                          if plan.counts[t] and p.get_subscription_count() == 0]
-                if not lonely:
-                    return
-                if time.monotonic() >= deadline:
-                    say(f"warning: no subscriber after {args.wait_for_subscribers:g} s on "
-                        f"{', '.join(plan.remap.get(t, t) for t in lonely)}; playing anyway")
-                    return
-
-        def reader_thread(self, q):
-            try:
-                for m in plan.messages():
-                    while not self.stop.is_set():
-                        try:
-                            q.put((m.topic, m.data, m.log_time_ns), timeout=0.1)
-                            break
-                        except queue.Full:
-                            continue
-                    if self.stop.is_set():
-                        return
-                q.put(_END)
-            except BaseException as e:  # pass UserErrors etc. to the player thread
-                q.put(e)
-
-        # -- playback ---------------------------------------------------------------------------
-        def play_once(self):
-            q = queue.Queue(maxsize=args.read_ahead)
-            th = threading.Thread(target=self.reader_thread, args=(q,), daemon=True)
-            th.start()
-            bag0 = plan.start_ns
-            if self.clock_pub is not None:  # /clock first, so that sim-time subscribers have a time
-                self.publish_clock(bag0)
-                if not self.sleep(CLOCK_LEAD_S):
-                    return False
-            wall0 = time.monotonic()
-            rate = args.rate
-            clock_period = None if self.clock_pub is None else 1.0 / args.clock
-            clock_step_ns = None if self.clock_pub is None else int(rate * 1e9 / args.clock)
-            next_clock = wall0
-            next_progress = wall0 + PROGRESS_PERIOD_S
-            last_log = bag0
-            try:
+    def reader_thread(self, q):
+        try:
+            for m in self.plan.messages():
                 while not self.stop.is_set():
                     try:
-                        item = q.get(timeout=0.1)
-                    except queue.Empty:
-                        continue  # the reader is busy (a large chunk): check for a stop request
-                    if item is _END:
-                        return True
-                    if isinstance(item, BaseException):
-                        raise item
-                    topic, data, log_ns = item
-                    target = wall0 + (log_ns - bag0) / 1e9 / rate
-                    while True:
-                        now = time.monotonic()
-                        if clock_period is not None and now >= next_clock:
-                            self.publish_clock(bag0 + int(min((now - wall0) * rate * 1e9, log_ns - bag0)))
-                            next_clock += clock_period
-                            if next_clock < now:
-                                next_clock = now + clock_period
-                        if now >= target:
-                            break
-                        wake = target if clock_period is None else min(target, next_clock)
-                        if not self.sleep(min(wake - now, 0.1)):
-                            return False
-                    if clock_period is not None and log_ns - self.clock_ns >= clock_step_ns:
-                        self.publish_clock(log_ns)  # catching up after a stall: keep /clock with the data
-                    self.pubs[topic].publish(data)
-                    self.played[topic] += 1
-                    last_log = log_ns
-                    if len(plan.reader.warnings) > plan.reported:
-                        plan.report_warnings()
-                    if not args.quiet and now >= next_progress:
-                        next_progress = now + PROGRESS_PERIOD_S
-                        say(f"playing: {(last_log - plan.reader.start_ns) / 1e9:.1f} / "
-                            f"{plan.reader.duration_ns / 1e9:.1f} s of bag time, "
-                            f"{sum(self.played.values())} messages")
-                return False
-            finally:
-                if self.stop.is_set():
-                    th.join(timeout=1.0)
-                else:
-                    th.join()
-                plan.report_warnings()
-
-        def spin(self):
-            if args.wait_for_subscribers > 0:
-                self.wait_for_subscribers()
-            while not self.stop.is_set():
-                before = sum(self.played.values())
-                done = self.play_once()
-                self.loops += 1
-                if not (done and args.loop) or sum(self.played.values()) == before:
-                    break
-            if self.clock_pub is not None and not self.stop.is_set():
-                self.publish_clock(plan.reader.end_ns)
-
-        def summary(self):
-            parts = [f"{t}{' as ' + plan.remap[t] if t in plan.remap else ''} {n}"
-                     for t, n in self.played.items()]
-            loops = f", {self.loops} loops" if args.loop else ""
-            return (f"played {sum(self.played.values())} messages in {time.monotonic() - self.t_start:.1f} s "
-                    f"(rate {args.rate:g}{loops}): {', '.join(parts)}")
-
-        def close(self):
-            if self.closed:
-                return
-            self.closed = True
-            if not self.stop.is_set():  # let reliable subscribers get the last messages
-                deadline = time.monotonic() + ACK_TIMEOUT_S
-                from rclpy.duration import Duration
-
-                for p in self.reliable:
-                    left = deadline - time.monotonic()
-                    if left <= 0:
+                        q.put((m.topic, m.data, m.log_time_ns), timeout=0.1)
                         break
-                    p.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
-            say(self.summary())
+                    except queue.Full:
+                        continue
+                if self.stop.is_set():
+                    return
+            q.put(_END)
+        except BaseException as e:  # pass UserErrors etc. to the player thread
+            q.put(e)
 
-    return ReplayNode()
+    # -- playback ---------------------------------------------------------------------------
+    def play_once(self):
+        q = queue.Queue(maxsize=self.args.read_ahead)
+        th = threading.Thread(target=self.reader_thread, args=(q,), daemon=True)
+        th.start()
+        bag0 = self.plan.start_ns
+        if self.clock_pub is not None:  # /clock first, so that sim-time subscribers have a time
+            self.publish_clock(bag0)
+            if not self.sleep(CLOCK_LEAD_S):
+                return False
+        wall0 = time.monotonic()
+        rate = self.args.rate
+        clock_period = None if self.clock_pub is None else 1.0 / self.args.clock
+        clock_step_ns = None if self.clock_pub is None else int(rate * 1e9 / self.args.clock)
+        next_clock = wall0
+        next_progress = wall0 + PROGRESS_PERIOD_S
+        last_log = bag0
+        try:
+            while not self.stop.is_set():
+                try:
+                    item = q.get(timeout=0.1)
+                except queue.Empty:
+                    continue  # the reader is busy (a large chunk): check for a stop request
+                if item is _END:
+                    return True
+                if isinstance(item, BaseException):
+                    raise item
+                topic, data, log_ns = item
+                target = wall0 + (log_ns - bag0) / 1e9 / rate
+                while True:
+                    now = time.monotonic()
+                    if clock_period is not None and now >= next_clock:
+                        self.publish_clock(bag0 + int(min((now - wall0) * rate * 1e9, log_ns - bag0)))
+                        next_clock += clock_period
+                        if next_clock < now:
+                            next_clock = now + clock_period
+                    if now >= target:
+                        break
+                    wake = target if clock_period is None else min(target, next_clock)
+                    if not self.sleep(min(wake - now, 0.1)):
+                        return False
+                if clock_period is not None and log_ns - self.clock_ns >= clock_step_ns:
+                    self.publish_clock(log_ns)  # catching up after a stall: keep /clock with the data
+                self.pubs[topic].publish(data)
+                self.played[topic] += 1
+                last_log = log_ns
+                if len(self.plan.reader.warnings) > self.plan.reported:
+                    self.plan.report_warnings()
+                if not self.args.quiet and now >= next_progress:
+                    next_progress = now + PROGRESS_PERIOD_S
+                    self.say(f"playing: {(last_log - self.plan.reader.start_ns) / 1e9:.1f} / "
+                        f"{self.plan.reader.duration_ns / 1e9:.1f} s of bag time, "
+                        f"{sum(self.played.values())} messages")
+            return False
+        finally:
+            if self.stop.is_set():
+                th.join(timeout=1.0)
+            else:
+                th.join()
+            self.plan.report_warnings()
+
+    def spin(self):
+        if self.args.wait_for_subscribers > 0:
+            self.wait_for_subscribers()
+        while not self.stop.is_set():
+            before = sum(self.played.values())
+            done = self.play_once()
+            self.loops += 1
+            if not (done and self.args.loop) or sum(self.played.values()) == before:
+                break
+        if self.clock_pub is not None and not self.stop.is_set():
+            self.publish_clock(self.plan.reader.end_ns)
+
+    def summary(self):
+        parts = [f"{t}{' as ' + self.plan.remap[t] if t in self.plan.remap else ''} {n}"
+                 for t, n in self.played.items()]
+        loops = f", {self.loops} loops" if self.args.loop else ""
+        return (f"played {sum(self.played.values())} messages in {time.monotonic() - self.t_start:.1f} s "
+                f"(rate {self.args.rate:g}{loops}): {', '.join(parts)}")
+
+    def close(self):
+        if self.closed:
+            return
+        self.closed = True
+        if not self.stop.is_set():  # let reliable subscribers get the last messages
+            deadline = time.monotonic() + ACK_TIMEOUT_S
+            for p in self.reliable:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                p.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        self.say(self.summary())
 
 
-def main(argv, prog="mike-ros replay"):
-    args, ros_argv = parse_cli(argv, prog, "Play a rosbag2 MCAP bag: raw payloads in log-time order, recorded "
-                                           "QoS, rate, loop, topic filter, start offset, remapping, /clock.",
-                               _add_arguments)
+def main(args=None, prog="mike-ros replay"):
+    """``ros2 run mike_ros replay`` / ``mike-ros replay``: ``args`` = the command line after the program
+    name. SIGINT and SIGTERM stop playback at the next message or sleep (no KeyboardInterrupt
+    mid-publish)."""
+    args, ros_argv = parse_cli(sys.argv[1:] if args is None else args, prog,
+                               "Play a rosbag2 MCAP bag: raw payloads in log-time order, recorded "
+                               "QoS, rate, loop, topic filter, start offset, remapping, /clock.", _add_arguments)
 
     def say(text):
         print(f"{prog}: {text}", file=sys.stderr, flush=True)
 
     plan = Plan(args, say)
     try:
-        def build():
-            node = make_node(args, plan, prog, say)
-            # SIGINT and SIGTERM stop playback at the next message or sleep (no KeyboardInterrupt mid-publish)
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                signal.signal(sig, lambda *_: node.stop.set())
-            return node
-
-        return run_node(build, ros_argv, prog)
+        return run_node(lambda: ReplayNode(args, plan, say), ros_argv, prog)
     finally:
         plan.reader.close()

@@ -16,6 +16,8 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
 
 
 def _signal_group(pid, sig):
+    if pid <= 1 or pid == os.getpgrp():  # never our own group (a child not started in its own session)
+        return
     try:
         os.killpg(pid, sig)
     except (ProcessLookupError, PermissionError):
@@ -24,6 +26,8 @@ def _signal_group(pid, sig):
 
 def group_alive(pgid):
     """True while any process of process group ``pgid`` exists (zombies included, not reaped ones)."""
+    if pgid <= 1:
+        return False
     try:
         os.killpg(pgid, 0)
     except ProcessLookupError:

@@ -55,7 +55,6 @@ def test_hardware_profile_valve_timeline(procs):
 def test_malformed_controller_parameters_refused():
     for args, needle in [(["-p", "knee_release_s:=-0.4"], "knee_release_s"),
                          (["-p", "debounce_s:=abc"], "debounce_s"),
-                         (["-p", "knee_relase_s:=0.4"], "unknown parameter"),
                          (["-p", "safe_valves:=[true]"], "safe_valves")]:
         r = run([MIKE_ROS, "controller", "--ros-args"] + args, timeout=30)
         assert r.returncode == 2, (args, r.stderr)

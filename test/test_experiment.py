@@ -16,7 +16,7 @@ ENV = {"PYTHONPATH": REPO}
 
 
 def start_graph(procs):
-    procs.start(CLI + ["controller"], env=ENV, cwd=REPO)
+    procs.start(CLI + ["controller", "--ros-args", "-p", "use_sim_time:=true"], env=ENV, cwd=REPO)
     return procs.start(CLI + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", "marker_rate_hz:=0.0"],
                        env=ENV, cwd=REPO)
 
@@ -106,4 +106,6 @@ def test_demo_quick(tmp_path):
     for name in ("report.md", "convergence.png", "step_down.png", "return_map.png"):
         assert (latest / name).stat().st_size > 500, name
     assert "Fig. 11" in (latest / "report.md").read_text()
+    # every node of the lockstep graph ran on the simulation clock (issue 12 item 2)
+    assert "clock sim" in (latest / "logs" / "controller.log").read_text()
     assert len(list((latest / "bags").glob("*.mcap"))) == s["trials"]

@@ -1,16 +1,20 @@
 """The node graph in separate processes: sim + controller over DDS walk Mike; lockstep determinism;
-controller crash and restart mid-walk; malformed parameters refused at start-up."""
+controller crash and restart mid-walk; malformed parameters refused at start-up. Tests wait for observed
+events (heel strikes counted by helpers/watch.py, log lines), never for a guessed time."""
 
 import json
 import os
 import signal
-import subprocess
 import sys
 import time
 
 import pytest
 
 from conftest import MIKE_ROS, run
+from observe import Lines, watch
+
+# a lockstep sim is the graph's clock: its controller runs on it (mike_ros.launch_config's rule)
+SIM_CLOCK = ("--ros-args", "-p", "use_sim_time:=true")
 
 
 def _sim_args(tmp_path, name, *extra):
@@ -19,7 +23,7 @@ def _sim_args(tmp_path, name, *extra):
             "-p", f"stats_file:={stats}", *extra], stats
 
 
-def _walk(procs, tmp_path, name, steps, *extra, timeout=120, controller_args=()):
+def _walk(procs, tmp_path, name, steps, *extra, timeout=120, controller_args=SIM_CLOCK):
     ctl = procs.start([MIKE_ROS, "controller", *controller_args])
     args, stats = _sim_args(tmp_path, name, "-p", f"stop_after_steps:={steps}", *extra)
     sim = procs.start(args)
@@ -45,11 +49,10 @@ def test_lockstep_walks_100_steps_on_level_floor(procs, tmp_path):
 def test_lockstep_is_bit_for_bit_reproducible_under_load(procs, tmp_path):
     # on the simulation clock the controller's watchdog measures silence in simulated time, so no
     # wall-clock stall of a loaded machine can change what it commands
-    sim_clock = ("--ros-args", "-p", "use_sim_time:=true")
-    a = _walk(procs, tmp_path, "a", 30, controller_args=sim_clock)
+    a = _walk(procs, tmp_path, "a", 30)
     # the second run shares the machine with a CPU hog on each core
     hogs = [procs.start([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
-    b = _walk(procs, tmp_path, "b", 30, controller_args=sim_clock)
+    b = _walk(procs, tmp_path, "b", 30)
     for h in hogs:
         procs.stop(h, signal.SIGKILL)
     assert a["steps"] == b["steps"] == 30
@@ -57,27 +60,31 @@ def test_lockstep_is_bit_for_bit_reproducible_under_load(procs, tmp_path):
 
 
 def test_controller_killed_and_restarted_mid_walk(procs, tmp_path):
-    ctl = procs.start([MIKE_ROS, "controller"])
-    args, stats = _sim_args(tmp_path, "restart", "-p", "stop_after_steps:=300")
-    sim = procs.start(args, stderr=subprocess.PIPE)
-    time.sleep(1.5)  # discovery + some tens of steps (lockstep runs ~30x real time: 300 steps take ~6 s)
+    """SIGKILL the controller once 20 heel strikes have been seen (not after a guessed time: on a loaded
+    machine a fixed sleep saw 0 steps), restart it once the sim says it is waiting, and the walk goes on."""
+    ctl = procs.start([MIKE_ROS, "controller", *SIM_CLOCK])
+    args, stats = _sim_args(tmp_path, "restart", "-p", "stop_after_steps:=300",
+                            "-p", "wait_for_subscribers:=[sim/heel_strike]")
+    sim = procs.start(args)
+    sim_err = Lines(sim.stderr, "sim")
+    _, seen = watch(procs, "/sim/heel_strike=mike_ros/msg/HeelStrike")
+    seen.wait("/sim/heel_strike 20", timeout=300)
     os.killpg(ctl.pid, signal.SIGKILL)
     ctl.wait()
-    time.sleep(2.0)  # lockstep: the simulator holds time while nobody answers
-    ctl2 = procs.start([MIKE_ROS, "controller"])
-    out, err = sim.communicate(timeout=120)
-    assert sim.returncode == 0, err[-2000:]
+    sim_err.wait("waiting for a ValveCommand", timeout=120)  # lockstep: the sim holds time, and says so
+    ctl2 = procs.start([MIKE_ROS, "controller", *SIM_CLOCK])
+    assert sim.wait(timeout=300) == 0, sim_err.join()[-2000:]
     c_out, c_err = procs.stop(ctl2)
+    sim_err.join()
     with open(stats) as f:
         s = json.load(f)
-    assert "waiting for a ValveCommand" in err  # the sim noticed the missing controller
     assert "waiting for the next foot contact" in c_err  # the new controller resynchronises
     # the physics decides: either it recovered and finished, or it fell, with the steps it made
     if s["fall"] is None:
         assert s["steps"] == 300
     else:
-        assert s["fall"]["mode"] and s["fall"]["steps"] < 300
-    assert s["steps"] > 0
+        assert s["fall"]["mode"] and 20 <= s["fall"]["steps"] < 300
+    assert s["steps"] >= 20
 
 
 @pytest.mark.parametrize("param,needle", [

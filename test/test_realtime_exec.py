@@ -13,6 +13,7 @@ import time
 import pytest
 
 from conftest import MIKE_ROS, REPO, run, wait_for
+from observe import Lines, watch
 
 sys.path.insert(0, os.path.join(REPO, "bench"))
 from host_jitter import HiccupMeter, _intersection, _union  # noqa: E402
@@ -23,11 +24,13 @@ def test_machine_stall_slips_simulated_time_instead_of_running_blind(procs, tmp_
     backlog without the controller's answers but slips simulated time, and the walker keeps walking."""
     stats = tmp_path / "stall.json"
     ctl = procs.start([MIKE_ROS, "controller"])
-    sim = procs.start([MIKE_ROS, "sim", "--ros-args", "-p", "stop_after_s:=8.0", "-p", f"stats_file:={stats}"])
-    time.sleep(4.0)  # discovery, launch and a few steps
+    sim = procs.start([MIKE_ROS, "sim", "--ros-args", "-p", "stop_after_s:=8.0", "-p", f"stats_file:={stats}",
+                       "-p", "wait_for_subscribers:=[sim/heel_strike]"])
+    _, seen = watch(procs, "/sim/heel_strike=mike_ros/msg/HeelStrike")
+    seen.wait("/sim/heel_strike 3", timeout=300)  # walking: launched and a few steps made
     for p in (sim, ctl):
         os.killpg(p.pid, signal.SIGSTOP)
-    time.sleep(0.4)
+    time.sleep(0.4)  # the stall itself (the fault injected), not a wait for anything
     for p in (ctl, sim):
         os.killpg(p.pid, signal.SIGCONT)
     out, err = sim.communicate(timeout=60)
@@ -70,9 +73,9 @@ def test_realtime_priority_puts_every_thread_on_sched_fifo(procs):
     assert len(tids) > 3  # rclpy and the DDS threads
     assert all(os.sched_getscheduler(t) == os.SCHED_FIFO for t in tids)
     assert all(os.sched_getparam(t).sched_priority == 10 for t in tids)
-    time.sleep(1.0)  # the node logs what it applied right after mlockall(); let it, before the SIGINT
-    out, err = procs.stop(ctl)
-    assert "SCHED_FIFO priority 10, memory locked" in out + err, (out, err)
+    err = Lines(ctl.stderr, "controller")
+    err.wait("SCHED_FIFO priority 10, memory locked", timeout=60)  # logged right after mlockall()
+    procs.stop(ctl)
 
 
 def test_hiccup_meter_interval_arithmetic_and_a_real_run():

@@ -9,7 +9,8 @@ Also: SIGKILL mid-run, ``--all`` with an unknown type / hidden / best-effort top
 import json
 import os
 import signal
-import time
+import subprocess
+import warnings
 from types import SimpleNamespace
 
 import pytest
@@ -18,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from conftest import PYTHON, REPO, Procs, run, wait_for
+from observe import Lines
 from mike_ros.bag import BagReader, BagWriter, message_definition
 from mike_ros.msg import FootSwitches, ValveCommand
 
@@ -189,7 +191,17 @@ def test_sigkilled_recorder_leaves_a_clean_prefix(tmp_path, procs):
     rec = procs.start(CLI + ["record", "-q", "-o", bag, "--topics", *CORE], env=ENV)
     pub = procs.start(PUB + ["--count", "400", "--rate", "100"], env=ENV)
     assert pub.stdout.readline().strip() == "publishing"
-    time.sleep(2.5)
+
+    def foot_switches_on_disk():
+        with warnings.catch_warnings():  # a bag being written has no summary yet
+            warnings.simplefilter("ignore")
+            try:
+                with BagReader(bag) as r:
+                    return sum(1 for m in r.messages() if m.topic == FS)
+            except Exception:
+                return 0
+
+    assert wait_for(lambda: foot_switches_on_disk() >= 50, timeout=60)  # chunks closed and on disk
     os.killpg(rec.pid, signal.SIGKILL)
     rec.wait(timeout=10)
     procs.stop(pub, signal.SIGKILL)
@@ -209,11 +221,21 @@ def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs
     bag = str(tmp_path / "all.mcap")
     only = str(tmp_path / "odd.mcap")
     rec = procs.start(CLI + ["record", "-o", bag, "--all", "--max-bag-duration", "0.15"], env=ENV)
+    rec_err = Lines(rec.stderr, "record --all")
     odd = procs.start(CLI + ["record", "-q", "-o", only, "--topics", ODD], env=ENV)
-    pub = procs.start(PUB + ["--count", "30", "--extra", "--linger", "0.5"], env=ENV)
-    out, perr = pub.communicate(timeout=60)
+    pub = procs.start(PUB + ["--count", "30", "--extra", "--hold"], env=ENV, stdin=subprocess.PIPE)
+    assert pub.stdout.readline().strip() == "publishing"
+    pub.stdout.readline()  # everything sent and acknowledged
+    # the publishers stay until both recorders have seen /odd (its type is unknown): observed, not timed
+    _, oerr = odd.communicate(timeout=60)
+    rec_err.wait(lambda ln: ODD in ln and "warning" in ln, timeout=60)
+    pub.stdin.close()
+    _, perr = pub.communicate(timeout=60)
     assert pub.returncode == 0, perr
-    _, err = procs.stop(rec, signal.SIGINT)
+    from mike_ros.procgroup import stop
+
+    stop(rec, timeouts=(30.0, 5.0, 5.0))
+    err = rec_err.join()
     assert rec.returncode == 0, err
     warned = [ln for ln in err.splitlines() if ODD in ln and "warning" in ln]
     assert len(warned) == 1 and "unknown message type" in warned[0] and "std_srvs/srv/SetBool_Event" in warned[0]
@@ -226,7 +248,6 @@ def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs
         assert r.topics[BE].qos[0].reliability == "best_effort"
         assert r.topics[BE].count >= 1
     # only an unknown type requested: nothing to record -> exit 2, the warning and one error line
-    _, oerr = procs.stop(odd, signal.SIGINT, timeout=10) if odd.poll() is None else odd.communicate()
     assert odd.returncode == 2, oerr
     lines = error_lines(oerr)
     assert "Traceback" not in oerr and len(lines) == 2
@@ -336,7 +357,8 @@ def test_record_with_sim_time_follows_replayed_clock(recorded, tmp_path, procs):
     rep = run(CLI + ["replay", recorded.bag, "--topics", FS, "--clock", "200",
                      "--wait-for-subscribers", "15", "-q", *CLOCK_REMAP], env=ENV, timeout=60)
     assert rep.returncode == 0, rep.stderr
-    time.sleep(0.3)
+    # replay exits after its reliable publishers were acked, i.e. the recorder's middleware holds every
+    # message; on SIGINT the recorder takes what is queued before it closes the bag
     _, err = procs.stop(rec, signal.SIGINT)
     assert rec.returncode == 0, (rec.returncode, err)
     with BagReader(recorded.bag) as a, BagReader(bag) as b:

@@ -320,6 +320,7 @@ class SimNode(StoppableNode, Node):
         warned = False
         while self.running() and self.acked_seq < seq:
             rclpy.spin_once(self, timeout_sec=0.05)
+            self.check_alone()  # (a second sim's samples make the controller answer out of turn)
             now = time.monotonic()
             if self.acked_seq < seq and now - last_send > self.v["ack_resend_s"]:
                 self.core.seq -= 1  # same seq, same instant: a restarted controller picks it up

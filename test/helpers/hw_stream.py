@@ -48,11 +48,11 @@ def main(foot_topic, valve_topic):
         got.append(dict(stamp=m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, recv=time.time(),
                         valves=[m.hip_a, m.hip_b, m.knee_c, m.knee_d], reason=m.reason, seq=m.foot_switch_seq))
 
-    node.create_subscription(ValveCommand, valve_topic, on_cmd, QOS)
+    sub = node.create_subscription(ValveCommand, valve_topic, on_cmd, QOS)
+    # both directions matched (the controller's reader is reliable: a sample it matches late is resent)
     deadline = time.monotonic() + 20
-    while (pub.get_subscription_count() == 0 or node.count_publishers(valve_topic) == 0) and time.monotonic() < deadline:
+    while (pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0) and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    time.sleep(0.3)
     times = sorted(set([round(i / RATE_HZ, 6) for i in range(int(END * RATE_HZ) + 1)] + [s[0] for s in SCRIPT]))
     times = [t for t in times if not (DROPOUT[0] <= t < DROPOUT[1])]
     t0 = time.time()

@@ -5,7 +5,8 @@
 cycle and /valve_command (mike_ros/ValveCommand, reliable, transient_local, depth 5) every 5th cycle --
 once every publisher has a subscriber. ``--extra`` adds /odd (std_srvs/srv/SetBool_Event: a type with no
 .msg file), /chatter_be (std_msgs/String, best effort) and the hidden /_hidden/chatter. Prints
-``publishing`` when it starts, then one JSON line: ``{"sent": [[topic, hex, t_ns], ...]}``. ``--ns``
+``publishing`` when it starts, then one JSON line: ``{"sent": [[topic, hex, t_ns], ...]}``; with ``--hold``
+it then keeps its publishers until its stdin is closed. ``--ns``
 prefixes every topic name (tests use a per-session prefix: people run the simulator by hand in the
 same ROS domains, and it publishes /foot_switches and /joint_states too).
 
@@ -16,6 +17,7 @@ same ROS domains, and it publishes /foot_switches and /joint_states too).
 
 import argparse
 import json
+import sys
 import time
 
 import rclpy
@@ -45,11 +47,12 @@ def pub(a):
         pubs["/odd"] = node.create_publisher(SetBool.Event, ns + "/odd", RELIABLE)
         pubs["/chatter_be"] = node.create_publisher(String, ns + "/chatter_be", BEST_EFFORT)
         pubs["/_hidden/chatter"] = node.create_publisher(String, ns + "/_hidden/chatter", RELIABLE)
-    watched = [p for t, p in pubs.items() if t in ("/foot_switches", "/joint_states", "/valve_command")]
+    # a recorder subscribes once it has discovered these publishers, so its readers match them as they
+    # are created: once every watched publisher has matched a subscription, nothing sent is missed
+    watched = [p for t, p in pubs.items() if t in ("/foot_switches", "/joint_states", "/valve_command", "/chatter_be")]
     deadline = time.monotonic() + 30
     while not all(p.get_subscription_count() for p in watched) and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.3)  # let the other side finish matching too
     print("publishing", flush=True)
     sent = []
 
@@ -85,8 +88,8 @@ def pub(a):
     for p in pubs.values():
         p.wait_for_all_acked(rclpy.duration.Duration(seconds=3))
     print(json.dumps({"sent": sent}), flush=True)
-    if a.linger:
-        time.sleep(a.linger)
+    if a.hold:
+        sys.stdin.read()  # keep the publishers until the test closes our stdin
 
 
 def sub(a):
@@ -124,7 +127,7 @@ if __name__ == "__main__":
     p.add_argument("--count", type=int, default=50)
     p.add_argument("--rate", type=float, default=100.0)
     p.add_argument("--extra", action="store_true")
-    p.add_argument("--linger", type=float, default=0.0)
+    p.add_argument("--hold", action="store_true", help="after sending, keep the publishers until stdin closes")
     p.add_argument("--ns", default="", help="prefix of every topic name, e.g. /rr123")
     s = sp.add_parser("sub")
     s.add_argument("topics", nargs="+")

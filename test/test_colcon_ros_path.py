@@ -78,7 +78,7 @@ def test_generated_interfaces_from_the_workspace(workspace):
 def test_colcon_built_sim_and_controller_walk_in_lockstep(workspace, tmp_path):
     lib = workspace / "install" / "mike_ros" / "lib" / "mike_ros"
     stats = tmp_path / "colcon_walk.json"
-    script = (f"{lib}/controller & CTL=$!; "
+    script = (f"{lib}/controller --ros-args -p use_sim_time:=true & CTL=$!; "
               f"{lib}/sim --ros-args -p time_mode:=lockstep -p stop_after_steps:=100 -p exit_on_fall:=true "
               f"-p stats_file:={stats}; RC=$?; kill -INT $CTL; wait $CTL; exit $RC")
     r = _sourced(workspace, script)

@@ -207,7 +207,7 @@ def test_recorder_started_first_gets_every_heel_strike_of_a_lockstep_walk(procs,
     rec_err.wait("recording /sim/heel_strike /foot_switches", timeout=300)
     ctl, ctl_err = _start(procs, [MIKE_ROS, "controller", "--ros-args", *SIM_CLOCK], "controller")
     sim, sim_err, stats = _lockstep_sim(procs, tmp_path, "rec", "-p", "stop_after_steps:=15", "-p",
-                                        "wait_for_subscribers:=[sim/heel_strike,foot_switches:2]")
+                                        "wait_for_subscribers:=[sim/heel_strike,foot_switches=2]")
     assert _wait(sim, sim_err) == 0, sim_err.join()
     assert "subscribers matched: /sim/heel_strike (1), /foot_switches (2)" in sim_err.join()
     rc, rec_text = _stop(rec, rec_err)
@@ -228,5 +228,5 @@ def test_wait_for_subscribers_refuses_a_topic_the_sim_does_not_publish():
     lines = [ln for ln in r.stderr.splitlines() if "error:" in ln]
     assert r.returncode == 2 and len(lines) == 1 and "does not publish" in lines[0], r.stderr
     assert "Traceback" not in r.stderr
-    r = run([MIKE_ROS, "sim", "--ros-args", "-p", "wait_for_subscribers:=[sim/heel_strike:0]"], timeout=300)
-    assert r.returncode == 2 and "TOPIC:N" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    r = run([MIKE_ROS, "sim", "--ros-args", "-p", "wait_for_subscribers:=[sim/heel_strike=0]"], timeout=300)
+    assert r.returncode == 2 and "TOPIC=N" in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -78,12 +78,13 @@ PARAMS = {
     "valve_command_topic": ("valve_command", "topic of mike_ros/ValveCommand input"),
     "joint_state_topic": ("joint_states", "topic of sensor_msgs/JointState output"),
     "wait_for_subscribers": ([], "hold the walker until each of these output topics has a matched subscriber "
-                                 "('TOPIC', or 'TOPIC:N' for N subscribers), e.g. [sim/heel_strike] for a "
+                                 "('TOPIC', or 'TOPIC=N' for N subscribers), e.g. [sim/heel_strike] for a "
                                  "recorder; as lockstep simulators wait for their clients"),
     **REALTIME_PARAMS,
 }
 
 GRAPH_CHECK_S = 0.25  # wall time between two looks for another simulator on the domain
+REFUSE_LINGER_S = 1.0  # a lockstep sim that found another stays visible this long before it exits
 
 
 def _f2h(x):
@@ -159,6 +160,9 @@ class SimNode(StoppableNode, Node):
         self.create_subscription(HeelStrike, self.pub_hs.topic_name, lambda _msg: None,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
                                  event_callbacks=SubscriptionEventCallbacks(matched=self.on_peer_matched))
+        # a sim started beside a running one has discovered it while its plant was being built: look now,
+        # before anything is published
+        self.check_alone(force=True)
         self.create_service(Reset, "sim/reset", self.on_reset)
         self.create_service(InjectStepDown, "sim/inject_step_down", self.on_step_down)
         self.create_service(SetPressure, "sim/set_pressure", self.on_set_pressure)
@@ -352,7 +356,7 @@ class SimNode(StoppableNode, Node):
         for a topic the sim does not publish or a bad count."""
         out = []
         for entry in entries:
-            topic, sep, count = str(entry).strip().rpartition(":")
+            topic, sep, count = str(entry).strip().rpartition("=")
             if not sep:
                 topic, count = count, "1"
             try:
@@ -360,8 +364,8 @@ class SimNode(StoppableNode, Node):
             except ValueError:
                 n = 0
             if n < 1:
-                raise UserError(f"parameter wait_for_subscribers: bad entry {entry!r}; use 'TOPIC' or 'TOPIC:N' "
-                                f"with N >= 1, e.g. sim/heel_strike:1")
+                raise UserError(f"parameter wait_for_subscribers: bad entry {entry!r}; use 'TOPIC' or 'TOPIC=N' "
+                                f"with N >= 1, e.g. sim/heel_strike=1")
             try:
                 full = self.resolve_topic_name(topic)
             except Exception:
@@ -397,6 +401,11 @@ class SimNode(StoppableNode, Node):
             what = (f"{n} publishers on {topic} (nodes {', '.join(names)}; this one is {me}): another "
                     f"simulator, or a bag replayed, on ROS domain {self.context.get_domain_id()}")
             if self.lockstep:
+                # stay visible a moment (holding time, publishing nothing) so that the other sim sees this
+                # one too and refuses as well, even if it only just started
+                t_end = time.monotonic() + REFUSE_LINGER_S
+                while self.context.ok() and time.monotonic() < t_end:
+                    rclpy.spin_once(self, timeout_sec=0.05)
                 raise UserError(f"{what}; a lockstep simulation must be the only one on its domain: stop the "
                                 f"other or give each its own ROS_DOMAIN_ID")
             if n > self.others_warned:

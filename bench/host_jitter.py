@@ -43,6 +43,7 @@ def meter(out_path, threshold_s, seconds, cpu):
         pass
     stop = []
     signal.signal(signal.SIGTERM, lambda *_: stop.append(1))
+    print("ready", flush=True)
     hiccups = []
     t_end = time.monotonic() + seconds if seconds else float("inf")
     start = prev = time.monotonic()
@@ -80,8 +81,10 @@ class HiccupMeter:
             out = os.path.join(self._dir.name, f"hiccups_{cpu}.json")
             self._outs.append(out)
             self._procs.append(self._group.start([sys.executable, os.path.abspath(__file__), "--meter", out,
-                                                  "--cpu", str(cpu), "--threshold-ms", str(self.threshold_ms)]))
-        time.sleep(0.2)
+                                                  "--cpu", str(cpu), "--threshold-ms", str(self.threshold_ms)],
+                                                 stdout=subprocess.PIPE, text=True))
+        for p in self._procs:  # each meter says when it is measuring (a loaded machine starts them slowly)
+            p.stdout.readline()
         return self
 
     def __exit__(self, *exc):
@@ -89,6 +92,7 @@ class HiccupMeter:
 
         for p in self._procs:  # SIGTERM is the meter's "write your record and stop"
             stop(p, timeouts=(None, 10.0, 5.0))
+            p.stdout.close()
         self._group.close()
         if exc[0] is not None:
             self._dir.cleanup()

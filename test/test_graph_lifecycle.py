@@ -123,9 +123,10 @@ def test_misspelt_parameter_is_a_warning_and_the_node_runs(procs):
 def test_sigint_during_lockstep_exits_cleanly(procs, tmp_path, point, order):
     """SIGINT at an observed point of a lockstep walk: both nodes exit 0, with no traceback, no RCLError
     and no 'Failed to publish log message to rosout'; the sim's stats are written."""
-    pressure = ["-p", "pressure_mpa:=0.2"] if point == "fallen" else []
-    sim, sim_err, stats = _lockstep_sim(procs, tmp_path, "sigint", "-p", f"wait_for_subscribers:=[sim/heel_strike]",
-                                        *pressure)
+    extra = ["-p", "pressure_mpa:=0.2"] if point == "fallen" else []
+    if point != "holding":  # the watcher must see every heel strike from the first
+        extra += ["-p", "wait_for_subscribers:=[sim/heel_strike]"]
+    sim, sim_err, stats = _lockstep_sim(procs, tmp_path, "sigint", *extra)
     if point == "holding":
         sim_err.wait("simulating 'mike' in lockstep mode", timeout=300)
         rc, text = _stop(sim, sim_err)
@@ -162,8 +163,8 @@ def test_sigint_during_lockstep_exits_cleanly(procs, tmp_path, point, order):
 def test_second_lockstep_sim_on_the_domain_is_refused(procs, tmp_path):
     """Rule: a lockstep sim refuses to run beside another sim (one error line, exit 2). The second one
     refuses as it starts; the first refuses as soon as it sees the second (a matched event)."""
-    a, a_err, _ = _lockstep_sim(procs, tmp_path, "a", "-p", "wait_for_subscribers:=[sim/heel_strike]")
-    _, seen = watch(procs, HS)
+    a, a_err, _ = _lockstep_sim(procs, tmp_path, "a")
+    _, seen = watch(procs, HS)  # (it may miss the first heel strikes: it only has to see A walking)
     ctl, ctl_err = _start(procs, [MIKE_ROS, "controller", "--ros-args", *SIM_CLOCK], "controller")
     seen.wait("/sim/heel_strike 3", timeout=300)
     b, b_err, _ = _lockstep_sim(procs, tmp_path, "b")

@@ -127,10 +127,10 @@ def test_bench_graph_killed_mid_walk_leaves_no_process(tmp_path):
         assert wait_for(lambda: len(nodes()) >= 2, timeout=120)
         started = descendants(bench.pid)
         bench.send_signal(signal.SIGTERM)
-        assert bench.wait(timeout=120) == 128 + signal.SIGTERM, err.join()
-        assert "Traceback" not in err.join()
+        rc = bench.wait(timeout=120)
         left = [pid for pid in started if alive(pid)]
         assert not left, [open(f"/proc/{pid}/cmdline", "rb").read() for pid in left]
+        assert rc == 128 + signal.SIGTERM and "Traceback" not in err.join(), (rc, err.join())
     finally:  # whatever the bench left: by pid, the processes this test saw it start
         if bench.poll() is None:
             os.killpg(bench.pid, signal.SIGKILL)

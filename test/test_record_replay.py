@@ -229,8 +229,7 @@ def test_record_all_skips_unknown_type_and_hidden_keeps_the_rest(tmp_path, procs
     # the publishers stay until both recorders have seen /odd (its type is unknown): observed, not timed
     _, oerr = odd.communicate(timeout=60)
     rec_err.wait(lambda ln: ODD in ln and "warning" in ln, timeout=60)
-    pub.stdin.close()
-    _, perr = pub.communicate(timeout=60)
+    _, perr = pub.communicate(input="", timeout=60)  # closes its stdin: it may go
     assert pub.returncode == 0, perr
     from mike_ros.procgroup import stop
 

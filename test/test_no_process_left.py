@@ -125,6 +125,20 @@ def test_bench_graph_killed_mid_walk_leaves_no_process(tmp_path):
                     if any(k in open(f"/proc/{pid}/cmdline", "rb").read() for k in (b"controller", b"sim"))]
 
         assert wait_for(lambda: len(nodes()) >= 2, timeout=120)
+        # watch the bench's own (isolated) domain, read from a node's environment, until the walk is on
+        env = dict(v.split("=", 1) for v in open(f"/proc/{nodes()[0]}/environ", "rb").read().decode().split("\0")
+                   if "=" in v)
+        watcher = subprocess.Popen([sys.executable, os.path.join(REPO, "test", "helpers", "watch.py"),
+                                    "/sim/heel_strike=mike_ros/msg/HeelStrike"], stdout=subprocess.PIPE, text=True,
+                                   env=dict(os.environ, ROS_DOMAIN_ID=env["ROS_DOMAIN_ID"], PYTHONPATH=REPO),
+                                   start_new_session=True)
+        try:
+            seen = Lines(watcher.stdout, "watch.py")
+            seen.wait("/sim/heel_strike 2", timeout=300)  # mid-walk
+        finally:
+            from mike_ros.procgroup import stop
+
+            stop(watcher, timeouts=(10.0, 5.0, 5.0))
         started = descendants(bench.pid)
         bench.send_signal(signal.SIGTERM)
         rc = bench.wait(timeout=120)

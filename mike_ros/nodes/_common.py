@@ -193,6 +193,10 @@ def run_node(make_node, ros_argv, prog, default_params=()):
             if node is not None:
                 try:
                     node.close()
+                except (UserError, KeyboardInterrupt):
+                    raise
+                except Exception as exc:  # e.g. the stats file cannot be written: one line, not a traceback
+                    raise UserError(f"while stopping: {exc}") from None
                 finally:
                     node.destroy_node()
         finally:

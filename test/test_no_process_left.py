@@ -70,7 +70,9 @@ def test_stop_takes_what_the_leader_left_in_its_group():
     """A leader that exits on SIGINT but leaves a child in its group: the child goes too."""
     from mike_ros.procgroup import stop
 
-    code = ("import subprocess, sys, time; g = subprocess.Popen([sys.executable, '-c', "
+    # (SIGINT's default handler set explicitly: a program started in the background inherits it ignored)
+    code = ("import signal, subprocess, sys, time; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "g = subprocess.Popen([sys.executable, '-c', "
             "'import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(600)']); "
             "print(g.pid, flush=True); time.sleep(600)")
     p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True, start_new_session=True)

@@ -3,7 +3,7 @@ VENV    := .venv
 PY      := $(VENV)/bin/python
 PYTEST_ARGS ?=
 
-.PHONY: setup test test-stress demo bench clean distclean help
+.PHONY: setup test test-stress demo bench bench-peers clean distclean help
 
 help:
 	@echo "make setup   create .venv (ROS 2 Jazzy wheels + deps) and build mike_ros into it (idempotent)"
@@ -11,6 +11,7 @@ help:
 	@echo "make test    set up if needed, then run the whole test suite (pytest over test/)"
 	@echo "make test-stress  the same suite beside two CPU hogs (STRESS_TESTS=test/test_graph_walk.py for a part)"
 	@echo "make bench   run the benchmarks in bench/ (JSON on stdout)"
+	@echo "make bench-peers  install Drake (requirements/peers.txt) into .venv and compare with its compass gait"
 	@echo "make clean   remove build/ (the next setup rebuilds the package); distclean also removes .venv/"
 
 setup:
@@ -32,7 +33,11 @@ demo: setup
 	$(VENV)/bin/mike-ros demo
 
 bench: setup
-	@for b in bench/*.py; do echo "== $$b" >&2; $(PY) $$b || exit 1; done
+	@for b in bench/*.py; do [ $$b = bench/peers.py ] && continue; echo "== $$b" >&2; $(PY) $$b || exit 1; done
+
+bench-peers: setup
+	$(PY) -m pip install --disable-pip-version-check -q -r requirements/peers.txt -c requirements/constraints.txt
+	$(PY) bench/peers.py
 
 clean:
 	rm -rf build log install

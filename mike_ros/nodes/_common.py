@@ -435,23 +435,25 @@ class StoppableNode:
 
 
 class _StopOnSignal:
-    """SIGINT/SIGTERM handler of :func:`run_node`. The first signal asks a :class:`StoppableNode` to stop;
-    before there is one (start-up), for other nodes, and on a second signal it raises KeyboardInterrupt."""
+    """SIGINT/SIGTERM handler of :func:`run_node`. For a :class:`StoppableNode` the first signal asks it
+    to stop (one that comes while the node is still being built is kept and passed on once it exists);
+    for other nodes, and on a second signal, it raises KeyboardInterrupt."""
 
-    def __init__(self):
+    def __init__(self, cooperative):
+        self.cooperative = cooperative
         self.node = None
         self.count = 0
 
     def __call__(self, signum, frame):
         self.count += 1
-        node = self.node
-        if self.count == 1 and node is not None and hasattr(node, "request_stop"):
-            node.request_stop()
+        if self.count == 1 and self.cooperative:
+            if self.node is not None:
+                self.node.request_stop()
             return
         raise KeyboardInterrupt
 
 
-def run_node(make_node, ros_argv, prog, default_params=()):
+def run_node(make_node, ros_argv, prog, default_params=(), cooperative=None):
     """The ``main()`` of every node (demo_nodes_py's idiom: init, build the node, spin, destroy it,
     ``try_shutdown``), with one difference: rclpy's own signal handlers are off. rclpy's SIGINT handler
     shuts the context down at once, wherever the node is, and a callback that publishes after that raises
@@ -459,7 +461,8 @@ def run_node(make_node, ros_argv, prog, default_params=()):
     sends) ask the node to stop; it leaves its spin loop, closes with a live context, and only then is the
     context shut down.
 
-    ``make_node``: a callable returning the node (a class or a factory). ``default_params``: config/
+    ``make_node``: a callable returning the node (a class or a factory; ``cooperative``: whether it builds
+    a :class:`StoppableNode`, found from the class if not given). ``default_params``: config/
     files loaded first, so that a node started with no arguments runs with the package defaults and every
     value can still be overridden with --params-file or -p."""
     import gc
@@ -474,17 +477,21 @@ def run_node(make_node, ros_argv, prog, default_params=()):
     _set_user_params_files(user_argv)
     ros_argv = (default_params_args(*default_params) if default_params else []) + user_argv
     _init_quietly(rclpy, ["mike_ros"] + ros_argv, user_argv, signal_handler_options=SignalHandlerOptions.NO)
-    stopper = _StopOnSignal()
+    if cooperative is None:
+        cooperative = isinstance(make_node, type) and issubclass(make_node, StoppableNode)
+    stopper = _StopOnSignal(cooperative)
     old = {sig: signal.signal(sig, stopper) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = _translated(make_node)
         stopper.node = node
+        if stopper.count:  # a signal came while the node was being built
+            node.request_stop()
         # Everything imported and compiled so far (numba, numpy, rclpy: a large heap) is moved out of the
         # garbage collector's reach, so that a full collection never pauses a callback for tens of ms.
         gc.collect()
         gc.freeze()
-        if stopper.count == 0:
+        if node.running() if cooperative else stopper.count == 0:
             node.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -392,7 +392,7 @@ def main(args=None, prog="mike-ros record"):
         return holder[0]
 
     try:
-        run_node(build, ros_argv, prog)
+        run_node(build, ros_argv, prog, cooperative=True)
         if holder and holder[0].close_error:
             raise UserError(holder[0].close_error)
     except UserError:

@@ -364,6 +364,6 @@ def main(args=None, prog="mike-ros replay"):
 
     plan = Plan(args, say)
     try:
-        return run_node(lambda: ReplayNode(args, plan, say), ros_argv, prog)
+        return run_node(lambda: ReplayNode(args, plan, say), ros_argv, prog, cooperative=True)
     finally:
         plan.reader.close()

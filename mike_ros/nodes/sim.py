@@ -186,9 +186,6 @@ class SimNode(StoppableNode, Node):
         self.create_subscription(HeelStrike, self.pub_hs.topic_name, lambda _msg: None,
                                  QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
                                  event_callbacks=SubscriptionEventCallbacks(matched=self.on_peer_matched))
-        # a sim started beside a running one has discovered it while its plant was being built: look now,
-        # before anything is published
-        self.check_alone(force=True)
         self.create_service(Reset, "sim/reset", self.on_reset)
         self.create_service(InjectStepDown, "sim/inject_step_down", self.on_step_down)
         self.create_service(SetPressure, "sim/set_pressure", self.on_set_pressure)
@@ -207,6 +204,9 @@ class SimNode(StoppableNode, Node):
         self.done = False
         self.wall_start = None
         self.sim_start = plant.t
+        # a sim started beside a running one has discovered it while its plant was being built: look now,
+        # before anything is published (every attribute is set: the check may spin)
+        self.check_alone(force=True)
         apply_realtime(self, v["realtime_priority"], v["lock_memory"])
         self.get_logger().info(
             f"simulating '{v['model']}' in {v['time_mode']} mode"

@@ -189,3 +189,18 @@ def test_fifo_is_refused_not_read(tmp_path):
         BagReader(fifo)
     r = run(CLI + [fifo], env=ENV, cwd=REPO, timeout=120)
     assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_split_rosbag2_directory_is_one_bag(bags, tmp_path):
+    from mike_ros.bag import copy_bag
+
+    copy_bag(bags["walk"], str(tmp_path / "launch_0.550MPa.mcap"), split_size_bytes=8192)
+    d = tmp_path / "launch_0.550MPa"
+    assert (d / "metadata.yaml").is_file() and len(list(d.glob("*.mcap"))) >= 3
+    r = run(CLI + [str(d), "--json"], env=ENV, cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    single, _ = analyze_bags([bags["walk"]])
+    assert len(out["bags"]) == 1 and not out["damaged"]
+    b = out["bags"][0]
+    assert b["walked"] is True and b["theta"] == single["bags"][0]["theta"] and b["pressure_mpa"] == 0.55

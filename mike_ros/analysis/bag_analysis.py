@@ -140,7 +140,7 @@ def read_bag(path, prefer="truth", segment=None):
     """Read what the analysis needs from one bag; returns a dict (see :func:`analyze_bags`).
 
     ``prefer``: 'truth' uses sim/heel_strike when present; 'hardware' ignores the sim topics.
-    ``segment``: which recording of a file holding several (concatenated bags); None reads the first and
+    ``segment``: which recording of a file holding several (concatenated bags); None reads them all and
     reports ``segment_count``. What the reader found while iterating counts too: ``damaged``,
     ``warnings``, ``messages_lost_estimate`` and ``complete`` are taken after every message was read."""
     from mike_ros.bag import BagReader
@@ -150,7 +150,7 @@ def read_bag(path, prefer="truth", segment=None):
         out["segment"] = segment
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        reader = BagReader(path, segment=segment if segment is not None else 0)
+        reader = BagReader(path, segment=segment)
         try:
             data, names, topics = _read_topics(reader, out, prefer)
         finally:
@@ -159,6 +159,7 @@ def read_bag(path, prefer="truth", segment=None):
             out["complete"] = reader.complete
             out["messages_lost_estimate"] = reader.messages_lost_estimate
             out["segment_count"] = reader.segment_count
+            out["file_count"] = len(reader.paths)
             out["content_sha256"] = reader.content_digest()
             reader.close()
     out["warnings"] += [str(w.message) for w in caught if str(w.message) not in out["warnings"]]
@@ -427,13 +428,12 @@ def analyze_bags(paths, prefer="truth"):
     for p in paths:
         try:
             found = [read_bag(p, prefer=prefer)]
-            for k in range(1, found[0]["segment_count"]):
-                found.append(read_bag(p, prefer=prefer, segment=k))
+            if found[0]["segment_count"] > found[0]["file_count"] == 1:  # concatenated: one bag each
+                found = [read_bag(p, prefer=prefer, segment=k) for k in range(found[0]["segment_count"])]
         except UserError as exc:
             errors.append(f"{p}: {exc}")
             continue
         if len(found) > 1:
-            found[0]["segment"] = 0
             notes.append(f"{p} holds {len(found)} concatenated recordings; each was analysed as its own bag "
                          f"({', '.join(bag_name(b) for b in found)})")
         for b in found:

@@ -599,9 +599,10 @@ class BagReader:
             raise
         self.segment_count = len(self.files)
         if segment is not None:
-            if not 0 <= segment < len(self.files):
+            if len(self.paths) != 1 or not 0 <= segment < len(self.files):
                 self.close()
-                raise UserError(f"bag {path} holds {len(self.files)} recording(s); there is no number {segment}")
+                raise UserError(f"bag {path} holds {len(self.files)} recording(s) in {len(self.paths)} file(s); "
+                                f"there is no single-file recording number {segment}")
             self.files = [self.files[segment]]
             self.damaged = self.files[0].damaged
         self.topics = {}

@@ -544,9 +544,13 @@ def resolve_paths(path):
         files = glob.glob(os.path.join(glob.escape(path), "*.mcap"))
         if not files:
             raise UserError(f"no .mcap files in directory {path}")
-        return sorted(files, key=_split_key)
+        from mike_ros.fsutil import require_regular_file
+
+        return [require_regular_file(f, "bag") for f in sorted(files, key=_split_key)]
     if os.path.lexists(path):
-        return [path]
+        from mike_ros.fsutil import require_regular_file
+
+        return [require_regular_file(path, "bag")]  # a FIFO named x.mcap would block open() for ever
     base = path[:-5] if path.endswith(".mcap") else path
     if os.path.isdir(base) and _metadata_files(base):  # a split bag written as a rosbag2 directory
         return _metadata_files(base)

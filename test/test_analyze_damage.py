@@ -185,10 +185,10 @@ def test_bag_without_messages_exits_2(tmp_path):
 def test_fifo_is_refused_not_read(tmp_path):
     fifo = str(tmp_path / "x.mcap")
     os.mkfifo(fifo)
-    with pytest.raises(UserError, match="not a regular file"):
+    with pytest.raises(UserError, match="FIFO"):
         BagReader(fifo)
     r = run(CLI + [fifo], env=ENV, cwd=REPO, timeout=120)
-    assert r.returncode == 2 and "not a regular file" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "FIFO" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_split_rosbag2_directory_is_one_bag(bags, tmp_path):

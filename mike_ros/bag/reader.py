@@ -146,6 +146,8 @@ def open_regular(path):
     if not stat.S_ISREG(st.st_mode):
         os.close(fd)
         raise UserError(f"bag {path} is not a regular file (a FIFO, device or socket): give a .mcap file")
+    # (resolve_paths already refuses these through mike_ros.fsutil; this fstat of the opened descriptor
+    # closes the window between that check and the open, and covers files listed in metadata.yaml)
     os.set_blocking(fd, True)
     return os.fdopen(fd, "rb"), st.st_size
 

@@ -38,7 +38,7 @@ install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
 # installs symlinks to them (install(PROGRAMS) then sets no mode), and configure_file writes 0644.
 # file(COPY ... FILE_PERMISSIONS) gives them their mode (configure_file's own option needs CMake 3.20).
 set(MIKE_ROS_PYTHON "${Python3_EXECUTABLE}")
-set(MIKE_ROS_COMMANDS sim controller experiment record replay analyze fixed-point basin bifurcation walk figures demo)
+set(MIKE_ROS_COMMANDS sim controller experiment record replay analyze fixed-point basin bifurcation walk figures demo uncertainty)
 set(MIKE_ROS_EXE_MODE OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
 function(mike_ros_executable template name destination)
   configure_file(${template} ${CMAKE_CURRENT_BINARY_DIR}/exe.in/${name} @ONLY)

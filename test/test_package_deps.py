@@ -26,7 +26,11 @@ PYTHON_KEYS = {
     # rosdep has no key for mcap itself; the pip key mcap-ros2-support requires mcap>=1.6.0, and mcap
     # requires zstandard and lz4
     "mcap": "mcap-ros2-support", "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support",
+    "tqdm": "python3-tqdm",
 }
+# no rosdep key exists for these (rosdistro rosdep/python.yaml): the README's real-Jazzy section installs
+# them with pip; this test checks it names each
+PIP_ONLY = {"SALib": "SALib", "distributed": "distributed", "pyarrow": "pyarrow"}
 # imported only as a fallback (the bag analysis decodes with rosbags when rclpy's types are missing,
 # i.e. after `pip install .` without ROS): a test dependency is enough
 OPTIONAL = {"rosbags": "python3-rosbags-pip"}
@@ -79,6 +83,11 @@ def declared():
     return deps
 
 
+def jazzy_readme_section():
+    readme = open(os.path.join(REPO, "README.md"), encoding="utf-8").read()
+    return readme.split("## With a real ROS 2 Jazzy install", 1)[1].split("\n## ", 1)[0]
+
+
 def rosdistro():
     with open(DATA, encoding="utf-8") as f:
         return yaml.safe_load(f)
@@ -109,6 +118,10 @@ def test_every_third_party_import_has_a_declared_rosdep_key():
     problems = []
     for m, f in sorted(imported_top_level().items()):
         if m in ros or m == "mike_ros" or m in sys.stdlib_module_names:
+            continue
+        if m in PIP_ONLY:
+            if PIP_ONLY[m] not in jazzy_readme_section():
+                problems.append(f"{m} ({f}): no rosdep key; the README's Jazzy section must pip-install {PIP_ONLY[m]}")
             continue
         if m in OPTIONAL:
             if OPTIONAL[m] not in deps:
@@ -141,8 +154,7 @@ def test_every_key_resolves_in_rosdistro():
         if k in keys:
             assert keys[k], k
     # the README's real-Jazzy instructions match: numba from rosdep (apt), no plain `pip install`
-    readme = open(os.path.join(REPO, "README.md"), encoding="utf-8").read()
-    section = readme.split("## With a real ROS 2 Jazzy install", 1)[1].split("\n## ", 1)[0]
+    section = jazzy_readme_section()
     assert "rosdep install --from-paths src --ignore-src" in section
     assert "pip install numba" not in section and "--break-system-packages" not in section
     assert "PIP_BREAK_SYSTEM_PACKAGES=1" in section  # rosdep's documented way for its pip keys (PEP 668)

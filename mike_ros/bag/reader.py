@@ -146,6 +146,8 @@ def open_regular(path):
     if not stat.S_ISREG(st.st_mode):
         os.close(fd)
         raise UserError(f"bag {path} is not a regular file (a FIFO, device or socket): give a .mcap file")
+    # (resolve_paths already refuses these through mike_ros.fsutil; this fstat of the opened descriptor
+    # closes the window between that check and the open, and covers files listed in metadata.yaml)
     os.set_blocking(fd, True)
     return os.fdopen(fd, "rb"), st.st_size
 
@@ -603,9 +605,10 @@ class BagReader:
             raise
         self.segment_count = len(self.files)
         if segment is not None:
-            if not 0 <= segment < len(self.files):
+            if len(self.paths) != 1 or not 0 <= segment < len(self.files):
                 self.close()
-                raise UserError(f"bag {path} holds {len(self.files)} recording(s); there is no number {segment}")
+                raise UserError(f"bag {path} holds {len(self.files)} recording(s) in {len(self.paths)} file(s); "
+                                f"there is no single-file recording number {segment}")
             self.files = [self.files[segment]]
             self.damaged = self.files[0].damaged
         self.topics = {}

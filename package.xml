@@ -38,7 +38,9 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- the studies also need SALib, dask/distributed and pyarrow, which have no rosdep key: README -->
+  <exec_depend>python3-pil</exec_depend>
+  <!-- the studies also need SALib, dask/distributed and pyarrow, and animate's MP4 writer imageio-ffmpeg,
+       which have no rosdep key: README -->
 
   <test_depend>python3-pytest</test_depend>
   <!-- independent rosbag2 reader of the interop tests; also the bag analysis' fallback decoder

@@ -26,11 +26,11 @@ PYTHON_KEYS = {
     # rosdep has no key for mcap itself; the pip key mcap-ros2-support requires mcap>=1.6.0, and mcap
     # requires zstandard and lz4
     "mcap": "mcap-ros2-support", "zstandard": "mcap-ros2-support", "lz4": "mcap-ros2-support",
-    "tqdm": "python3-tqdm",
+    "tqdm": "python3-tqdm", "PIL": "python3-pil",
 }
 # no rosdep key exists for these (rosdistro rosdep/python.yaml): the README's real-Jazzy section installs
 # them with pip; this test checks it names each
-PIP_ONLY = {"SALib": "SALib", "distributed": "distributed", "pyarrow": "pyarrow"}
+PIP_ONLY = {"SALib": "SALib", "distributed": "distributed", "pyarrow": "pyarrow", "imageio_ffmpeg": "imageio-ffmpeg"}
 # imported only as a fallback (the bag analysis decodes with rosbags when rclpy's types are missing,
 # i.e. after `pip install .` without ROS): a test dependency is enough
 OPTIONAL = {"rosbags": "python3-rosbags-pip"}

@@ -12,6 +12,7 @@ rosdep_keys:  # rosdep/python.yaml: key -> its ubuntu resolution
   python3-pytest: [python3-pytest]
   python3-rosbags-pip: {pip: {packages: [rosbags]}}
   python3-tqdm: {'*': [python3-tqdm]}
+  python3-pil: [python3-pil]
 jazzy_packages:  # jazzy/distribution.yaml: package -> [repository, release version]
   ament_cmake: [ament_cmake, 2.5.6-2]
   ament_cmake_python: [ament_cmake, 2.5.6-2]

@@ -17,6 +17,7 @@ run with ``nice``. Nothing here is tuned: it reports what the model in config/mi
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -128,9 +129,14 @@ def main(argv=None):
     ap.add_argument("--h-hi", type=float, default=0.02, help="upper end of the step-down bisection [m]")
     ap.add_argument("--h-tol", type=float, default=5e-5, help="step-down resolution [m]")
     ap.add_argument("--launch-grid", type=int, nargs=2, default=[6, 6], metavar=("N_THETA", "N_THETA_DOT"))
+    ap.add_argument("--config", default="mike.yaml", help="model parameter file (config/ name or path)")
+    ap.add_argument("--yielding-knee", action="store_true",
+                    help="let the stance knee yield and re-lock (knee.stance_knee_yields) instead of buckle = fall")
     ap.add_argument("--table", action="store_true", help="also print a markdown table on stderr")
     a = ap.parse_args(argv)
-    params = load_params()
+    params = load_params(a.config)
+    if a.yielding_knee:
+        params = dataclasses.replace(params, knee_yield=True)
     pressures = [float(p) for p in a.pressures.split(",")]
     studies = ["fixed", "equal"] if a.knee == "both" else [a.knee]
     rows = []
@@ -144,7 +150,8 @@ def main(argv=None):
             prev = [(p, x)] if x is not None else prev
             print(f"{study} knee: hip {p:.2f} MPa: gait {r['gait']}, step-down {r.get('max_step_down_mm')}, "
                   f"{r['seconds']:.0f} s", file=sys.stderr, flush=True)
-    out = {"rows": _clean(rows), "h_tol_m": a.h_tol, "launch_grid": a.launch_grid}
+    out = {"rows": _clean(rows), "h_tol_m": a.h_tol, "launch_grid": a.launch_grid, "config": a.config,
+           "yielding_knee": a.yielding_knee}
     print(json.dumps(out, indent=1))
     if a.table:
         print(markdown(rows), file=sys.stderr)

@@ -14,8 +14,8 @@ EST parameter; one trial per sample. A trial rebuilds the model from the config 
   :func:`mike_ros.analysis.mike_gait.max_step_down` (bisection from the fixed point). :func:`step_down_protocol`
   says which, and the output records it. The threshold has no experiment protocol: mike_gait's is used.
 
-Ranges: a ``<key>_range: [lo, hi]`` next to an EST value in the config is used when present. Otherwise
-the table :data:`FALLBACK_RANGES` below (our estimates, stated as such in the output). Sensitivity: SALib's
+Ranges: the plausible range written beside each EST value in the config (``{value: v, range: [lo, hi]}``,
+or a ``<key>_range: [lo, hi]`` next to a numeric ``<key>``); a config without any is refused. Sensitivity: SALib's
 RBD-FAST first-order index S1 (valid on LHS samples) and Spearman rank correlations (scipy); the ranking
 is by S1 when there are at least 10 valid samples per parameter, else by |rho| (S1 is still reported).
 """
@@ -28,21 +28,6 @@ import numpy as np
 from mike_ros.errors import UserError
 from mike_ros.studies.engine import Study
 
-# EST parameters that exist in today's config and their plausible ranges, our estimates (the config's
-# prose gives the reasoning for each value; the ranges are about +-20-30 % of it unless said otherwise).
-FALLBACK_RANGES = {
-    "mass.thigh_fraction": (0.08, 0.12),            # McGeer's 0.100; Mike's segments are unpublished
-    "mass.shank_fraction": (0.05, 0.075),           # McGeer's 0.062 incl. the arc foot
-    "geometry.leg_length_m": (0.56, 0.64),          # 0.60 = 0.70 m height minus ~0.1 m above the hip axle
-    "geometry.foot_radius_frac": (0.15, 0.25),      # McGeer's 0.2 l
-    "hip.setpoint_rad": (0.25, 0.35),               # the inter-leg angle of a natural step, 0.3
-    "hip.damping_ratio_at_max": (0.5, 0.9),         # "somewhat less than critical" (PAPER IV-B): < 1
-    "hip.damping_length_dependence": (0.6, 0.95),   # "much more resistance" near extension (PAPER V-D)
-    "knee.extensor_torque_nm_per_mpa": (2.5, 4.1),  # two 10 mm McKibben muscles on a ~1.5 cm moment arm
-    "knee.passive_preload_nm": (0.05, 0.15),        # "weak passive springs" (PAPER IV-A)
-    "pneumatics.tau_fill_s": (0.03, 0.08),          # valve + tubing + muscle; "significant" air flow dynamics
-    "pneumatics.tau_vent_s": (0.03, 0.08),
-}
 OUTPUTS = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "step_time", "max_abs_eigenvalue")
 RBD_M = 4
 RBD_MIN_PER_PARAMETER = 10  # RBD-FAST's S1 estimates are biased and noisy below ~10 samples per parameter
@@ -52,7 +37,7 @@ def _get(cfg, path):
     cur = cfg
     for k in path.split("."):
         cur = cur[k]
-    return cur
+    return cur["value"] if isinstance(cur, dict) and "value" in cur else cur
 
 
 def _set(cfg, path, value):
@@ -60,12 +45,18 @@ def _set(cfg, path, value):
     cur = cfg
     for k in keys[:-1]:
         cur = cur[k]
-    cur[keys[-1]] = value
+    if isinstance(cur[keys[-1]], dict) and "value" in cur[keys[-1]]:
+        cur[keys[-1]]["value"] = value  # an estimate written {value, range}
+    else:
+        cur[keys[-1]] = value
 
 
 def config_ranges(cfg):
-    """{path: (lo, hi)} of every ``<key>_range: [lo, hi]`` in the config next to a numeric ``<key>``."""
-    out = {}
+    """{path: (lo, hi)} of every estimate written ``{value: v, range: [lo, hi]}`` in the config
+    (:func:`mike_ros.models.mike.est_ranges`) and of every ``<key>_range: [lo, hi]`` beside a numeric ``<key>``."""
+    from mike_ros.models.mike import est_ranges
+
+    out = {k: (lo, hi) for k, (_v, lo, hi) in est_ranges(cfg).items()}
 
     def walk(d, prefix):
         for k, v in d.items():
@@ -81,26 +72,16 @@ def config_ranges(cfg):
 
 
 def parameter_ranges(cfg):
-    """(ranges, source): the config's own ranges if it has any, else :data:`FALLBACK_RANGES`."""
+    """(ranges, source): the plausible ranges the config writes beside its EST values."""
     rng = config_ranges(cfg)
-    if rng:
-        source = "config (<key>_range beside each EST value)"
-    else:
-        rng = {k: v for k, v in FALLBACK_RANGES.items() if _exists(cfg, k)}
-        source = ("fallback table in mike_ros/studies/uncertainty.py (the config has no machine-readable ranges): "
-                  "estimates of about +-20-30 % around each EST value")
+    if not rng:
+        raise UserError("the parameter file gives no plausible ranges: write each estimate as "
+                        "{value: v, range: [lo, hi]} (see config/mike.yaml)")
+    source = "config: the range written beside each EST value"
     for k, (lo, hi) in rng.items():
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise UserError(f"config range of '{k}' must be [lo, hi] with lo < hi, got [{lo}, {hi}]")
     return dict(sorted(rng.items())), source
-
-
-def _exists(cfg, path):
-    try:
-        v = _get(cfg, path)
-    except (KeyError, TypeError):
-        return False
-    return isinstance(v, (int, float))
 
 
 def trial_batch(ctx, ids, seeds):

@@ -162,3 +162,16 @@ def test_sigkill_of_the_client_then_resume(procs, tmp_path, params, study_parts,
     assert m["complete"] and [r["run"] for r in m["runs"]] == [1, 2]
     assert m["runs"][1]["batches_before"] == len(before) and m["runs"][1]["submitted"] == n_batches - len(before)
     assert engine.tables_identical(t, reference.table, ignore=("_run",))
+
+
+def test_installed_command_starts_a_local_cluster(tmp_path):
+    """The installed `mike-ros` script (not `python -m`) runs a study on a LocalCluster: Dask spawns its
+    workers, which re-import the main script, so the script must guard its entry with __main__."""
+    from conftest import MIKE_ROS, run
+
+    r = run([MIKE_ROS, "basin", "--model", "simplest", "--grid", "40", "--executor", "local", "--workers", "1",
+             "--out", str(tmp_path / "store"), "--json", "--quiet"], timeout=600,
+            env={"PYTHONPATH": REPO, "MPLBACKEND": "Agg"})
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "bootstrapping phase" not in r.stderr and "Nanny failed" not in r.stderr
+    assert json.loads(r.stdout)["cells"] == 1600

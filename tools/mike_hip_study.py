@@ -30,23 +30,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from mike_ros.analysis import mike_gait as mg  # noqa: E402
 from mike_ros.models.mike import InitialCondition, load_params  # noqa: E402
-
-
-def _clean(v):
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, (np.floating, float)):
-        v = float(v)
-        return v if math.isfinite(v) else None
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, np.bool_):
-        return bool(v)
-    if isinstance(v, np.ndarray):
-        return _clean(v.tolist())
-    return v
+from tools.mike_failure_sweep import _clean  # noqa: E402  (JSON-safe numbers: one helper for both tools)
 
 
 def launch_fraction(params, p_hip, p_knee, n_theta=6, n_theta_dot=6, n_steps=20):

@@ -119,10 +119,34 @@ def test_in_process_sweep_is_deterministic_and_order_independent(rig):
     assert all(h2.hip_x > h1.hip_x for h1, h2 in zip(hs, hs[1:]))  # walking forward
 
 
-def test_in_process_rig_refuses_a_second_regulator(rig):
-    with pytest.raises(UserError, match="one regulator"):
-        rig.set_pressure(0.55, knee_mpa=0.4)
-    rig.set_pressure(0.55, knee_mpa=0.55)
+def test_in_process_rig_sets_both_regulators(rig):
+    """Fig. 11's axis is the hip regulator: the knee's can be held while the hip's is swept."""
+    rig.set_pressure(0.45, knee_mpa=0.55)
+    assert rig.plant.pressure_pa == pytest.approx(0.45e6) and rig.plant.knee_pressure_pa == pytest.approx(0.55e6)
+    rig.set_pressure(0.35)  # no knee pressure given: the knee regulator follows the hip's
+    assert rig.plant.knee_pressure_pa == pytest.approx(0.35e6)
+    with pytest.raises(UserError):
+        rig.set_pressure(0.55, knee_mpa=0.9)  # beyond the regulator (0.1-0.6 MPa): one-line refusal
+
+
+def test_step_down_sweep_holds_the_knee_regulator(rig):
+    """The protocol passes the knee pressure to the rig for every trial of the sweep."""
+    seen = []
+    real = rig.set_pressure
+
+    def spy(hip_mpa, knee_mpa=None):
+        seen.append((hip_mpa, knee_mpa))
+        real(hip_mpa, knee_mpa)
+
+    rig.set_pressure = spy
+    from mike_ros.experiments import protocols
+
+    try:
+        protocols.step_down_sweep(rig, 0.45, max_height_m=0.002, resolution_m=0.001, steps_before=3, steps_after=3,
+                                  knee_mpa=0.55)
+    finally:
+        del rig.set_pressure  # the module's shared rig gets its own method back
+    assert seen and all(s == (0.45, 0.55) for s in seen)
 
 
 def test_protocols_never_import_rclpy():

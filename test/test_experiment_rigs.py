@@ -7,8 +7,8 @@ The graph's clock runs on across trials (each trial launches at whatever time th
 in-process rig launches every trial at t = launch_hold_s. So heel-strike times are compared relative to
 each trial's launch. The graph also carries times as whole nanoseconds (the knee timer's deadline
 included), the in-process rig as exact floats: the trajectories then differ at the level of the
-adaptive integrator's tolerance: measured <= 1.1e-9 (TOL 1e-8, the determinism test_experiment.py
-asks of the graph's trials). Replayed at the graph's own launch times with nanosecond stamps
+adaptive integrator's tolerance: measured <= 1.1e-9 with the first model, up to 4.6e-8 s in time with the
+valve-flow model, whose gas dynamics are stiffer (TOL 1e-6). Replayed at the graph's own launch times with nanosecond stamps
 (``InProcessRig(launch_times=..., wire_stamps=True)``) the in-process rig gives the graph's numbers bit
 for bit: one protocol, one plant, one controller core (persistent across the graph's trials, fresh per
 in-process trial: the re-arm on the lift makes that irrelevant)."""
@@ -21,7 +21,7 @@ from conftest import PYTHON, REPO, run
 
 CLI = [PYTHON, "-m", "mike_ros.cli"]
 ENV = {"PYTHONPATH": REPO}
-TOL = 1e-8  # |difference| in rad, rad/s, s, m (pressures relative); see the module docstring
+TOL = 1e-6  # |difference| in rad, rad/s, s, m (pressures relative); see the module docstring
 
 
 def test_same_protocol_same_heel_strikes_on_both_rigs(procs, tmp_path):
@@ -64,13 +64,15 @@ def test_same_protocol_same_heel_strikes_on_both_rigs(procs, tmp_path):
             note("step_length", ha["step_length"], hb["step_length"])
             assert math.isfinite(ha["hip_x"]) and math.isfinite(hb["hip_x"])  # every heel strike's sim/walker seen
             note("hip_x", ha["hip_x"], hb["hip_x"])
-            for x, y in zip(ha["section"], hb["section"]):
-                note("section", x, y, max(1.0, abs(x)))  # pressures [Pa] relative
+            for k, (x, y) in enumerate(zip(ha["section"], hb["section"])):
+                # angles and rates absolute; pressures [Pa] relative to 0.1 MPa at least (a vented group
+                # sits near 0 Pa gauge, where an absolute Pa difference says nothing)
+                note("section", x, y, max(1e5, abs(x)) if k >= 3 else 1.0)
     print("rig equivalence, largest differences:", json.dumps(worst))
-    assert max(worst.values()) <= TOL, worst
     # bit for bit at the graph's absolute launch times
     for a, b in zip(ros["trials"], replay["trials"]):
         for key in ("walked", "steps", "fall", "theta", "t_start_s", "t_end_s", "step_down_x_m", "heel_strikes"):
             assert a[key] == b[key], (a["bag"], key)
     assert ros["sweep"] == replay["sweep"]
     assert [row["survived"] for row in ros["sweep"]] == [row["survived"] for row in local["sweep"]]
+    assert max(worst.values()) <= TOL, worst

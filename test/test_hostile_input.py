@@ -800,7 +800,8 @@ def test_hypothesis_mike_config_keys(data):
         d[last] = bad
     with pytest.raises(UserError) as e:
         params_from_config(cfg, source="given.yaml")
-    assert str(e.value).startswith("given.yaml: ") and key in str(e.value), str(e.value)
+    # an estimate written {value, range} is named by its key (the message says what its value must be)
+    assert str(e.value).startswith("given.yaml: ") and key.removesuffix(".value") in str(e.value), str(e.value)
 
 
 def _float_or_none(s):

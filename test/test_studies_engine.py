@@ -20,9 +20,13 @@ def mike_fp(params):
 
 
 def _mike_study(params, fp, grid=4, batch_size=3):
+    """A small slice centred on the fixed point: its inner cells walk, its outer ones fall (the walking band
+    of the valve-flow model is too thin for a 4 x 4 grid over the default window)."""
     from mike_ros.studies import mike_basin as mb
 
-    return mb.make_study(params, [0.55], grid, batch_size=batch_size, fixed_points=[fp], max_steps=40)[0]
+    window = [fp[0] - 0.06, fp[0] + 0.06, fp[1] - 0.3, fp[1] + 0.3]
+    return mb.make_study(params, [0.55], grid, batch_size=batch_size, fixed_points=[fp], max_steps=40,
+                         window=window)[0]
 
 
 def test_trial_seeds_are_per_trial_and_independent_of_the_split():

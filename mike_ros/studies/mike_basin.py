@@ -149,7 +149,9 @@ def trial_batch(ctx, ids, seeds):
         x[ia] = a_c[cell % n]
         x[ib] = b_c[cell // n]
         code, steps, dist = INVALID, 0, float("nan")
-        if x[0] > 0.0 and all(x[3:] >= 0.0):
+        # gauge pressures: a vented muscle that lengthens sits a few Pa below atmosphere (-4 Pa at the 0.55 MPa
+        # fixed point of the valve-flow model), so only clearly negative ones are invalid starts
+        if x[0] > 0.0 and all(x[3:] >= -1e3):
             ctl = start_closed_loop(m, ic_from_section(x, m.pressure))
             code = NOT_CONVERGED
             for steps in range(1, ctx["max_steps"] + 1):

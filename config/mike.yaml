@@ -127,7 +127,7 @@ knee:
   # stance4_*), driven by its extensor (same law as the swing knee: p (T0 + Tk psi) - passive spring - damper
   # - friction), and locks again at its hyperextension stop (plastic knee strike); only a collapse (below)
   # is a fall. Default false until the yielding gait has been studied (issue 10 item 1).
-  stance_knee_yields: false
+  stance_knee_yields: true
   # EST: a yielding stance knee flexed beyond this has collapsed: the load's flexing moment grows by ~W l_t
   # ~ 17 N m/rad, the extensor's by only 10 p N m/(rad MPa), so a knee this far bent is not brought back.
   collapse_flexion_rad: 0.5

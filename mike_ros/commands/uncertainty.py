@@ -13,7 +13,10 @@ from mike_ros.errors import UserError
 
 LABELS = {"threshold_mpa": "low-pressure limit (MPa)", "max_step_down_m": "largest step-down at 0.55 MPa (mm)",
           "theta": r"fixed point $\theta$ at 0.55 MPa (rad)", "theta_dot": r"fixed point $\dot\theta$ (rad/s)",
-          "step_time": "step time (s)", "max_abs_eigenvalue": r"largest $|\lambda|$"}
+          "step_time": "step time (s)", "max_abs_eigenvalue": r"largest $|\lambda|$",
+          "co2_g_per_s": "CO$_2$ use at 0.55 MPa (g/s)", "knee_vent_tau_s": r"knee vent time constant $\tau_v$ (s)",
+          "swing_knee_flexion_rad": "largest swing-knee flexion (rad)",
+          "swing_extensor_150ms_mpa": "swing extensor 150 ms after heel strike (MPa)"}
 
 
 def main(argv, prog="mike-ros uncertainty"):
@@ -55,7 +58,8 @@ def main(argv, prog="mike-ros uncertainty"):
                          "step_down": study.spec["step_down_protocol"]},
            **ana, "engine": res.summary(),
            "units": {"threshold_mpa": "MPa", "max_step_down_m": "m", "theta": "rad", "theta_dot": "rad/s",
-                     "step_time": "s", "max_abs_eigenvalue": "1"}}
+                     "step_time": "s", "max_abs_eigenvalue": "1", "co2_g_per_s": "g/s", "knee_vent_tau_s": "s",
+                     "swing_knee_flexion_rad": "rad", "swing_extensor_150ms_mpa": "MPa (gauge)"}}
     if args.plot:
         _plot(res.table, ana, args.plot)
         out["plot"] = args.plot
@@ -63,7 +67,7 @@ def main(argv, prog="mike-ros uncertainty"):
         sa.emit_json(out)
     else:
         print(f"{ana['valid']} of {ana['samples']} samples walk at 0.55 MPa ({meta['ranges_source'].split(' (')[0]} ranges)")
-        for k in ("threshold_mpa", "max_step_down_m", "theta", "theta_dot"):
+        for k in ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "swing_knee_flexion_rad", "co2_g_per_s"):
             o = ana["outputs"][k]
             if "p50" in o:
                 top = ", ".join(s["parameter"] for s in o["sensitivity"][:3])
@@ -78,10 +82,10 @@ def _plot(table, ana, path):
     from mike_ros.studies.plots import _plt, _save
 
     plt = _plt()
-    keys = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot")
+    keys = ("threshold_mpa", "max_step_down_m", "swing_knee_flexion_rad", "co2_g_per_s")
     from matplotlib.ticker import MaxNLocator
 
-    fig, axes = plt.subplots(2, 4, figsize=(18, 8))
+    fig, axes = plt.subplots(2, 5, figsize=(22, 8))
     for j, k in enumerate(keys):
         y = table.column(k).to_numpy()
         scale = 1e3 if k == "max_step_down_m" else 1.0
@@ -109,6 +113,19 @@ def _plot(table, ana, path):
             ax.axvline(0, color="k", lw=0.8)
             ax.set_xlabel("RBD-FAST first-order index S1" if use_s1 else "Spearman rank correlation")
         ax.set_title("sensitivity, largest at the top", fontsize=9)
+    # what the knee's bending hinges on: the extensors' vent time constant (mike_ros.analysis.knee_venting)
+    tau = table.column("knee_vent_tau_s").to_numpy() * 1e3
+    for row, k, ref in ((0, "swing_knee_flexion_rad", None), (1, "co2_g_per_s", 0.4)):
+        ax = axes[row, 4]
+        y = table.column(k).to_numpy()
+        ok = np.isfinite(y) & np.isfinite(tau)
+        ax.scatter(tau[ok], y[ok], s=10, color="#4393c3", edgecolor="k", lw=0.3)
+        if ref is not None:
+            ax.axhline(ref, color="#b2182b", ls="--", lw=1.2, label="paper IV-A: 0.4 g/s")
+            ax.legend(fontsize=8)
+        ax.set_xlabel(LABELS["knee_vent_tau_s"].replace("(s)", "(ms)"))
+        ax.set_ylabel(LABELS[k])
+        ax.set_title("against the knee vent time constant", fontsize=9)
     fig.suptitle(f"Mike: uncertainty over the EST parameters, {ana['samples']} Latin-hypercube samples "
                  f"({ana['valid']} walk at 0.55 MPa)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.94), w_pad=1.5)

@@ -28,7 +28,8 @@ import numpy as np
 from mike_ros.errors import UserError
 from mike_ros.studies.engine import Study
 
-OUTPUTS = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "step_time", "max_abs_eigenvalue")
+OUTPUTS = ("threshold_mpa", "max_step_down_m", "theta", "theta_dot", "step_time", "max_abs_eigenvalue",
+           "co2_g_per_s", "knee_vent_tau_s", "swing_knee_flexion_rad", "swing_extensor_150ms_mpa")
 RBD_M = 4
 RBD_MIN_PER_PARAMETER = 10  # RBD-FAST's S1 estimates are biased and noisy below ~10 samples per parameter
 
@@ -86,6 +87,7 @@ def parameter_ranges(cfg):
 
 def trial_batch(ctx, ids, seeds):
     """One trial per LHS sample: fixed point at p_nominal, pressure threshold, largest step-down."""
+    from mike_ros.analysis import knee_venting as kv
     from mike_ros.analysis import mike_gait as mg
     from mike_ros.models.mike import params_from_config
 
@@ -112,6 +114,11 @@ def trial_batch(ctx, ids, seeds):
             continue
         cols["theta"][k], cols["theta_dot"][k] = fp["theta"], fp["theta_dot"]
         cols["step_time"][k], cols["max_abs_eigenvalue"][k] = fp["step_time"], fp["max_abs_eig"]
+        # does the swing knee bend (paper IV-B)? It hinges on the extensors' vent time constant
+        cols["co2_g_per_s"][k] = fp["co2_g_per_s"]
+        cols["knee_vent_tau_s"][k] = kv.knee_vent_time_constant(params)
+        cols["swing_knee_flexion_rad"][k], cols["swing_extensor_150ms_mpa"][k] = kv.swing_knee_flexion(
+            params, fp["x"], p0)
         th = mg.pressure_threshold(params, p_hi=p0, step=ctx["p_step"], tol=ctx["p_tol"])
         if th["threshold_mpa"] is not None:
             cols["threshold_mpa"][k] = th["threshold_mpa"]

@@ -39,8 +39,43 @@ def find_config(name):
     raise UserError(f"config file '{name}' not found in {config_dirs()}; reinstall with 'make setup'")
 
 
-def load_yaml(name):
-    """Load a YAML config file by name or path; a syntax error becomes a one-line UserError."""
+def load_yaml(name, _depth=0):
+    """Load a YAML config file by name or path; a syntax error becomes a one-line UserError.
+
+    A file with a top-level ``extends: <base file>`` is an overlay: its keys replace the base's (nested
+    sections merge key by key; a number given for an estimate written ``{value, range}`` replaces its
+    value and keeps its range). A key the base does not have is refused (a typo must not pass silently).
+    The base is looked up next to the overlay first, then like any config name."""
+    data = _load_one(name)
+    base_name = data.pop("extends", None)
+    if base_name is None:
+        return data
+    path = find_config(name)
+    if not isinstance(base_name, str) or not base_name:
+        raise UserError(f"config file '{path}': 'extends' must name a YAML file, got {base_name!r}")
+    if _depth >= 8:
+        raise UserError(f"config file '{path}': 'extends' chain deeper than 8 files (a cycle?)")
+    sibling = os.path.join(os.path.dirname(os.path.abspath(path)), base_name)
+    base = load_yaml(sibling if os.path.exists(sibling) else base_name, _depth + 1)
+    _overlay(base, data, path, "")
+    return base
+
+
+def _overlay(base, over, path, prefix):
+    for k, v in over.items():
+        key = prefix + str(k)
+        if k not in base:
+            raise UserError(f"config file '{path}': key '{key}' is not in the file it extends; check the name")
+        b = base[k]
+        if isinstance(b, dict) and "value" in b and not isinstance(v, dict):
+            b["value"] = v  # an estimate {value, range}: the overlay sets the value, the range stays
+        elif isinstance(b, dict) and isinstance(v, dict) and "value" not in b:
+            _overlay(b, v, path, key + ".")
+        else:
+            base[k] = v
+
+
+def _load_one(name):
     import yaml
 
     from mike_ros.fsutil import require_regular_file

@@ -126,7 +126,8 @@ knee:
   # freedom (4-DOF stance: stance thigh, stance shank + rolling foot, swing thigh, swing shank; generated
   # stance4_*), driven by its extensor (same law as the swing knee: p (T0 + Tk psi) - passive spring - damper
   # - friction), and locks again at its hyperextension stop (plastic knee strike); only a collapse (below)
-  # is a fall. Default false until the yielding gait has been studied (issue 10 item 1).
+  # is a fall. Default true (2026-12-15): Mike's knee has nothing but the extensor to keep it straight, so a
+  # knee it cannot hold bends; it does not end the walk by itself (issue 10 item 4).
   stance_knee_yields: true
   # EST: a yielding stance knee flexed beyond this has collapsed: the load's flexing moment grows by ~W l_t
   # ~ 17 N m/rad, the extensor's by only 10 p N m/(rad MPa), so a knee this far bent is not brought back.

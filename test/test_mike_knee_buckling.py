@@ -15,6 +15,13 @@ from mike_ros.models.mike import MikeModel, params_from_config
 from mike_ros.models.mike_eom_generated import float_kinematics
 
 
+@pytest.fixture(scope="module")
+def params(params):
+    """These tests are about the locked stance knee whose buckle ends the walk (knee.stance_knee_yields:
+    false); the default knee yields instead (test_mike_yielding_knee.py)."""
+    return replace(params, knee_yield=False)
+
+
 def body_accelerations(m):
     """(kinematics at t, CoM accelerations (5, 2), angular accelerations (5)) of the five bodies, by central
     differences of the floating-coordinate velocities along the model's own accelerations."""

@@ -31,15 +31,19 @@ def test_fixed_point_json(capsys):
     assert out["stable"] is True
 
 
-def test_fixed_point_near_the_buckling_threshold(capsys):
-    """Just above the threshold (0.158 MPa with the McKibben muscles and valve flows; 0.152 with the linear
+def test_fixed_point_near_the_buckling_threshold(capsys, tmp_path):
+    """With a buckle ending the walk (an overlay of the default config: knee.stance_knee_yields false):
+    just above the threshold (0.158 MPa with the McKibben muscles and valve flows; 0.152 with the linear
     springs and the 50 ms lag) the gait is found (by continuation where the default guess's first step
     buckles); just below it the answer is one line naming the buckled knee."""
-    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.17", "--json")
+    cfg = tmp_path / "locked_knee.yaml"
+    cfg.write_text("extends: mike.yaml\nknee:\n  stance_knee_yields: false\n")
+    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.17", "--json",
+                           "--config", str(cfg))
     assert rc == 0, err
     d = json.loads(out)
     assert d["stable"] and d["converged"] and 0.06 < d["theta"] < 0.09
-    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.14")
+    rc, out, err = run_cli(capsys, "fixed-point", "--model", "mike", "--pressure", "0.14", "--config", str(cfg))
     assert rc == 2
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "stance knee buckled" in lines[0] and "0.14" in lines[0]

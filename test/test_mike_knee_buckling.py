@@ -22,6 +22,11 @@ def params(params):
     return replace(params, knee_yield=False)
 
 
+@pytest.fixture(scope="module")
+def fp55(params):
+    return fixed_point(params, 0.55)
+
+
 def body_accelerations(m):
     """(kinematics at t, CoM accelerations (5, 2), angular accelerations (5)) of the five bodies, by central
     differences of the floating-coordinate velocities along the model's own accelerations."""

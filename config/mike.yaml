@@ -5,11 +5,14 @@
 # follows McGeer's kneed walker ("Passive walking with knees", 1990) scaled to Mike's size and mass.
 
 mass:
-  total_kg: 7.0            # PAPER IV-A: "Mike weighs 7 kg"
+  total_kg: 7.0            # PAPER IV-A: "Mike weighs 7 kg" (not sampled: a published figure)
   # EST: McGeer's dimensionless kneed walker (total mass 1): thigh 0.1, shank 0.062 per leg, hip 0.676.
   # One "leg" of the 2-D model is a PAIR of Mike's legs, so the fractions apply per pair.
-  thigh_fraction: 0.100    # EST (McGeer): thigh pair 0.70 kg
-  shank_fraction: 0.062    # EST (McGeer): shank pair incl. arc foot 0.43 kg
+  # Ranges: Mike carries its CO2 bottle, valves and electronics on the hip (PAPER IV-A, the photos), so its
+  # legs are likely no heavier in proportion than McGeer's; but its thighs carry the hip muscles' lower ends
+  # and the knee extensors, and its shanks the arc feet: about -30 % / +40 % around McGeer's fractions.
+  thigh_fraction: {value: 0.100, range: [0.07, 0.14]}   # EST (McGeer): thigh pair 0.70 kg
+  shank_fraction: {value: 0.062, range: [0.04, 0.09]}   # EST (McGeer): shank pair incl. arc foot 0.43 kg
   # the rest (4.73 kg: CO2 bottle, regulator, valves, LART board, batteries) is a point mass at the hip
 
 geometry:
@@ -17,17 +20,46 @@ geometry:
   width_m: 0.40            # PAPER IV-A (out of plane; irrelevant to the 2-D model, kept for the record)
   # EST: hip axle to the sole of a straight leg. The 0.7 m overall height includes the hardware carried
   # above the hip axle (bottle, valves, electronics); about 0.1 m of it is taken to be above the axle.
-  leg_length_m: 0.60
+  # Range: 0.05-0.15 m above the axle (the photos show the bottle and boards standing above the hip).
+  leg_length_m: {value: 0.60, range: [0.55, 0.65]}
   # EST (McGeer): thigh 0.46 and shank 0.54 of the leg length; CoM 0.20 l below the hip on the thigh and
   # 0.24 l below the knee on the shank; radii of gyration 0.135 l (thigh) and 0.186 l (shank).
-  thigh_length_frac: 0.46
-  thigh_com_frac: 0.20
-  thigh_gyration_frac: 0.135
-  shank_com_frac: 0.24
-  shank_gyration_frac: 0.186
-  # EST (McGeer): arc foot radius 0.2 l = 0.12 m, arc centre on the shank axis, feet rigidly fixed to the
-  # shanks (PAPER IV-A: "the arc feet are rigidly attached to the shanks").
-  foot_radius_frac: 0.20
+  # Ranges: the knee of Mike's photos sits near mid-leg, as in McGeer's walker and in humans (thigh ~0.47-0.5 of
+  # the leg); a CoM at 0.33-0.54 of the thigh and 0.33-0.56 of the shank (the arc foot pulls the shank's low);
+  # radii of gyration from a uniform tube (thigh 0.46/sqrt(12) = 0.133 l, shank 0.156 l) to ~25 % more for
+  # masses at the ends (muscle fittings, feet; McGeer's shank 0.186 l includes his foot).
+  thigh_length_frac: {value: 0.46, range: [0.42, 0.52]}
+  thigh_com_frac: {value: 0.20, range: [0.15, 0.25]}
+  thigh_gyration_frac: {value: 0.135, range: [0.11, 0.17]}
+  shank_com_frac: {value: 0.24, range: [0.18, 0.30]}
+  shank_gyration_frac: {value: 0.186, range: [0.14, 0.22]}
+  # EST (McGeer): arc foot radius 0.2 l = 0.12 m, feet rigidly fixed to the shanks (PAPER IV-A: "the arc feet
+  # are rigidly attached to the shanks"). Range: McGeer's 0.2 l to the ~0.3 l of Delft's later round-footed
+  # walkers; the arc of Mike's photos is shorter than the shank (R < l_s = 0.54 l is required).
+  foot_radius_frac: {value: 0.20, range: [0.12, 0.33]}
+  # Knee and foot offsets (issue 10 item 4; tools/derive_mike_eom.py). Segment angles are those of the thigh/
+  # shank line (the mass axis); the knee hinge and the arc-foot centre may sit off it:
+  # - knee_axis_offset_m: the knee hinge FORWARD (+) of the line from the hip to the arc-foot centre of the
+  #   straight leg. Mechanism: a loaded straight leg carries (at low acceleration) a force along the line from
+  #   the floor contact to the hip; a hinge BEHIND that line (< 0) sees the load pass in front of it, a moment
+  #   that extends the knee onto its hyperextension stop (as a prosthetic knee aligned behind the load line
+  #   is "stable"); a hinge IN FRONT (> 0) sees a flexing moment of ~(load) x (offset) that the extensor must
+  #   hold: about 66 N x 1 cm = 0.66 N m per cm at mid-stance, against ~1.5 N m that the extensor gives
+  #   straight at 0.55 MPa. So a hinge behind the load line makes the straight stance knee more stable
+  #   against buckling, one in front less (test/test_knee_offsets.py measures the holding margin).
+  # - foot_centre_offset_m: the arc-foot centre forward (+) of the shank axis. It tilts the hip -> arc-centre
+  #   line ahead of the leg's axis by atan(d_f / (l - R)) (the straight leg stands and rolls as if its mass
+  #   axis were swept back) and, with the hinge on the thigh/shank line, puts the hinge d_f l_t / (l - R)
+  #   behind the load line (the knee_axis_offset_m is measured from that line, so the two are independent).
+  #   A vertical offset of the centre is not a separate parameter: it is foot_radius_frac at a fixed leg length.
+  # EST: 0 (no source for Mike). McGeer's kneed walker ("Passive walking with knees", 1990) and Collins, Wisse
+  # and Ruina's kneed walker (IJRR 2001) are recalled to have a forward foot-centre offset and a knee set so
+  # that the stance knee locks passively, but their texts are not reachable here (search 2026-12-15 found the
+  # abstracts only), so no value is taken from them. Ranges: +-10 mm for the hinge (a knee bracket a few mm
+  # off the tubes would not show in Mike's photos, 1.7 % of the leg); -10..+30 mm for the foot centre
+  # (forward offsets of a few % of the leg are what those walkers used to lock the knee passively).
+  knee_axis_offset_m: {value: 0.0, range: [-0.010, 0.010]}
+  foot_centre_offset_m: {value: 0.0, range: [-0.010, 0.030]}
 
 environment:
   g: 9.81                  # m/s^2
@@ -187,6 +219,9 @@ launch:
   # 12 x 13 grid theta 0.08-0.30 rad x theta_dot -0.3..-1.5 rad/s at 0.55 MPa with the McKibben muscles and
   # valve flows); this launch lies in the middle of the band at theta = 0.2 rad (re-chosen 2026-12 when the
   # muscles and flows replaced the linear springs and the 50 ms lag, which had the band at -0.8 rad/s).
-  theta_rad: 0.20
-  theta_dot_rad_s: -0.90
-  swing_rate_rad_s: -0.90
+  # Ranges: the launch grid scanned (a hand launch anywhere in it is plausible); the swing rate equals the
+  # stance rate by the launch rule, so its range is the same. These are a protocol's inputs, not model
+  # parameters: the uncertainty study does not sample them (mike_ros/studies/uncertainty.py NOT_SAMPLED).
+  theta_rad: {value: 0.20, range: [0.08, 0.30]}
+  theta_dot_rad_s: {value: -0.90, range: [-1.5, -0.3]}
+  swing_rate_rad_s: {value: -0.90, range: [-1.5, -0.3]}

@@ -26,7 +26,7 @@ same sign as the simplest walker's theta), theta_dot its rate [rad/s], swing_rat
 leg (still straight) [rad/s], then the four muscle-group pressures [Pa]: the hip group that pulls the new
 swing leg forward (B when the outer pair swings), the opposite hip group, the swing-knee extensors, the
 stance-knee extensors. On level floor the swing leg angle at heel strike is -theta (both soles on the
-floor), so it is not a section coordinate; with a step-down it is reported separately.
+floor; -theta - 2 atan(d_f / (l - R)) with a foot-centre offset d_f), so it is not a section coordinate; with a step-down it is reported separately.
 
 Actuation (:mod:`mike_ros.models.mckibben`, :mod:`mike_ros.models.pneumatics`): the only input is the
 state of the four valves (A, B hip pairs, C outer / D inner knee extensors, ``set_valves``) and the two
@@ -89,6 +89,11 @@ class MikeParams:
     R: float
     g: float = 9.81
     gamma: float = 0.0
+    # knee hinge forward of the hip -> arc-foot-centre line of the straight leg [m] (< 0: behind it, where the
+    # load's moment pushes the straight stance knee onto its stop) and arc-foot centre forward of the shank
+    # axis [m] (config geometry.knee_axis_offset_m / foot_centre_offset_m; 0 = the collinear leg)
+    knee_axis_offset: float = 0.0
+    foot_centre_offset: float = 0.0
     hip_c0: float = 0.0
     phi_sp: float = 0.3
     # McKibben muscles (mckibben.py): rest radius r0 [m], rest length L0 [m], rest braid angle alpha0 [rad]
@@ -151,9 +156,23 @@ class MikeParams:
     def total_mass(self):
         return self.M_h + 2.0 * (self.m_t + self.m_s)
 
+    @property
+    def knee_hinge_offset(self):
+        """DERIVED: the knee hinge forward of the thigh/shank (mass-axis) line [m], the generator's d_k, from
+        ``knee_axis_offset`` (measured from the hip -> arc-centre line) and ``foot_centre_offset``."""
+        lc = self.l_t + self.l_s - self.R  # hip -> arc centre along the straight leg's axis
+        df = self.foot_centre_offset
+        return (self.knee_axis_offset * math.hypot(lc, df) + df * self.l_t) / lc
+
+    @property
+    def foot_centre_angle(self):
+        """Angle [rad] of the hip -> arc-centre line ahead of the straight leg's axis: atan(d_f / (l - R))."""
+        return math.atan2(self.foot_centre_offset, self.l_t + self.l_s - self.R)
+
     def P(self):
         return np.array([self.M_h, self.m_t, self.m_s, self.l_t, self.l_s, self.c_t, self.c_s, self.I_t,
-                         self.I_s, self.R, self.g, self.gamma], dtype=float)
+                         self.I_s, self.R, self.g, self.gamma, self.knee_hinge_offset, self.foot_centre_offset],
+                        dtype=float)
 
     def leg_inertia_about_hip(self):
         """Moment of inertia [kg m^2] of a straight leg about the hip."""
@@ -210,6 +229,10 @@ class MikeParams:
         need(self.R <= self.l_s, "R", f"(foot radius {self.R} m) must not exceed the shank length {self.l_s} m "
              "(the arc centre lies on the shank)")
         need(abs(self.gamma) < 0.5, "gamma", f"(slope {self.gamma} rad) must be a small angle (|gamma| < 0.5)")
+        for key in ("knee_axis_offset", "foot_centre_offset"):
+            v = getattr(self, key)
+            need(np.isfinite(v) and abs(v) <= 0.1 * (self.l_t + self.l_s), key,
+                 f"({v} m) must be a small offset: |offset| <= 0.1 leg length = {0.1 * (self.l_t + self.l_s):.3f} m")
         need(0 < self.p_min < self.p_max, "pressure range", "needs 0 < min < max")
         need(0 <= self.phi_sp < 1.5, "phi_sp", f"(hip setpoint {self.phi_sp} rad) must be in [0, 1.5)")
         need(np.isfinite(self.friction_v_s) and self.friction_v_s > 0, "friction_v_s",
@@ -297,6 +320,8 @@ def params_from_config(cfg, source="config/mike.yaml"):
     I_t = m_t * (_get(cfg, "geometry.thigh_gyration_frac") * L) ** 2
     I_s = m_s * (_get(cfg, "geometry.shank_gyration_frac") * L) ** 2
     R = _get(cfg, "geometry.foot_radius_frac") * L
+    d_knee = _get(cfg, "geometry.knee_axis_offset_m")
+    d_foot = _get(cfg, "geometry.foot_centre_offset_m")
     p_max_hip = _get(cfg, "hip.max_pressure_mpa") * MPA
     k_max = _get(cfg, "hip.stiffness_at_max_nm_per_rad")
     if k_max <= 0 or p_max_hip <= 0:
@@ -305,7 +330,8 @@ def params_from_config(cfg, source="config/mike.yaml"):
     if zeta < 0:
         raise UserError(f"{source}: key 'hip.damping_ratio_at_max' must be >= 0, got {zeta}")
     p = MikeParams(M_h=M * (1 - 2 * (ft + fs)), m_t=m_t, m_s=m_s, l_t=l_t, l_s=l_s, c_t=c_t, c_s=c_s, I_t=I_t,
-                   I_s=I_s, R=R, g=_get(cfg, "environment.g"), gamma=_get(cfg, "environment.slope_rad"))
+                   I_s=I_s, R=R, g=_get(cfg, "environment.g"), gamma=_get(cfg, "environment.slope_rad"),
+                   knee_axis_offset=d_knee, foot_centre_offset=d_foot)
     p.hip_c0 = _get(cfg, "hip.bearing_damping_nms")
     p.phi_sp = _get(cfg, "hip.setpoint_rad")
     # muscles
@@ -443,7 +469,8 @@ class Event:
 class InitialCondition:
     """Start state, just after a heel strike of leg pair ``stance`` by default (SI units).
 
-    theta, theta_dot: stance leg angle/rate; swing (None = -theta, both soles on a level floor) and
+    theta, theta_dot: stance leg angle/rate; swing (None = -theta - 2 atan(d_f / (l - R)), both soles on a
+    level floor; -theta with the foot centre on the shank axis) and
     swing_rate: the swing thigh; knee, knee_rate: swing-knee flexion; pressures: gauge Pa of groups A-D
     (None = the state a steady gait has just before this heel strike: previous swing leg's hip group and
     both knee groups full, the rest vented)."""
@@ -525,7 +552,7 @@ def classify_fall(model, kind):
                            % (ahead, psi, "extending, %.0f ms short" % (1e3 * t_ext) if math.isfinite(t_ext)
                               else "still flexing"))
     elif kind == "forward":
-        need = 2.0 * abs(q1)
+        need = 2.0 * abs(q1 + p.foot_centre_angle)  # the arc-centre lines' angle (offset foot centre)
         info = dict(mode="forward", quantity="swing_foot_ahead_rad", value=ahead, margin=ahead - need,
                     detail="fell forward: stance leg past %.2f rad with the swing foot %.3f rad ahead of the stance "
                            "foot (a heel strike there needs %.3f): the swing leg was not ahead in time"
@@ -672,7 +699,8 @@ class MikeModel:
         self.set_floor(self.floor)
         self.stance = ic.stance
         self.t = float(ic.t)
-        swing = -ic.theta if ic.swing is None else ic.swing
+        # both soles on a level floor: the arc-centre lines (offset by the foot-centre angle) symmetric
+        swing = -ic.theta - 2.0 * p.foot_centre_angle if ic.swing is None else ic.swing
         if ic.knee < 0:
             raise UserError(f"initial knee flexion {ic.knee} rad must be >= 0 (0 = straight)")
         y = np.zeros(core.NY)
@@ -792,8 +820,13 @@ class MikeModel:
         q, u = self.q4(y)
         pts = core.points(y, self._C, self._P)
         n = lambda a: np.array([math.cos(a), math.sin(a)])
-        # hip velocity: d/dt [C1 - (l_s - R) e(qb) - l_t e(qa)], C1 = (x0 - R qb, h_st + R) (rolling shank foot)
+        # hip velocity: d/dt [C1 - (l_s - R) e(qb) - d_f n(qb) + d_k n(qb) - d_k n(qa) - l_t e(qa)],
+        # C1 = (x0 - R qb, h_st + R) (rolling shank foot); de/dq = n, dn/dq = -e (generator's offsets)
         vh = np.array([-P.R * u[1], 0.0]) - (P.l_s - P.R) * n(q[1]) * u[1] - P.l_t * n(q[0]) * u[0]
+        dk, df = P.knee_hinge_offset, P.foot_centre_offset
+        if dk != 0.0 or df != 0.0:
+            e = lambda a: np.array([math.sin(a), -math.cos(a)])
+            vh = vh + (df - dk) * e(q[1]) * u[1] + dk * e(q[0]) * u[0]
         p = np.array([pts[0], pts[1], q[0], q[1], q[2], q[3]])
         pd = np.array([vh[0], vh[1], u[0], u[1], u[2], u[3]])
         return p, pd

@@ -2,7 +2,7 @@
 
 Planar equations of motion of Mike (knees, circular-arc feet, distributed segment masses); see the
 generator's docstring for the coordinates and the parameter vector
-P = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma'].
+P = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma', 'd_k', 'd_f'].
 """
 
 import math
@@ -10,12 +10,12 @@ import math
 import numpy as np
 from numba import njit
 
-PARAM_NAMES = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma']
+PARAM_NAMES = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma', 'd_k', 'd_f']
 
 @njit(cache=True)
 def stance_mass(q, P):
     """Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     x0 = l_s**2
     x1 = l_t**2
@@ -62,13 +62,54 @@ def stance_mass(q, P):
     out[2, 0] = x33
     out[2, 1] = x34
     out[2, 2] = x27
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(q1)
+        z1 = R*z0
+        z2 = 4*z1
+        z3 = z0**2
+        z4 = M_h*d_f
+        z5 = math.cos(q1)
+        z6 = z5**2
+        z7 = 2*d_f
+        z8 = m_s*z7
+        z9 = m_t*z7
+        z10 = math.sin(q2)
+        z11 = d_k*m_s
+        z12 = z10*z11
+        z13 = d_f*z5
+        z14 = z10*z13
+        z15 = d_f*z0
+        z16 = math.cos(q2)
+        z17 = z11*z16
+        z18 = z0*z17
+        z19 = R*d_k*m_s*z0*z16 + R*d_k*m_s*z10 - R*z12*z5 + c_t*d_f*m_t*z0*z16 - c_t*m_t*z14 + d_f*l_t*m_s*z0*z16 + d_k*l_s*m_s*z10*z5 + d_k*l_t*m_s*z10*z5 - l_s*z18 - l_t*m_s*z14 - l_t*z18 - z12*z15 - z13*z17
+        z20 = math.sin(q3)
+        z21 = d_k*z20
+        z22 = R*z21
+        z23 = math.cos(q3)
+        z24 = d_k*z23
+        z25 = z0*z24
+        z26 = z21*z5
+        z27 = m_s*(-c_s*z13*z20 + c_s*z15*z23 + l_s*z25 - l_s*z26 + l_t*z25 - l_t*z26 - z1*z24 + z13*z24 + z15*z21 + z22*z5 - z22)
+        z28 = d_k**2*m_s
+        z29 = z10*z23
+        z30 = z11*(c_s*z16*z20 - c_s*z29 + l_t*z16*z20 - l_t*z29 - z10*z21 - z16*z24)
+        out[0, 0] += d_f*(-2*M_h*z1 - m_s*z2 - m_t*z2 + z3*z4 + z3*z8 + z3*z9 + z4*z6 + z6*z8 + z6*z9)
+        out[0, 1] += z19
+        out[0, 2] += z27
+        out[1, 0] += z19
+        out[1, 1] += z28*(z10**2 + z16**2)
+        out[1, 2] += z30
+        out[2, 0] += z27
+        out[2, 1] += z30
+        out[2, 2] += z28*(z20**2 + z23**2)
     return out
 
 
 @njit(cache=True)
 def stance_forces(q, u, P):
     """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     u1, u2, u3 = u[0], u[1], u[2]
     x0 = g*math.sin(gamma)
@@ -105,13 +146,84 @@ def stance_forces(q, u, P):
     out[0] = M_h*R*g*x16 + M_h*R*l_s*x5*x6 + M_h*R*l_t*x5*x6 - M_h*R*x0 - M_h*x15 + 2*R*g*m_s*x16 + 2*R*g*m_t*x16 + 2*R*l_s*m_s*x5*x6 + 2*R*l_s*m_t*x5*x6 + R*l_t*m_s*x5*x6 + 2*R*l_t*m_t*x5*x6 - R*m_s*x14*x24 - R*x10*x22 - R*x10*math.sin(q3) - R*x11*x12*x24 + c_s*g*m_s*x16 + c_s*l_s*m_s*x22*x9 + c_s*l_t*m_s*x22*x9 + c_t*g*m_t*x16 + c_t*l_s*m_t*x12*x24 + c_t*l_t*m_t*x12*x24 + l_s*l_t*m_s*x12*x24 - l_s*x18 - l_t*x17*x3 - l_t*x18 + m_s*x12*x24*x25 - m_s*x13*x14 - x1*x15 - x1*x2 - x1*x20 - x11*x12*x13 - x11*x8 - x15*x3 - x17*x19 - x2*x3 - x20*x3 - x4*x8
     out[1] = R*c_t*m_t*x24*x5 + R*l_t*m_s*x24*x5 + c_t*g*m_t*x26 + g*l_t*m_s*x26 - l_s*x19*x28 - l_s*x29 - l_t*x10*x27 - l_t*x29 - m_s*x25*x28
     out[2] = x4*(g*math.sin(gamma + x21) + x14*x27 - x22*x5*(-R + l_s + l_t))
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = M_h*d_f
+        z1 = math.sin(gamma)
+        z2 = math.sin(q1)
+        z3 = g*z1*z2
+        z4 = math.cos(q1)
+        z5 = z0*z4
+        z6 = math.cos(gamma)
+        z7 = g*z6
+        z8 = u1**2
+        z9 = R*z8
+        z10 = u3**2
+        z11 = m_s*z10
+        z12 = math.cos(q3)
+        z13 = d_k*z12
+        z14 = z11*z13
+        z15 = R*z14
+        z16 = 2*d_f
+        z17 = m_s*z16
+        z18 = z4*z7
+        z19 = m_t*z16
+        z20 = z4*z9
+        z21 = math.cos(q2)
+        z22 = m_s*z21
+        z23 = u2**2
+        z24 = d_k*z23
+        z25 = R*z24
+        z26 = z22*z25
+        z27 = math.sin(q2)
+        z28 = m_s*z27
+        z29 = z2*z28
+        z30 = math.sin(q3)
+        z31 = z2*z30
+        z32 = d_f*z11
+        z33 = c_s*z32
+        z34 = z12*z4
+        z35 = d_f*z2
+        z36 = c_t*m_t
+        z37 = z27*z36
+        z38 = z21*z23
+        z39 = d_f*z4
+        z40 = z22*z24
+        z41 = d_k*z30*z4
+        z42 = l_t*z23
+        z43 = d_k*z31
+        z44 = z11*z43
+        z45 = z14*z4
+        z46 = z24*z29
+        z47 = z4*z40
+        z48 = d_k*g
+        z49 = z1*z48
+        z50 = z48*z6
+        z51 = d_k*z9
+        z52 = z22*z4
+        z53 = z27*z30
+        z54 = d_k*z11*z53
+        z55 = z14*z21
+        z56 = d_f*z8
+        z57 = z2*z56
+        z58 = z21*z30
+        z59 = d_k**2
+        z60 = z13*z4
+        z61 = z24*z53
+        z62 = z13*z38
+        z63 = z23*z59
+        z64 = c_s*z56
+        z65 = l_s*z8
+        z66 = l_t*z8
+        out[0] += -R*z44 + d_f*z29*z42 + l_s*z44 + l_s*z45 - l_s*z46 - l_s*z47 + l_t*z44 + l_t*z45 - l_t*z46 - l_t*z47 + z0*z3 - z14*z35 - z15*z4 + z15 + z17*z18 + z17*z20 + z17*z3 + z18*z19 + z19*z20 + z19*z3 + z22*z39*z42 + z23*z35*z37 - z24*z28*z39 + z25*z29 + z26*z4 - z26 + z31*z33 + z32*z41 + z33*z34 + z35*z40 + z36*z38*z39 + z5*z7 + z5*z9
+        out[1] += -c_s*z54 - c_s*z55 + d_f*d_k*m_s*z27*z4*z8 + d_k*l_s*m_s*z2*z27*z8 + d_k*l_s*m_s*z21*z4*z8 + d_k*l_t*m_s*z2*z27*z8 + d_k*l_t*m_s*z21*z4*z8 - d_k*z22*z57 - l_t*z28*z57 - l_t*z52*z56 - l_t*z54 - l_t*z55 + m_s*z10*z12*z27*z59 - z11*z58*z59 - z21*z36*z4*z56 - z22*z50 - z28*z49 - z29*z51 - z37*z57 - z51*z52
+        out[2] += m_s*(c_s*z61 + c_s*z62 + l_t*z61 + l_t*z62 - z12*z27*z63 + z12*z50 + z13*z57 + z30*z49 + z31*z51 - z31*z64 - z34*z64 - z41*z56 - z43*z65 - z43*z66 + z58*z63 - z60*z65 - z60*z66 + z60*z9)
     return out
 
 
 @njit(cache=True)
 def stance_energy(q, u, x0, h_st, P):
     """(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     u1, u2, u3 = u[0], u[1], u[2]
     x1 = u1**2
@@ -145,13 +257,73 @@ def stance_energy(q, u, x0, h_st, P):
     out = np.empty(2)
     out[0] = (1/2)*I_s*u3**2 + (1/2)*I_s*x1 + (1/2)*I_t*u2**2 + (1/2)*I_t*x1 + (1/2)*M_h*x1*(x3*x4**2 + x7**2) + (1/2)*m_s*x1*(c_s**2 - c_s*x16 + l_s**2 - x15*x5 + x15 + x17*x5 - x17 - x18*x5 + x18) + (1/2)*m_s*((u2*x20 + u3*x19 + x11)**2 + (u2*x22 + u3*x21 + x14)**2) + (1/2)*m_t*x1*(x3*(c_t - l_t + x6)**2 + x8**2) + (1/2)*m_t*((u2*x10 + x11)**2 + (u2*x13 + x14)**2)
     out[1] = g*(M_h*(x23*x24 + x25*(R*q1 + l_t*x2 - x0 - x26)) + m_s*(x23*(x24 - x28*x5) + x25*(-x2*x28 - x27)) + m_s*(x23*(-x21 - x22 + x24) + x25*(-x19 - x20 - x27)) + m_t*(x23*(h_st + x8) + x25*(-c_t*x2 - x27)) + m_t*(x23*(-x13 + x24) + x25*(-x10 - x27)))
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(q2)
+        z1 = u2*z0
+        z2 = d_k*m_s
+        z3 = u1*z2
+        z4 = R*z3
+        z5 = z1*z4
+        z6 = math.sin(q3)
+        z7 = u3*z6
+        z8 = z4*z7
+        z9 = math.sin(q1)
+        z10 = M_h*d_f
+        z11 = z10*z9
+        z12 = u1**2
+        z13 = R*z12
+        z14 = 2*d_f
+        z15 = m_s*z14
+        z16 = z13*z9
+        z17 = m_t*z14
+        z18 = math.cos(q2)
+        z19 = u2*z18
+        z20 = z19*z9
+        z21 = math.cos(q1)
+        z22 = math.cos(q3)
+        z23 = u3*z22
+        z24 = z23*z9
+        z25 = d_f*u1
+        z26 = m_s*z25
+        z27 = c_s*z26
+        z28 = c_s*z2
+        z29 = z19*z7
+        z30 = c_t*m_t*z25
+        z31 = d_f*z3
+        z32 = z31*z9
+        z33 = z21*z31
+        z34 = l_t*z26
+        z35 = l_s*z3
+        z36 = z1*z21
+        z37 = l_t*z3
+        z38 = l_t*z2
+        z39 = z21*z7
+        z40 = z1*z23
+        z41 = z9**2
+        z42 = d_f**2*z12
+        z43 = m_s*z42
+        z44 = z21**2
+        z45 = m_t*z42
+        z46 = d_k**2*m_s
+        z47 = (1/2)*M_h*z42
+        z48 = (1/2)*z46
+        z49 = u2**2*z48
+        z50 = u3**2*z48
+        z51 = math.sin(gamma)
+        z52 = z21*z51
+        z53 = z2*z51
+        z54 = math.cos(gamma)
+        z55 = z2*z54
+        z56 = z54*z9
+        out[0] += z0**2*z49 - z1*z32 - z1*z46*z7 - z11*z13 - z15*z16 - z16*z17 + z18**2*z49 - z19*z23*z46 - z19*z33 + z20*z30 + z20*z34 - z20*z35 - z20*z37 + z20*z4 - z21*z5 + z21*z8 + z22**2*z50 + z23*z33 + z24*z27 + z24*z35 + z24*z37 - z24*z4 - z27*z39 + z28*z29 - z28*z40 + z29*z38 - z30*z36 + z32*z7 - z34*z36 + z35*z36 - z35*z39 + z36*z37 - z37*z39 - z38*z40 + z41*z43 + z41*z45 + z41*z47 + z43*z44 + z44*z45 + z44*z47 + z5 + z50*z6**2 - z8
+        out[1] += g*(z0*z55 + z10*z52 - z11*z54 + z15*z52 - z15*z56 + z17*z52 - z17*z56 - z18*z53 + z22*z53 - z55*z6)
     return out
 
 
 @njit(cache=True)
 def stance_knee_moment(q, u, a, P):
     """Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     u1, u2, u3 = u[0], u[1], u[2]
     a1, a2, a3 = a[0], a[1], a[2]
@@ -207,13 +379,93 @@ def stance_knee_moment(q, u, a, P):
     x49 = u2**2
     out = np.empty(1)
     out[0] = I_s*a3 + I_t*a1 + I_t*a2 + M_h*x8 - R*x41 - R*x46 - R*x47 - a1*c_t*x17 - a1*x29*x35 - a1*x37 + a1*x9 + a2*x33*x5 - a2*x37 + a2*x9 + c_s**2*x13 - c_s*x29*x34 - g*x21*math.sin(gamma + x25) + l_s*x41 + l_s*x46 + l_s*x47 + l_t*x46 + x0*x1 + x0*x24 + x1*x17 - x1*x21*x29 - x10*x31 + x10 - x12*x31 + x12 + x14*x20 - x14 + x15*x20 - x15*x23 + x15*x31 - x15 + x16*x8 + x17*x24 + x18*x20 - x18 - x19*x31 - x19 - x20*x4 + x22*x29 - x22*math.cos(q3) - x23*x4 - x24*x3 + x24*x5 - x27*x3 - x27*x5 + x31*x4 - x31*x6 + x33*x34 - x35*x39*x42 + x35*x40 - x36*x44*x49 + x38*x48 + x4 + x42*x43 - x43*x49 - x48*x49 + x6
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = M_h*d_k
+        z1 = math.sin(q1)
+        z2 = R*z1
+        z3 = d_k*m_s
+        z4 = R*z3
+        z5 = a1*z4
+        z6 = math.sin(q3)
+        z7 = g*z0
+        z8 = math.sin(gamma)
+        z9 = z1*z8
+        z10 = math.cos(q1)
+        z11 = math.cos(gamma)
+        z12 = z10*z11
+        z13 = math.sin(q2)
+        z14 = 2*m_t
+        z15 = d_k*z14
+        z16 = g*z3
+        z17 = z16*z8
+        z18 = z11*z16
+        z19 = math.cos(q3)
+        z20 = math.cos(q2)
+        z21 = g*z15
+        z22 = z1*z19
+        z23 = a1*z13
+        z24 = z10*z6
+        z25 = c_s*z24
+        z26 = c_t*m_t
+        z27 = d_f*z10*z23
+        z28 = z10*z20
+        z29 = a1*z3
+        z30 = l_t*m_s
+        z31 = z1*z20
+        z32 = l_s*z29
+        z33 = l_t*z29
+        z34 = z13*z19
+        z35 = c_s*z34
+        z36 = a2*z3
+        z37 = z10*z13
+        z38 = d_k*z26
+        z39 = a3*z3
+        z40 = l_t*z39
+        z41 = z1**2
+        z42 = z10**2
+        z43 = d_k**2
+        z44 = m_s*z43
+        z45 = a2*z44
+        z46 = z13*z45
+        z47 = z20*z45
+        z48 = a3*z44
+        z49 = u1**2
+        z50 = R*z0*z49
+        z51 = d_f*z41*z49
+        z52 = M_h*l_t
+        z53 = d_f*z42*z49
+        z54 = z4*z49
+        z55 = d_k*z49
+        z56 = z26*z55
+        z57 = z1*z6
+        z58 = z10*z19
+        z59 = z13*z6
+        z60 = u2**2
+        z61 = z3*z60
+        z62 = c_s*z61
+        z63 = z19*z20
+        z64 = u3**2
+        z65 = z3*z64
+        z66 = z1*z13
+        z67 = z38*z60
+        z68 = z3*z49
+        z69 = d_f*z68
+        z70 = l_s*z68
+        z71 = l_t*z68
+        z72 = l_t*z61
+        z73 = l_t*z65
+        z74 = R*z14*z55
+        z75 = l_t*z14
+        z76 = z44*z60
+        z77 = z44*z64
+        out[0] += M_h*a1*d_f*d_k*z41 + M_h*a1*d_f*d_k*z42 + M_h*d_k*l_s*z41*z49 + M_h*d_k*l_s*z42*z49 + M_h*d_k*l_t*z41*z49 + M_h*d_k*l_t*z42*z49 + R*a1*d_k*m_s*z1*z20 + R*a1*d_k*m_s*z10*z6 + R*a1*d_k*m_s*z13 + R*d_k*m_s*z1*z13*z49 + R*d_k*m_s*z10*z20*z49 + a1*c_s*d_f*m_s*z1*z19 + a1*c_t*d_f*m_t*z1*z20 + a1*d_f*d_k*m_s*z1*z6 + a1*d_f*d_k*m_s*z10*z19 + a1*d_f*d_k*m_s*z41 + a1*d_f*d_k*m_s*z42 + 2*a1*d_f*d_k*m_t*z41 + 2*a1*d_f*d_k*m_t*z42 + a1*d_f*l_t*m_s*z1*z20 - a1*d_f*m_s*z25 + a1*d_k*l_s*m_s*z1*z19 + a1*d_k*l_s*m_s*z10*z13 + a1*d_k*l_t*m_s*z1*z19 + a1*d_k*l_t*m_s*z10*z13 - a1*z0*z2 - a1*z15*z2 + a2*c_s*d_k*m_s*z20*z6 + a2*c_t*d_k*m_t*z1*z20 + a2*d_k*l_t*m_s*z20*z6 + a2*m_s*z13**2*z43 + a2*m_s*z20**2*z43 - a2*z37*z38 + a3*c_s*d_k*m_s*z1*z19 + a3*c_s*d_k*m_s*z20*z6 + a3*d_k*l_t*m_s*z1*z19 + a3*d_k*l_t*m_s*z20*z6 + a3*m_s*z1*z43*z6 + a3*m_s*z10*z19*z43 + a3*m_s*z19**2*z43 + a3*m_s*z43*z6**2 + c_s*d_f*m_s*z1*z49*z6 + c_s*d_f*m_s*z10*z19*z49 + c_s*d_k*m_s*z13*z6*z64 + c_s*d_k*m_s*z19*z20*z64 - c_s*z57*z65 - c_s*z58*z65 + c_t*d_f*m_t*z1*z13*z49 + c_t*d_f*m_t*z10*z20*z49 + c_t*d_f*m_t*z41*z49 + c_t*d_f*m_t*z42*z49 + d_f*d_k*m_s*z1*z20*z49 + d_f*d_k*m_s*z10*z49*z6 + d_f*l_t*m_s*z1*z13*z49 + d_f*l_t*m_s*z10*z20*z49 - d_f*z1*z23*z3 - d_f*z28*z29 + d_k*g*m_s*z11*z20 + d_k*g*m_s*z13*z8 + d_k*l_s*m_s*z1*z49*z6 + d_k*l_s*m_s*z10*z19*z49 + d_k*l_s*m_s*z41*z49 + d_k*l_s*m_s*z42*z49 + 2*d_k*l_s*m_t*z41*z49 + 2*d_k*l_s*m_t*z42*z49 + d_k*l_t*m_s*z1*z49*z6 + d_k*l_t*m_s*z10*z19*z49 + d_k*l_t*m_s*z13*z6*z64 + d_k*l_t*m_s*z19*z20*z64 + d_k*l_t*m_s*z41*z49 + d_k*l_t*m_s*z42*z49 + 2*d_k*l_t*m_t*z41*z49 + 2*d_k*l_t*m_t*z42*z49 - l_t*z34*z36 + m_s*z1*z19*z43*z64 + m_s*z10*z13*z43*z60 + m_s*z13*z19*z43*z60 + m_s*z20*z43*z6*z64 - z1*z17 - z1*z46 - z1*z5 - z10*z18 - z10*z23*z4 - z10*z47 - z12*z21 - z12*z7 - z13*z48*z6 - z17*z6 - z18*z19 - z19*z20*z48 - z19*z47 - z20*z6*z76 - z21*z9 - z22*z5 - z22*z69 - z24*z32 - z24*z33 - z24*z40 - z24*z77 - z25*z39 - z26*z27 - z27*z30 - z28*z67 - z28*z70 - z28*z71 - z30*z51 - z30*z53 - z31*z32 - z31*z33 - z31*z76 - z34*z40 - z34*z77 - z35*z36 - z35*z39 - z37*z69 - z41*z50 - z41*z54 - z41*z56 - z41*z74 - z42*z50 - z42*z54 - z42*z56 - z42*z74 - z46*z6 - z5*z6 - z51*z52 - z51*z75 - z52*z53 - z53*z75 - z54*z57 - z54*z58 - z57*z73 - z58*z73 - z59*z62 - z59*z72 - z62*z63 - z63*z72 - z66*z67 - z66*z70 - z66*z71 - z7*z9
     return out
 
 
 @njit(cache=True)
 def stance_contact_force(q, u, a, P):
     """Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     u1, u2, u3 = u[0], u[1], u[2]
     a1, a2, a3 = a[0], a[1], a[2]
@@ -261,13 +513,34 @@ def stance_contact_force(q, u, a, P):
     out = np.empty(2)
     out[0] = M_h*R*a1*x10 + M_h*l_s*x20*x21 + M_h*l_t*x20*x21 + 2*R*a1*m_s*x10 + 2*R*a1*m_t*x10 + a1*c_s*m_s*x10 + a1*c_t*m_t*x10 + a2*c_t*m_t*x18 + a2*l_t*m_s*x18 + a3*c_s*m_s*x19 + 2*l_s*m_s*x20*x21 + 2*l_s*m_t*x20*x21 + l_t*m_s*x20*x21 + 2*l_t*m_t*x20*x21 - m_s*x8 - m_t*x8 - x1 - x11*x12 - x11*x13 - x11*x17 - x11*x9 - x13*x30 - x14*x15 - x14*x31 - x15*x16 - x16*x31 - x2*x3 - x22*x23 - x22*x24 - x22*x27 - x25*x26 - x27*x30 - x5 - x6
     out[1] = a3*x24*x25 + m_s*x33 + m_t*x33 + x1*x21 - x12*x34 - x12*x37 - x13*x34 + x13*x35 - x13*x37 + x13*x38 - x14*x36 + x14*x39 - x14*x40 - x16*x36 + x16*x39 - x16*x40 - x17*x34 - x17*x37 + x19*x26 + x21*x5 + x21*x6 + x23*x37 + x24*x34 + x24*x37 + x27*x34 + x27*x35 + x27*x37 + x27*x38 + x3*x32 - x34*x9 - x37*x9
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(q1)
+        z1 = M_h*d_f
+        z2 = math.sin(q3)
+        z3 = d_k*m_s
+        z4 = 2*d_f
+        z5 = m_s*z4
+        z6 = a1*z0
+        z7 = m_t*z4
+        z8 = math.sin(q2)
+        z9 = u1**2
+        z10 = math.cos(q1)
+        z11 = z1*z10
+        z12 = u3**2
+        z13 = z3*math.cos(q3)
+        z14 = z10*z9
+        z15 = math.cos(q2)
+        z16 = u2**2*z3
+        z17 = a1*z10
+        out[0] += a1*z0*z1 - a2*z3*z8 + a3*z2*z3 + z11*z9 + z12*z13 + z14*z5 + z14*z7 - z15*z16 + z5*z6 + z6*z7
+        out[1] += M_h*d_f*z0*z9 - a1*z11 + a2*d_k*m_s*z15 - a3*z13 + 2*d_f*m_s*z0*z9 + 2*d_f*m_t*z0*z9 + d_k*m_s*z12*z2 - z16*z8 - z17*z5 - z17*z7
     return out
 
 
 @njit(cache=True)
 def stance_points(q, x0, h_st, P):
     """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     q1, q2, q3 = q[0], q[1], q[2]
     x1 = math.sin(q1)
     x2 = l_t*x1
@@ -289,13 +562,26 @@ def stance_points(q, x0, h_st, P):
     out[5] = x11 + x3*math.cos(q3)
     out[6] = -x5
     out[7] = x8
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = d_f*math.cos(q1)
+        z1 = d_f*math.sin(q1)
+        z2 = -d_k*math.cos(q2) + z0
+        z3 = -d_k*math.sin(q2) + z1
+        z4 = math.cos(q3)
+        z5 = math.sin(q3)
+        out[0] += -z0
+        out[1] += -z1
+        out[2] += -z2
+        out[3] += -z3
+        out[4] += d_f*z4 - d_k*z4 - z2
+        out[5] += d_f*z5 - d_k*z5 - z3
     return out
 
 
 @njit(cache=True)
 def stance4_mass(q, P):
     """Yielding-knee stance mass matrix [kg m^2], q = (stance thigh, stance shank, swing thigh, swing shank)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     qa, qb, q2, q3 = q[0], q[1], q[2], q[3]
     x0 = math.sin(qa)
     x1 = x0**2
@@ -386,13 +672,101 @@ def stance4_mass(q, P):
     out[3, 1] = x68
     out[3, 2] = x71
     out[3, 3] = I_s + x33**2*x53 + x34**2*x53
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = d_k**2
+        z1 = math.sin(qa)
+        z2 = z1**2
+        z3 = math.cos(qa)
+        z4 = z3**2
+        z5 = 2*m_t
+        z6 = R*z1
+        z7 = M_h*d_k
+        z8 = d_k*m_s
+        z9 = d_k*z5
+        z10 = math.sin(qb)
+        z11 = R*z10
+        z12 = d_f*z10
+        z13 = z12*z3
+        z14 = math.cos(qb)
+        z15 = l_s*z14
+        z16 = z1*z7
+        z17 = l_t*z14
+        z18 = z3*z8
+        z19 = c_t*m_t
+        z20 = d_f*z14
+        z21 = z19*z3
+        z22 = d_k*z10
+        z23 = l_t*m_s
+        z24 = z1*z8
+        z25 = M_h*z0
+        z26 = z1*z10
+        z27 = z14*z3
+        z28 = m_s*z0
+        z29 = z3*z5
+        z30 = z1*z9
+        z31 = z0*z10
+        z32 = z0*z14
+        z33 = M_h*R*d_k*z1*z14 + M_h*d_f*d_k*z1*z10 + M_h*d_f*d_k*z14*z3 + M_h*d_f*l_t*z1*z14 + M_h*d_k*l_s*z10*z3 + M_h*d_k*l_t*z10*z3 - M_h*l_t*z13 + R*d_k*m_s*z1*z14 + 2*R*d_k*m_t*z1*z14 + c_t*d_f*m_t*z10*z3 + c_t*d_k*m_t*z1*z14 + d_f*d_k*m_s*z1*z10 + d_f*d_k*m_s*z14*z3 + 2*d_f*d_k*m_t*z1*z10 + 2*d_f*d_k*m_t*z14*z3 + d_f*l_t*m_s*z1*z14 + 2*d_f*l_t*m_t*z1*z14 + d_k*l_s*m_s*z10*z3 + 2*d_k*l_s*m_t*z10*z3 + d_k*l_t*m_s*z10*z3 + 2*d_k*l_t*m_t*z10*z3 - l_t*z12*z29 - z1*z19*z20 - z1*z31*z5 - z11*z18 - z11*z3*z7 - z11*z3*z9 - z13*z23 - z15*z16 - z15*z24 - z15*z30 - z16*z17 - z17*z24 - z17*z30 - z21*z22 - z25*z26 - z25*z27 - z26*z28 - z27*z28 - z29*z32 - z6*z7 - z6*z8 - z6*z9
+        z34 = math.sin(q2)
+        z35 = z34*z8
+        z36 = math.cos(q2)
+        z37 = d_k*(c_t*m_t*z1*z36 - z1*z35 - z18*z36 - z21*z34)
+        z38 = math.cos(q3)
+        z39 = z1*z38
+        z40 = math.sin(q3)
+        z41 = d_k*z40
+        z42 = d_k*z38
+        z43 = z3*z40
+        z44 = z8*(c_s*z39 - c_s*z43 + l_t*z39 - l_t*z43 + z1*z41 + z3*z42)
+        z45 = R*z12
+        z46 = 2*z11
+        z47 = 4*z45
+        z48 = 4*d_k*m_t
+        z49 = z10**2
+        z50 = d_f**2
+        z51 = M_h*z50
+        z52 = z14**2
+        z53 = 2*d_f*z7
+        z54 = d_f*z8
+        z55 = 2*z54
+        z56 = d_f*z48
+        z57 = 2*m_s
+        z58 = z49*z50
+        z59 = z50*z52
+        z60 = z0*z5
+        z61 = R*z35
+        z62 = z36*z8
+        z63 = z12*z36
+        z64 = z19*z34
+        z65 = z14*z36
+        z66 = d_k*z14*z64 - l_s*z10*z62 - l_t*z10*z62 + z10*z28*z34 + z11*z62 - z12*z35 - z14*z61 + z15*z35 + z17*z35 - z19*z22*z36 + z19*z63 - z20*z23*z34 - z20*z64 + z23*z63 + z28*z65 - z54*z65 + z61
+        z67 = z10*z42
+        z68 = m_s*(R*d_k*z14*z40 - R*z41 - R*z67 + c_s*d_f*z10*z38 - c_s*d_f*z14*z40 + c_s*d_k*z14*z40 - c_s*z67 + d_f*d_k*z10*z40 + d_f*d_k*z14*z38 + d_k*l_s*z10*z38 - z15*z41 - z31*z40 - z32*z38)
+        z69 = z34*z38
+        z70 = z8*(c_s*z36*z40 - c_s*z69 + l_t*z36*z40 - l_t*z69 - z34*z41 - z36*z42)
+        out[0, 0] += z0*(M_h*z2 + M_h*z4 + m_s*z2 + m_s*z4 + z2*z5 + z4*z5)
+        out[0, 1] += z33
+        out[0, 2] += z37
+        out[0, 3] += z44
+        out[1, 0] += z33
+        out[1, 1] += -2*M_h*z45 - m_s*z47 - m_t*z47 + z11*z48 + z25*z49 + z25*z52 + z28*z49 + z28*z52 + z46*z7 + z46*z8 + z49*z51 - z49*z53 - z49*z55 - z49*z56 + z49*z60 + z5*z58 + z5*z59 + z51*z52 - z52*z53 - z52*z55 - z52*z56 + z52*z60 + z57*z58 + z57*z59
+        out[1, 2] += z66
+        out[1, 3] += z68
+        out[2, 0] += z37
+        out[2, 1] += z66
+        out[2, 2] += z28*(z34**2 + z36**2)
+        out[2, 3] += z70
+        out[3, 0] += z44
+        out[3, 1] += z68
+        out[3, 2] += z70
+        out[3, 3] += z28*(z38**2 + z40**2)
     return out
 
 
 @njit(cache=True)
 def stance4_forces(q, u, P):
     """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (yielding-knee stance)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     qa, qb, q2, q3 = q[0], q[1], q[2], q[3]
     ua, ub, u2, u3 = u[0], u[1], u[2], u[3]
     x0 = math.sin(qa)
@@ -574,13 +948,153 @@ def stance4_forces(q, u, P):
     out[1] = M_h*x140 + m_s*x140 - ub*x130 - ub*(ua*x19 + ua*x24 + ua*x27 + ua*x35 + ua*x42 - ua*x48 - ua*x50 - ua*x56 - ua*x62 - ua*x68 - ua*x69 + ua*x70 - x100*x98 + x101*x102 - x101*x99 + x103*x95 + x104*x98 + x105*x108 + x112 + x115 + x117*x32 + x121 + x123 - x124*x32 - x127 - x129 - x130 - x133 - x135 - x21*x84 + x31*x97 - x89 + x90 + x91 - x94*x97) - x100*x143 + x102*x144 + x103*x67 + x104*x143 + x107*x147 + x11*x140 - x144*x99 + x145*x31 - x145*x94 + x148 + x149 + x151*x31 + x152 + x153 - x155*x31 - x156 - x157 - x158 - x159 - x72*(x110 - x111 + x113 - x114 - x120 - x122 + x126 + x128 + x132 + x134) - x79*(x138*(c_s + x136) + x74*(-x106 + x139)) - x81*(x105 - x117 + x124 + x141 - x142) + x92 + x93*(x13 + x19 + x24 + x27 + x3 + x35 + x42 - x48 - x50 + x53 - x56 + x6 - x62 + x64 - x65 - x68 - x69 + x70 - x71 - x9)
     out[2] = g*x165*x8 + l_t*x165*x79 + u2*x160 + u2*x161 - u2*(-ub*x111 - ub*x114 - ub*x120 - ub*x122 + ub*x126 + ub*x128 + ub*x132 + ub*x134 + x160 + x161 + x162*x33 + x163*x38 - x163*x59 - x164*x33 + x39*x82 - x60*x82) - x148 - x149 - x152 - x153 + x156 + x157 + x158 + x159 - x166*x81 + x168*x31 - x170*x31 - x67*(x111 + x114 + x120 + x122 - x126 - x128 - x132 - x134) + x73*x93 + x88
     out[3] = x31*(g*(-x29*x75 + x54*x74) + u3*x171 - u3*x172 - u3*x173 - u3*(x146 - x150 + x154 - x167 + x169 + x171 - x172 - x173 + x86) + x147 - x151 + x155 + x166*x72 - x168 + x170 - x67*(x117 - x124 - x141 + x142) + x80*x93 + x87)
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(gamma)
+        z1 = d_k*g
+        z2 = z0*z1
+        z3 = math.sin(qa)
+        z4 = M_h*z3
+        z5 = math.cos(qa)
+        z6 = math.cos(gamma)
+        z7 = z1*z6
+        z8 = z5*z7
+        z9 = m_s*z3
+        z10 = 2*m_t
+        z11 = z10*z3
+        z12 = ub**2
+        z13 = math.sin(qb)
+        z14 = z12*z13
+        z15 = R*d_k
+        z16 = z14*z15
+        z17 = math.cos(qb)
+        z18 = z12*z17
+        z19 = M_h*R
+        z20 = d_k*z19
+        z21 = z18*z20
+        z22 = M_h*z5
+        z23 = d_f*z14
+        z24 = d_k*z23
+        z25 = l_t*z23
+        z26 = d_f*z18
+        z27 = l_t*z26
+        z28 = m_s*z15
+        z29 = z18*z28
+        z30 = c_s*d_k
+        z31 = math.sin(q3)
+        z32 = u3**2
+        z33 = z32*z9
+        z34 = z31*z33
+        z35 = math.cos(q3)
+        z36 = m_s*z32
+        z37 = z35*z36
+        z38 = z37*z5
+        z39 = u2**2
+        z40 = math.sin(q2)
+        z41 = z39*z40
+        z42 = c_t*m_t
+        z43 = z3*z42
+        z44 = d_k*z43
+        z45 = math.cos(q2)
+        z46 = z39*z45
+        z47 = d_k*z46
+        z48 = z42*z5
+        z49 = m_s*z5
+        z50 = d_k*l_t
+        z51 = d_k**2
+        z52 = z18*z51
+        z53 = z46*z51
+        z54 = z31*z51
+        z55 = z5*z54
+        z56 = d_k*z26
+        z57 = d_k*l_s
+        z58 = z14*z4
+        z59 = z18*z22
+        z60 = z10*z15
+        z61 = z18*z60
+        z62 = z10*z5
+        z63 = z14*z9
+        z64 = z18*z49
+        z65 = z11*z14
+        z66 = z18*z62
+        z67 = z5*z51
+        z68 = z14*z67
+        z69 = m_s*z41
+        z70 = z35*z51
+        z71 = M_h*z13
+        z72 = d_f*g
+        z73 = z0*z72
+        z74 = M_h*z17
+        z75 = z6*z72
+        z76 = ua**2
+        z77 = z5*z76
+        z78 = z20*z77
+        z79 = z15*z37
+        z80 = z28*z77
+        z81 = m_s*z13
+        z82 = 2*m_s
+        z83 = z10*z13
+        z84 = z10*z17
+        z85 = m_s*z7
+        z86 = R*z26
+        z87 = z28*z46
+        z88 = z60*z77
+        z89 = z3*z76
+        z90 = d_f*z89
+        z91 = d_k*z90
+        z92 = z71*z89
+        z93 = z74*z77
+        z94 = z13*z69
+        z95 = c_s*d_f
+        z96 = z31*z36
+        z97 = z13*z96
+        z98 = z17*z37
+        z99 = d_f*z42
+        z100 = z13*z41
+        z101 = z17*z46
+        z102 = z13*z42
+        z103 = z17*z77
+        z104 = d_f*z81
+        z105 = d_f*d_k
+        z106 = z105*z17
+        z107 = m_s*z17
+        z108 = d_f*l_t
+        z109 = m_s*z101
+        z110 = z81*z89
+        z111 = m_s*z103
+        z112 = z67*z76
+        z113 = z17*z51
+        z114 = z13*z89
+        z115 = z105*z77
+        z116 = l_t*z90
+        z117 = l_t*z77
+        z118 = d_f*z117
+        z119 = d_k*z42
+        z120 = z83*z89
+        z121 = z77*z84
+        z122 = z51*z89
+        z123 = z36*z54
+        z124 = z113*z89
+        z125 = m_s*z40
+        z126 = z40*z96
+        z127 = z37*z45
+        z128 = m_s*z45
+        z129 = z14*z31
+        z130 = z18*z35
+        z131 = z31*z41
+        z132 = z35*z46
+        z133 = d_k*z35
+        z134 = z31*z89
+        out[0] += -M_h*z68 + M_h*z8 + d_k*z18*z48 - m_s*z68 + m_s*z8 - z10*z68 + z10*z8 + z11*z16 + z11*z2 + z11*z25 + z11*z52 - z11*z56 + z14*z44 + z16*z4 + z16*z9 + z2*z4 + z2*z9 + z21*z5 + z22*z24 + z22*z27 - z23*z43 + z24*z49 + z24*z62 + z25*z4 + z25*z9 - z26*z48 + z27*z49 + z27*z62 + z29*z5 + z30*z34 + z30*z38 - z33*z70 + z34*z50 + z36*z55 + z38*z50 + z4*z52 - z4*z56 + z41*z44 + z47*z48 + z5*z61 - z50*z58 - z50*z59 - z50*z63 - z50*z64 - z50*z65 - z50*z66 + z52*z9 + z53*z9 - z56*z9 - z57*z58 - z57*z59 - z57*z63 - z57*z64 - z57*z65 - z57*z66 - z67*z69
+        out[1] += -d_k*z102*z89 - d_k*z104*z77 - m_s*z124 - z10*z124 + z10*z86 - z100*z119 + z100*z99 + z101*z99 + z102*z90 - z103*z119 + z103*z99 + z104*z47 - z105*z13*z37 - z106*z69 + z106*z96 - z107*z118 + z107*z91 + z108*z109 + z108*z94 - z109*z50 - z109*z57 + z110*z50 + z110*z57 + z111*z50 + z111*z57 + z112*z71 + z112*z81 + z112*z83 + z113*z69 - z114*z20 - z114*z28 - z114*z60 - z115*z71 - z115*z83 - z116*z71 - z116*z81 - z116*z83 - z118*z74 - z118*z84 + z120*z50 + z120*z57 + z121*z50 + z121*z57 - z122*z74 - z123*z17 + z13*z36*z70 + z15*z94 - z15*z97 - z17*z42*z47 + z17*z75*z82 - z17*z78 - z17*z79 - z17*z80 - z17*z85 + z17*z87 - z17*z88 + z19*z26 - z2*z71 - z2*z81 - z2*z83 - z21 - z29 - z30*z97 - z30*z98 + z50*z92 + z50*z93 - z50*z94 - z53*z81 + z57*z92 + z57*z93 - z57*z94 + z57*z97 + z57*z98 - z61 - z7*z74 - z7*z84 + z71*z73 + 2*z73*z81 + z73*z83 + z74*z75 + z74*z91 + z75*z84 + z78 + z79 + z80 + z82*z86 + z84*z91 - z87 + z88 + z95*z97 + z95*z98
+        out[2] += c_t*d_k*m_t*z12*z13*z40 + c_t*d_k*m_t*z12*z17*z45 + d_f*d_k*m_s*z12*z17*z40 + d_k*l_s*m_s*z12*z13*z40 + d_k*l_s*m_s*z12*z17*z45 + d_k*l_t*m_s*z12*z13*z40 + d_k*l_t*m_s*z12*z17*z45 + m_s*z12*z13*z45*z51 + m_s*z32*z35*z40*z51 + m_s*z40*z5*z51*z76 - z105*z128*z14 - z119*z40*z89 - z119*z45*z77 - z122*z128 - z123*z45 - z125*z2 - z125*z25 - z125*z52 - z126*z30 - z126*z50 - z127*z30 - z127*z50 - z128*z27 - z14*z28*z40 - z23*z40*z42 - z26*z42*z45 - z29*z45 - z45*z85
+        out[3] += m_s*(-c_s*z26*z35 - z117*z133 + z129*z15 + z129*z30 - z129*z57 - z129*z95 + z130*z15 + z130*z30 - z130*z57 + z131*z30 + z131*z50 + z132*z30 + z132*z50 + z133*z23 - z134*z30 - z134*z50 - z14*z70 + z18*z54 + z2*z31 - z30*z35*z77 - z31*z56 + z35*z7 - z41*z70 + z46*z54 - z55*z76 + z70*z89)
     return out
 
 
 @njit(cache=True)
 def stance4_energy(q, u, x0, h_st, P):
     """(kinetic, potential) energy [J] of the yielding-knee stance."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     qa, qb, q2, q3 = q[0], q[1], q[2], q[3]
     ua, ub, u2, u3 = u[0], u[1], u[2], u[3]
     x1 = u3**2
@@ -698,13 +1212,142 @@ def stance4_energy(q, u, x0, h_st, P):
     out = np.empty(2)
     out[0] = -M_h*x10*x69 + x1*x2 + x100*x101 + x100*x99 + x101*x103 + x102*x83 + x102*x87 + x103*x99 + x104*x83 + x104*x87 - x11*x27*x91 - x13*x24*x71 - x13*x28*x76 - x15*x20 + x15 - x16*x20 + x16 - x17*x20 + x18*x65 + x18*x67 + x18 + x19*x22 + x19*x43 + x2*x3 + x20*x31 + x20*x34 + x20*x37 + x20*x50*x63 + x21*x49 - x21*x66 - x21*x68 + x22*x50 + x23**2*x97 - x24*x26 + x24*x35*x62 - x25*x69 + x26*x53 + x26*x54 - x28*x73*x74 + x30*x47*x56 - x31 - x32*x74*x75 - x34 - x35*x74*x77 + x36*x47*x59 - x37 - x38*x41 + 2*x38 - x39*x40 + x4*x5 + x40*x42 - x41*x8 - x41*x9 + x43*x50 - x44*x55*x91 - 2*x45*x58 - x46*x56*x76 - x46*x60*x71 - x48*x56*x73 - x48*x57*x75 - x48*x59*x77 + x49*x63 + x49*x79 + x5*x6 + x51**2*x97 - x53*x70 - x54*x70 + x57*x58 + x59*x60*x62 + x64*x66 + x64*x68 + x65*x8 + x65*x81 + x65*x82 - x65*x89 + x65*x9 + x65*x93 + x65*x98 - x66*x79 - x66*x88 + x67*x8 + x67*x81 + x67*x82 - x67*x89 + x67*x9 + x67*x93 + x67*x98 - x68*x79 - x68*x88 + x8 + x83*x86 - x83*x90 + x83*x94 + x86*x87 - x87*x90 + x87*x94 + x9
     out[1] = g*(M_h*(x105*x108 + x109*(R*qb - x0 - x110 + x45)) + m_s*(x105*(x107 - x39) + x109*(-x111 - x52)) + m_s*(x105*(x108 - x24 - x35) + x109*(-x112 - x59 - x60)) + m_t*(x105*(x108 - x28) + x109*(-x112 - x56)) + m_t*(x105*(x108 - x32) + x109*(-x112 - x57)))
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(q2)
+        z1 = u2*ub
+        z2 = z0*z1
+        z3 = d_k*m_s
+        z4 = R*z3
+        z5 = math.sin(qb)
+        z6 = M_h*z5
+        z7 = ub**2
+        z8 = R*z7
+        z9 = d_k*z8
+        z10 = m_s*z5
+        z11 = M_h*d_k
+        z12 = math.sin(qa)
+        z13 = ua*z12
+        z14 = ub*z13
+        z15 = R*z14
+        z16 = math.sin(q3)
+        z17 = u3*z16
+        z18 = ub*z17
+        z19 = 2*m_t
+        z20 = z15*z19
+        z21 = d_f*z6
+        z22 = 2*d_f
+        z23 = z22*z8
+        z24 = m_t*z5
+        z25 = 2*z24
+        z26 = math.cos(qb)
+        z27 = d_k*z26
+        z28 = z15*z27
+        z29 = d_k*z14
+        z30 = d_f*z26
+        z31 = M_h*z30
+        z32 = math.cos(qa)
+        z33 = d_k*z32
+        z34 = ua*z33
+        z35 = ub*z34
+        z36 = l_t*z14
+        z37 = z35*z6
+        z38 = math.cos(q2)
+        z39 = z1*z38
+        z40 = d_k*z10
+        z41 = R*z40
+        z42 = m_s*z27
+        z43 = z18*z42
+        z44 = math.cos(q3)
+        z45 = u3*z44
+        z46 = c_s*z45
+        z47 = d_f*ub
+        z48 = z10*z47
+        z49 = c_s*z17
+        z50 = u2*z38
+        z51 = z3*z50
+        z52 = z13*z3
+        z53 = c_t*z24
+        z54 = d_f*z39
+        z55 = ua*z32
+        z56 = c_t*m_t
+        z57 = z27*z56
+        z58 = d_f*z40
+        z59 = ub*z45
+        z60 = z3*z30
+        z61 = m_s*z30
+        z62 = l_t*z10
+        z63 = z2*z42
+        z64 = l_s*z40
+        z65 = z10*z35
+        z66 = l_t*z17
+        z67 = l_t*z45
+        z68 = d_k**2
+        z69 = m_s*z68
+        z70 = z5*z69
+        z71 = z38*z69
+        z72 = z17*z69
+        z73 = z45*z69
+        z74 = l_t*z55
+        z75 = ub*z74
+        z76 = M_h*z27
+        z77 = l_s*z14
+        z78 = z25*z35
+        z79 = u2*z0
+        z80 = z3*z79
+        z81 = m_s*z34
+        z82 = z30*z56
+        z83 = z22*z24
+        z84 = z19*z30
+        z85 = z19*z27
+        z86 = z5**2
+        z87 = d_f**2*z7
+        z88 = m_s*z87
+        z89 = z26**2
+        z90 = m_t*z87
+        z91 = z12**2
+        z92 = ua**2
+        z93 = m_t*z68
+        z94 = z92*z93
+        z95 = z32**2
+        z96 = z7*z93
+        z97 = d_f*z7
+        z98 = z11*z97
+        z99 = d_k*z97
+        z100 = m_s*z99
+        z101 = z19*z99
+        z102 = ub*z26
+        z103 = z102*z55
+        z104 = u2*z71
+        z105 = 2*z93
+        z106 = (1/2)*M_h
+        z107 = z106*z87
+        z108 = z106*z68
+        z109 = z108*z92
+        z110 = z108*z7
+        z111 = (1/2)*z69
+        z112 = u2**2*z111
+        z113 = u3**2*z111
+        z114 = z111*z92
+        z115 = z111*z7
+        z116 = math.sin(gamma)
+        z117 = M_h*z116
+        z118 = math.cos(gamma)
+        z119 = d_k*z118
+        z120 = m_s*z116
+        z121 = d_k*z120
+        z122 = m_s*z119
+        z123 = z119*z12
+        z124 = z118*z22
+        z125 = z116*z19
+        out[0] += -M_h*z103*z68 + M_h*z28 - R*z37 + R*z43 - R*z63 - R*z65 - R*z78 - c_s*z18*z61 + c_s*z43 + d_f*z10*z29 + d_k*z13*z50*z56 - d_k*z20 - d_k*z39*z53 + l_s*z37 - l_s*z43 + l_s*z63 + l_s*z65 + l_s*z78 - l_t*z2*z61 + l_t*z37 - l_t*z39*z40 + l_t*z63 + l_t*z78 + m_s*z28 - ub*z40*z46 + z0**2*z112 + z1*z26*z71 - z10*z23 + z10*z9 - z100*z86 - z100*z89 - z101*z86 - z101*z89 - z102*z73 - z103*z105 - z103*z69 - z104*z45 - z104*z55 - z105*z14*z5 + z107*z86 + z107*z89 + z109*z91 + z109*z95 - z11*z15 + z110*z86 + z110*z89 + z112*z38**2 + z113*z16**2 + z113*z44**2 + z114*z91 + z114*z95 + z115*z86 + z115*z89 - z13*z69*z79 + z13*z72 - z14*z4 + z14*z57 - z14*z6*z68 - z14*z70 - z14*z82 - z18*z4 + z18*z58 - z18*z70 + z2*z4 + z2*z57 - z2*z58 + z2*z70 - z2*z82 + z20*z27 + z21*z29 - z21*z75 - z21*z8 - z23*z24 + z25*z9 + z29*z83 + z31*z35 + z31*z36 - z34*z56*z79 - z35*z53 + z35*z61 + z35*z62 + z35*z84 - z36*z42 + z36*z61 - z36*z76 + z36*z84 - z36*z85 + z39*z41 - z39*z60 - z39*z64 - z41*z59 - z42*z77 + z46*z48 + z46*z52 - z46*z80 + z47*z53*z55 - z48*z74 + z49*z51 - z49*z81 + z51*z66 + z52*z67 + z53*z54 + z54*z62 + z55*z73 + z59*z60 + z59*z64 + z6*z9 - z66*z81 - z67*z80 - z72*z79 - z75*z83 - z76*z77 - z77*z85 + z86*z88 + z86*z90 + z86*z96 - z86*z98 + z88*z89 + z89*z90 + z89*z96 - z89*z98 + z91*z94 + z94*z95
+        out[1] += g*(-M_h*z123 + z0*z122 - z10*z124 - z117*z27 + z117*z30 + z117*z33 - z118*z21 + z119*z25 + z119*z6 - z12*z122 + 2*z120*z30 + z120*z33 - z121*z26 - z121*z38 + z121*z44 - z122*z16 + z122*z5 - z123*z19 - z124*z24 - z125*z27 + z125*z30 + z125*z33)
     return out
 
 
 @njit(cache=True)
 def stance4_points(q, x0, h_st, P):
     """(hip, swing knee, swing foot arc centre, stance arc centre, stance knee) x, y [m]."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     qa, qb, q2, q3 = q[0], q[1], q[2], q[3]
     x1 = l_t*math.sin(qa)
     x2 = math.sin(qb)
@@ -729,13 +1372,35 @@ def stance4_points(q, x0, h_st, P):
     out[7] = x7
     out[8] = x11
     out[9] = x8
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.cos(qb)
+        z1 = d_f*z0
+        z2 = d_k*math.cos(qa)
+        z3 = -d_k*z0 + z1 + z2
+        z4 = math.sin(qb)
+        z5 = d_f*z4
+        z6 = d_k*math.sin(qa)
+        z7 = -d_k*z4 + z5 + z6
+        z8 = math.cos(q2)
+        z9 = math.sin(q2)
+        z10 = math.cos(q3)
+        z11 = math.sin(q3)
+        z12 = -d_f + d_k
+        out[0] += -z3
+        out[1] += -z7
+        out[2] += d_k*z8 - z3
+        out[3] += d_k*z9 - z7
+        out[4] += d_f*z10 + d_k*z0 - d_k*z10 + d_k*z8 - z1 - z2
+        out[5] += d_f*z11 - d_k*z11 + d_k*z4 + d_k*z9 - z5 - z6
+        out[8] += z0*z12
+        out[9] += z12*z4
     return out
 
 
 @njit(cache=True)
 def float_mass(p, P):
     """Floating-base mass matrix, p = (xh, yh, a1, a2, b1, b2)."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]
     x0 = M_h + 2*m_s + 2*m_t
     x1 = l_t*m_s
@@ -791,13 +1456,60 @@ def float_mass(p, P):
     out[5, 3] = 0
     out[5, 4] = x16
     out[5, 5] = x15
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.sin(a1)
+        z1 = d_k*m_s
+        z2 = -z0*z1
+        z3 = math.sin(a2)
+        z4 = z1*z3
+        z5 = math.sin(b1)
+        z6 = -z1*z5
+        z7 = math.sin(b2)
+        z8 = z1*z7
+        z9 = math.cos(a1)
+        z10 = z1*z9
+        z11 = math.cos(a2)
+        z12 = -z1*z11
+        z13 = math.cos(b1)
+        z14 = z1*z13
+        z15 = math.cos(b2)
+        z16 = -z1*z15
+        z17 = d_k**2*m_s
+        z18 = z0*z11
+        z19 = z1*(-c_s*z18 + c_s*z3*z9 - d_k*z0*z3 - d_k*z11*z9 - l_t*z18 + l_t*z3*z9)
+        z20 = z15*z5
+        z21 = z1*(c_s*z13*z7 - c_s*z20 - d_k*z13*z15 - d_k*z5*z7 + l_t*z13*z7 - l_t*z20)
+        out[0, 2] += z2
+        out[0, 3] += z4
+        out[0, 4] += z6
+        out[0, 5] += z8
+        out[1, 2] += z10
+        out[1, 3] += z12
+        out[1, 4] += z14
+        out[1, 5] += z16
+        out[2, 0] += z2
+        out[2, 1] += z10
+        out[2, 2] += z17*(z0**2 + z9**2)
+        out[2, 3] += z19
+        out[3, 0] += z4
+        out[3, 1] += z12
+        out[3, 2] += z19
+        out[3, 3] += z17*(z11**2 + z3**2)
+        out[4, 0] += z6
+        out[4, 1] += z14
+        out[4, 4] += z17*(z13**2 + z5**2)
+        out[4, 5] += z21
+        out[5, 0] += z8
+        out[5, 1] += z16
+        out[5, 4] += z21
+        out[5, 5] += z17*(z15**2 + z7**2)
     return out
 
 
 @njit(cache=True)
 def float_foot_jac(p, P):
     """Rows 0-1: Jacobian of leg a's foot arc centre; rows 2-3: leg b's."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]
     x0 = R - l_s
     out = np.empty((4, 6))
@@ -825,13 +1537,24 @@ def float_foot_jac(p, P):
     out[3, 3] = 0
     out[3, 4] = l_t*math.sin(b1)
     out[3, 5] = -x0*math.sin(b2)
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = d_f - d_k
+        z1 = -z0
+        out[0, 2] += -d_k*math.sin(a1)
+        out[0, 3] += z1*math.sin(a2)
+        out[1, 2] += d_k*math.cos(a1)
+        out[1, 3] += z0*math.cos(a2)
+        out[2, 4] += -d_k*math.sin(b1)
+        out[2, 5] += z1*math.sin(b2)
+        out[3, 4] += d_k*math.cos(b1)
+        out[3, 5] += z0*math.cos(b2)
     return out
 
 
 @njit(cache=True)
 def float_feet(p, P):
     """Foot arc centres (xa, ya, xb, yb) [m] in floating coordinates."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]
     x0 = R - l_s
     out = np.empty(4)
@@ -839,13 +1562,22 @@ def float_feet(p, P):
     out[1] = -l_t*math.cos(a1) + x0*math.cos(a2) + yh
     out[2] = l_t*math.sin(b1) - x0*math.sin(b2) + xh
     out[3] = -l_t*math.cos(b1) + x0*math.cos(b2) + yh
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.cos(a2)
+        z1 = math.sin(a2)
+        z2 = math.cos(b2)
+        z3 = math.sin(b2)
+        out[0] += d_f*z0 - d_k*z0 + d_k*math.cos(a1)
+        out[1] += d_f*z1 - d_k*z1 + d_k*math.sin(a1)
+        out[2] += d_f*z2 - d_k*z2 + d_k*math.cos(b1)
+        out[3] += d_f*z3 - d_k*z3 + d_k*math.sin(b1)
     return out
 
 
 @njit(cache=True)
 def float_kinematics(p, pd, P):
     """Per body (hip, thigh a, shank a, thigh b, shank b): m, I, x, y, vx, vy, omega."""
-    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11]
+    M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
     xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]
     vx, vy, va1, va2, vb1, vb2 = pd[0], pd[1], pd[2], pd[3], pd[4], pd[5]
     x0 = math.sin(a1)
@@ -901,4 +1633,21 @@ def float_kinematics(p, pd, P):
     out[32] = vb1*x16 + vb2*x15 + vx
     out[33] = vb1*x14 + vb2*x13 + vy
     out[34] = vb2
+    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
+        z0 = math.cos(a1)
+        z1 = math.cos(a2)
+        z2 = math.sin(a1)
+        z3 = math.sin(a2)
+        z4 = math.cos(b1)
+        z5 = math.cos(b2)
+        z6 = math.sin(b1)
+        z7 = math.sin(b2)
+        out[16] += d_k*(z0 - z1)
+        out[17] += d_k*(z2 - z3)
+        out[18] += d_k*(-va1*z2 + va2*z3)
+        out[19] += d_k*(va1*z0 - va2*z1)
+        out[30] += d_k*(z4 - z5)
+        out[31] += d_k*(z6 - z7)
+        out[32] += d_k*(-vb1*z6 + vb2*z7)
+        out[33] += d_k*(vb1*z4 - vb2*z5)
     return out

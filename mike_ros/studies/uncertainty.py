@@ -51,12 +51,19 @@ def _set(cfg, path, value):
         cur[keys[-1]] = value
 
 
+# Config sections whose ranges are not sampled: the hand launch (launch.*) is the input of a protocol (the
+# step-down experiment starts from it), not a property of Mike; sampling it would measure the launch basin
+# (a narrow band, config/mike.yaml) instead of the model's parameter uncertainty. PAPER values carry no range.
+NOT_SAMPLED = ("launch.",)
+
+
 def config_ranges(cfg):
     """{path: (lo, hi)} of every estimate written ``{value: v, range: [lo, hi]}`` in the config
-    (:func:`mike_ros.models.mike.est_ranges`) and of every ``<key>_range: [lo, hi]`` beside a numeric ``<key>``."""
+    (:func:`mike_ros.models.mike.est_ranges`) and of every ``<key>_range: [lo, hi]`` beside a numeric ``<key>``,
+    except the sections in :data:`NOT_SAMPLED`."""
     from mike_ros.models.mike import est_ranges
 
-    out = {k: (lo, hi) for k, (_v, lo, hi) in est_ranges(cfg).items()}
+    out = {k: (lo, hi) for k, (_v, lo, hi) in est_ranges(cfg).items() if not k.startswith(NOT_SAMPLED)}
 
     def walk(d, prefix):
         for k, v in d.items():
@@ -64,7 +71,8 @@ def config_ranges(cfg):
                 walk(v, prefix + k + ".")
             elif k.endswith("_range") and isinstance(v, (list, tuple)) and len(v) == 2:
                 base = k[: -len("_range")]
-                if isinstance(d.get(base), (int, float)) and not isinstance(d.get(base), bool):
+                if (isinstance(d.get(base), (int, float)) and not isinstance(d.get(base), bool)
+                        and not (prefix + base).startswith(NOT_SAMPLED)):
                     out[prefix + base] = (float(v[0]), float(v[1]))
 
     walk(cfg, "")

@@ -2,6 +2,8 @@
 
 from dataclasses import replace
 
+import pytest
+
 from mike_ros.analysis.mike_gait import simplest_limit_fixed_point, start_closed_loop, run_closed_loop
 from mike_ros.models.mike import InitialCondition, MikeModel
 from mike_ros.models.mike_eom_generated import float_kinematics, float_mass
@@ -13,6 +15,20 @@ def passive(p):
     return replace(p.without_actuation(), knee_buckling=False, scuff_tol=-1.0, rtol=1e-12, atol=1e-14)
 
 
+# (knee_axis_offset, foot_centre_offset) [m]: the collinear leg and offset legs (issue 10 item 4). The free-knee
+# window (0.21 s) must end before the knee strike: a hinge far ahead of the shank's mass axis (d_k > ~5 mm,
+# MikeParams.knee_hinge_offset) extends the hanging shank faster. The impact tests need a step with a knee
+# strike and a heel strike: with the foot centre 15 mm forward of the shank axis (and the hinge on the load
+# line) the swing knee never unlocks and the straight leg scuffs, so they use small offsets (with the hinge
+# 10 mm ahead of the shank axis, e.g. (0.008, 0.004), the swing knee stays locked: a step without knee strike).
+OFFSETS_PASSIVE = [(0.0, 0.0), (-0.008, 0.015), (-0.006, -0.01), (0.003, -0.012)]
+OFFSETS_STEP = [(0.0, 0.0), (-0.006, 0.003), (0.003, -0.004)]
+
+
+def with_offsets(p, offsets):
+    return replace(p, knee_axis_offset=offsets[0], foot_centre_offset=offsets[1])
+
+
 def angular_momentum(P, p, pd, about, bodies=range(5)):
     k = float_kinematics(p, pd, P).reshape(5, 7)
     H = 0.0
@@ -22,8 +38,9 @@ def angular_momentum(P, p, pd, about, bodies=range(5)):
     return H
 
 
-def test_energy_conserved_free_knee_swing(params):
-    p = passive(params)
+@pytest.mark.parametrize("offsets", OFFSETS_PASSIVE)
+def test_energy_conserved_free_knee_swing(params, offsets):
+    p = passive(with_offsets(params, offsets))
     m = MikeModel(p, pressure_mpa=0.3)
     m.reset(InitialCondition(theta=0.2, theta_dot=-1.0, swing_rate=1.0, knee=0.3, knee_rate=0.0))
     assert not m.locked
@@ -39,8 +56,9 @@ def test_energy_conserved_free_knee_swing(params):
     assert abs(m.y[1] - m.y[2]) > 0.01  # the knee was still bent and free at the end
 
 
-def test_energy_conserved_locked_knee_swing(params):
-    p = passive(params)
+@pytest.mark.parametrize("offsets", OFFSETS_PASSIVE)
+def test_energy_conserved_locked_knee_swing(params, offsets):
+    p = passive(with_offsets(params, offsets))
     m = MikeModel(p, pressure_mpa=0.3)
     m.reset(InitialCondition(theta=0.15, theta_dot=-0.9, swing=-0.15, swing_rate=1.5))
     m.locked = True
@@ -119,7 +137,9 @@ def _one_step(params, pressure=0.55):
     return m, events
 
 
-def test_heel_strike_momenta_and_energy(params):
+@pytest.mark.parametrize("offsets", OFFSETS_STEP)
+def test_heel_strike_momenta_and_energy(params, offsets):
+    params = with_offsets(params, offsets)
     m, events = _one_step(params)
     hs = [e for e in events if e.kind == "heel_strike"][0].data
     P = m._P
@@ -145,7 +165,9 @@ def test_heel_strike_momenta_and_energy(params):
     assert hs["trailing_foot_vy"] > 0
 
 
-def test_knee_strike_momenta_and_energy(params):
+@pytest.mark.parametrize("offsets", OFFSETS_STEP)
+def test_knee_strike_momenta_and_energy(params, offsets):
+    params = with_offsets(params, offsets)
     m, events = _one_step(params)
     ks = [e for e in events if e.kind == "knee_strike"]
     assert ks, "a step of the kneed walker ends its swing with a knee strike"

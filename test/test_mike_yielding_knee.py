@@ -25,10 +25,15 @@ def test_4dof_reduces_to_3dof_with_a_straight_stance_knee(params):
     assert np.allclose(stance4_points(q4, 0.3, 0.01, P)[:8], stance_points(q3, 0.3, 0.01, P), atol=1e-14)
 
 
-def test_energy_conserved_while_the_stance_knee_yields(params):
+@pytest.mark.parametrize("offsets", [(0.0, 0.0), (0.008, 0.015), (0.006, -0.01)])
+def test_energy_conserved_while_the_stance_knee_yields(params, offsets):
     """No actuation: the stance knee has nothing to hold it, yields at once and flexes until it collapses;
     mechanical energy is conserved along the 4-DOF stance to ~1e-8 of the kinetic energy (measured ~1e-13)."""
-    m = MikeModel(passive(params), pressure_mpa=0.3)
+    # (knee_axis_offset, foot_centre_offset) [m]: also with the knee hinge and the arc centre off the leg axis
+    # (hinge ahead of the load line: with it behind, e.g. -6 mm, the load pushes the yielding knee back onto
+    # its stop and it re-locks instead of collapsing)
+    m = MikeModel(passive(replace(params, knee_axis_offset=offsets[0], foot_centre_offset=offsets[1])),
+                  pressure_mpa=0.3)
     m.reset(InitialCondition(theta=0.15, theta_dot=-0.9, swing=-0.15, swing_rate=1.5))
     evs = m.advance(1e-4)
     assert [e.kind for e in evs] == ["stance_knee_yield"] and m.yielding
@@ -54,14 +59,16 @@ def angular_momentum(P, p, pd, about, bodies=range(5)):
     return H
 
 
+@pytest.mark.parametrize("offsets", [(0.0, 0.0), (-0.008, 0.015)])  # hinge behind the load line: it re-locks
 @pytest.mark.parametrize("swing_locked", [True, False])
-def test_stance_knee_strike_conserves_momenta(params, swing_locked):
+def test_stance_knee_strike_conserves_momenta(params, swing_locked, offsets):
     """A yielding knee returning to its stop: plastic impact (flexion rate -> 0); conserved: the whole
     walker's angular momentum about the stance contact point and the swing leg's about the hip (only
     forces, no impulsive torques, reach it); kinetic energy is lost."""
     # locked: the swing knee's extensor (C, the outer pair swings) holds it; the stance extensor (D) is empty
     p = replace(passive(params), mus_knee_r0=params.mus_knee_r0, knee_moment_arm=params.knee_moment_arm) \
         if swing_locked else passive(params)
+    p = replace(p, knee_axis_offset=offsets[0], foot_centre_offset=offsets[1])  # (0, 0): the collinear leg
     m = MikeModel(p, pressure_mpa=0.55)
     m.reset(InitialCondition(theta=0.1, theta_dot=-0.8, swing=-0.1, swing_rate=1.2, pressures=(0.0, 0.0, 5.5e5, 0.0),
                              knee=0.0 if swing_locked else 0.3, knee_rate=0.0 if swing_locked else 1.0))

@@ -43,23 +43,33 @@ geometry:
   #   straight leg. Mechanism: a loaded straight leg carries (at low acceleration) a force along the line from
   #   the floor contact to the hip; a hinge BEHIND that line (< 0) sees the load pass in front of it, a moment
   #   that extends the knee onto its hyperextension stop (as a prosthetic knee aligned behind the load line
-  #   is "stable"); a hinge IN FRONT (> 0) sees a flexing moment of ~(load) x (offset) that the extensor must
-  #   hold: about 66 N x 1 cm = 0.66 N m per cm at mid-stance, against ~1.5 N m that the extensor gives
-  #   straight at 0.55 MPa. So a hinge behind the load line makes the straight stance knee more stable
-  #   against buckling, one in front less (test/test_knee_offsets.py measures the holding margin).
+  #   is "stable"); a hinge IN FRONT (> 0) sees a flexing moment ~ (load above the knee) x (offset) that the
+  #   extensor must hold. Measured (test/test_knee_offsets.py): the demand grows by 64.4 N m per m of offset
+  #   (= the 64.4 N above the knee), i.e. 0.64 N m per cm, against 1.67 N m that the extensor gives straight
+  #   at 0.55 MPa; the smallest holding margin per step of the launch walk at 0.55 MPa (steps 5-8, nearly steady)
+  #   is 1.12 N m with the hinge on the line, 1.75 N m 1 cm behind it, 0.49 N m 1 cm ahead (the launch's worst
+  #   step, step 3: 0.89 / 1.52 / 0.26 N m); 2 cm ahead the stance knee buckles at 0.55 MPa.
+  #   So a hinge behind the load line makes the straight stance knee more stable against buckling, one in
+  #   front less. (It barely moves the gait itself: theta* = 0.1187 rad for -2..+1.5 cm.)
   # - foot_centre_offset_m: the arc-foot centre forward (+) of the shank axis. It tilts the hip -> arc-centre
   #   line ahead of the leg's axis by atan(d_f / (l - R)) (the straight leg stands and rolls as if its mass
-  #   axis were swept back) and, with the hinge on the thigh/shank line, puts the hinge d_f l_t / (l - R)
-  #   behind the load line (the knee_axis_offset_m is measured from that line, so the two are independent).
+  #   axis were swept back) and, with the hinge on the thigh/shank line, would put the hinge d_f l_t / (l - R)
+  #   behind the load line (knee_axis_offset_m is measured from that line, so the two are independent; the
+  #   hinge then sits MikeParams.knee_hinge_offset ahead of the shank's mass axis, and a hanging shank whose
+  #   CoM is behind its hinge is pushed straight: the swing knee unlocks later or not at all). The gait is
+  #   sensitive to it: at 0.55 MPa a stable fixed point exists for -4..+8 mm (theta* 0.130..0.082 rad);
+  #   -5 mm: the stance knee buckles after the 400 ms release; +10 mm: the stance foot unloads (running);
+  #   +15 mm: the swing knee never unlocks and the straight swing leg scuffs.
   #   A vertical offset of the centre is not a separate parameter: it is foot_radius_frac at a fixed leg length.
   # EST: 0 (no source for Mike). McGeer's kneed walker ("Passive walking with knees", 1990) and Collins, Wisse
   # and Ruina's kneed walker (IJRR 2001) are recalled to have a forward foot-centre offset and a knee set so
   # that the stance knee locks passively, but their texts are not reachable here (search 2026-12-15 found the
   # abstracts only), so no value is taken from them. Ranges: +-10 mm for the hinge (a knee bracket a few mm
-  # off the tubes would not show in Mike's photos, 1.7 % of the leg); -10..+30 mm for the foot centre
-  # (forward offsets of a few % of the leg are what those walkers used to lock the knee passively).
+  # off the tubes would not show in Mike's photos, 1.7 % of the leg); -10..+20 mm for the foot centre (a few
+  # % of the leg, forward as in the walkers that lock the knee passively; the range is what is plausible for
+  # the hardware, not where the model walks).
   knee_axis_offset_m: {value: 0.0, range: [-0.010, 0.010]}
-  foot_centre_offset_m: {value: 0.0, range: [-0.010, 0.030]}
+  foot_centre_offset_m: {value: 0.0, range: [-0.010, 0.020]}
 
 environment:
   g: 9.81                  # m/s^2

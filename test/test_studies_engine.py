@@ -155,6 +155,13 @@ def test_uncertainty_study_reports_bands_and_a_ranking(tmp_path):
     from mike_ros.studies import uncertainty as un
 
     cfg = load_yaml("mike.yaml")
+    # the machinery needs walking samples among three: the mass and geometry estimates (ranges since issue 10
+    # item 4; the foot-centre offset's range is mostly outside the band where the 0.55 MPa gait exists, -4..+8
+    # mm) are held at their values, so the plan varies the muscle, valve, hip and knee estimates as before
+    for sec in ("mass", "geometry"):
+        for k, v in cfg[sec].items():
+            if isinstance(v, dict) and "value" in v:
+                cfg[sec][k] = v["value"]
     st, meta = un.make_study(cfg, 3, seed=3, p_step=0.1)
     st2, _ = un.make_study(cfg, 3, seed=3, p_step=0.1)
     assert st.spec_hash == st2.spec_hash and np.array_equal(st.context["X"], st2.context["X"])

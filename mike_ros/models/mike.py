@@ -9,6 +9,10 @@ gamma; Mike's own floor is level, gamma = 0). Every segment angle is the absolut
 proximal->distal direction from the downward floor normal, counter-clockwise positive ("distal end in
 front" is positive). In 2-D a "leg" is one of Mike's two leg PAIRS (inner, outer).
 
+Knee hinge and arc-foot centre may sit off the thigh/shank line (``knee_axis_offset``, measured from the
+hip -> arc-centre line, and ``foot_centre_offset``, from the shank axis; config geometry.*_offset_m): the
+segment angles are those of the mass axes; the generator's docstring has the geometry.
+
 Stance coordinates q = (q1, q2, q3): q1 the stance leg (its knee is locked as long as its extensor can hold
 it, see below), q2 the swing thigh, q3 the swing
 shank. The stance foot rolls without slip; the swing knee is free (3 DOF) until it reaches full extension
@@ -26,7 +30,8 @@ same sign as the simplest walker's theta), theta_dot its rate [rad/s], swing_rat
 leg (still straight) [rad/s], then the four muscle-group pressures [Pa]: the hip group that pulls the new
 swing leg forward (B when the outer pair swings), the opposite hip group, the swing-knee extensors, the
 stance-knee extensors. On level floor the swing leg angle at heel strike is -theta (both soles on the
-floor; -theta - 2 atan(d_f / (l - R)) with a foot-centre offset d_f), so it is not a section coordinate; with a step-down it is reported separately.
+floor; -theta - 2 atan(d_f / (l - R)) with a foot-centre offset d_f), so it is not a section coordinate;
+with a step-down it is reported separately.
 
 Actuation (:mod:`mike_ros.models.mckibben`, :mod:`mike_ros.models.pneumatics`): the only input is the
 state of the four valves (A, B hip pairs, C outer / D inner knee extensors, ``set_valves``) and the two

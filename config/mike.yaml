@@ -48,7 +48,10 @@ geometry:
   #   (= the 64.4 N above the knee), i.e. 0.64 N m per cm, against 1.67 N m that the extensor gives straight
   #   at 0.55 MPa; the smallest holding margin per step of the launch walk at 0.55 MPa (steps 5-8, nearly steady)
   #   is 1.12 N m with the hinge on the line, 1.75 N m 1 cm behind it, 0.49 N m 1 cm ahead (the launch's worst
-  #   step, step 3: 0.89 / 1.52 / 0.26 N m); 2 cm ahead the stance knee buckles at 0.55 MPa.
+  #   step, step 3: 0.89 / 1.52 / 0.26 N m); 2 cm ahead the stance knee buckles at 0.55 MPa. The low-pressure
+  #   limit (mike_gait.pressure_threshold, both regulators equal) moves with it: 0.159 MPa on the line (knee
+  #   buckle), 0.397 MPa 1 cm ahead (knee buckle), ~0.10 MPa 1 cm behind (the regulator minimum, reached by
+  #   continuation; where the scan's gait ends the walker falls FORWARD: swing knee not straight in time).
   #   So a hinge behind the load line makes the straight stance knee more stable against buckling, one in
   #   front less. (It barely moves the gait itself: theta* = 0.1187 rad for -2..+1.5 cm.)
   # - foot_centre_offset_m: the arc-foot centre forward (+) of the shank axis. It tilts the hip -> arc-centre

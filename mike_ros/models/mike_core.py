@@ -133,16 +133,14 @@ def hip_phi(y, C):
 
 
 @njit(cache=True)
-def muscle_geometry(y, C):
-    """Contraction eps and its rate of the four groups' muscles (A, B, C, D).
+def _geometry_into(y, C, eps, deps):
+    """Into eps, deps (4 each): contraction eps and its rate of the four groups' muscles (A, B, C, D).
 
     Hip (constant moment arm r, the muscle wraps a pulley): B is at its maximum contraction eps0 at
     phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
     extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (the swing knee, and the
     stance knee while it yields: psi_st = y[Y_PSI_ST], zero while it is locked)."""
     phi, dphi = hip_phi(y, C)
-    eps = np.empty(4)
-    deps = np.empty(4)
     rl = C[C_HM_R] / C[C_HM_L0] if C[C_HM_L0] > 0.0 else 0.0
     sp = C[C_PHISP]
     eps[0] = C[C_HM_EPS0] - rl * (phi + sp)
@@ -162,6 +160,15 @@ def muscle_geometry(y, C):
             # the stance knee: straight (psi_st = 0) unless it yields
             eps[g] = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
             deps[g] = -rk * y[Y_DPSI_ST]
+
+
+@njit(cache=True)
+def muscle_geometry(y, C):
+    """(eps, deps): contraction and its rate of the four groups' muscles (A, B, C, D); see
+    :func:`_geometry_into`."""
+    eps = np.empty(4)
+    deps = np.empty(4)
+    _geometry_into(y, C, eps, deps)
     return eps, deps
 
 
@@ -186,8 +193,8 @@ def knee_hold_torque(p, C):
 
 
 @njit(cache=True)
-def joint_forces(y, C):
-    """Generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
+def _joint_forces_into(y, C, eps, deps, Q, powers):
+    """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
     indices POW_*; their sum is the total power of muscles, springs, dampers and friction).
 
     Each muscle pulls with its pull-only tension T = static + viscous + friction (mckibben.tension_parts) on
@@ -196,10 +203,10 @@ def joint_forces(y, C):
     the smooth dry friction; the knee the passive flexion spring (booked with the extensors), the bearing
     damper and the dry friction."""
     n = C[C_NMUS]
-    eps, deps = muscle_geometry(y, C)
     phi, dphi = hip_phi(y, C)
     outer_stance = C[C_OUTER_STANCE] > 0.5
-    powers = np.zeros(NPOW)
+    for i in range(NPOW):
+        powers[i] = 0.0
     rh = C[C_HM_R]
     L0h = C[C_HM_L0]
     # hip: B (index 1) pulls phi positive, A (0) negative; dL/dt = -L0 deps/dt
@@ -217,7 +224,9 @@ def joint_forces(y, C):
     th += tb + tf
     powers[POW_DAMP] += tb * dphi
     powers[POW_FRICTION] += tf * dphi
-    Q = np.zeros(3)
+    Q[0] = 0.0
+    Q[1] = 0.0
+    Q[2] = 0.0
     if outer_stance:
         Q[0] += th
         Q[1] -= th
@@ -242,6 +251,15 @@ def joint_forces(y, C):
     powers[POW_KNEE_EXT] = -n * fs * dL - t_pass * dpsi
     powers[POW_DAMP] += -n * fv * dL - tkd * dpsi
     powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
+
+
+@njit(cache=True)
+def joint_forces(y, C):
+    """(Q (3), powers (NPOW)): see :func:`_joint_forces_into`."""
+    eps, deps = muscle_geometry(y, C)
+    Q = np.empty(3)
+    powers = np.empty(NPOW)
+    _joint_forces_into(y, C, eps, deps, Q, powers)
     return Q, powers
 
 
@@ -386,7 +404,8 @@ def accelerations4(y, locked, P, C, need_free):
 
 
 @njit(cache=True)
-def solve3(M, f):
+def _solve3t(M, f0, f1, f2):
+    """Solution (x0, x1, x2) of the 3x3 system M x = f by cofactors."""
     a, b, c = M[0, 0], M[0, 1], M[0, 2]
     d, e, ff = M[1, 0], M[1, 1], M[1, 2]
     g, h, i = M[2, 0], M[2, 1], M[2, 2]
@@ -394,55 +413,83 @@ def solve3(M, f):
     B = -(d * i - ff * g)
     Cc = d * h - e * g
     det = a * A + b * B + c * Cc
+    x0 = (A * f0 + (c * h - b * i) * f1 + (b * ff - c * e) * f2) / det
+    x1 = (B * f0 + (a * i - c * g) * f1 + (c * d - a * ff) * f2) / det
+    x2 = (Cc * f0 + (b * g - a * h) * f1 + (a * e - b * d) * f2) / det
+    return x0, x1, x2
+
+
+@njit(cache=True)
+def solve3(M, f):
     x = np.empty(3)
-    x[0] = (A * f[0] + (c * h - b * i) * f[1] + (b * ff - c * e) * f[2]) / det
-    x[1] = (B * f[0] + (a * i - c * g) * f[1] + (c * d - a * ff) * f[2]) / det
-    x[2] = (Cc * f[0] + (b * g - a * h) * f[1] + (a * e - b * d) * f[2]) / det
+    x[0], x[1], x[2] = _solve3t(M, f[0], f[1], f[2])
     return x
 
 
+# Rows of the integrator's workspace W (NW x NY floats, allocated once per integrate call, so that a step
+# allocates almost nothing): the seven Dormand-Prince stages, the stage argument, the step's result and
+# error, and the scratch of the right-hand side (accelerations, free-knee accelerations, muscle geometry,
+# joint torques, powers)
+R_K1, R_K7, R_YT, R_Y5, R_ERR = 0, 6, 7, 8, 9
+R_A, R_FREE, R_EPS, R_DEPS, R_Q, R_POW = 10, 11, 12, 13, 14, 15
+NW = 16
+
+
 @njit(cache=True)
-def accelerations(y, locked, P, C, need_free=False):
-    """(q'' (3), free-knee q'' (3), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
-    for the knee-unlock test."""
+def _rhs_into(y, locked, P, C, need_free, dy, W):
+    """dy = dy/dt at y, and into W[R_A] the accelerations (q1'', q2'', q3'' and, while the stance knee
+    yields, psi_st''), into W[R_FREE] the free-knee accelerations (computed when the knee is free or
+    need_free: the knee-unlock test), into W[R_POW] the powers (POW_*), into W[R_EPS], W[R_DEPS] the muscle
+    geometry at y. With the knee locked q3'' = q2''."""
+    a = W[R_A]
+    free = W[R_FREE]
+    eps = W[R_EPS]
+    deps = W[R_DEPS]
+    power = W[R_POW]
     if C[C_YIELDING] > 0.5:
-        return accelerations4(y, locked, P, C, need_free)
-    q = y[0:3]
-    u = y[3:6]
-    M = stance_mass(q, P)
-    h = stance_forces(q, u, P)
-    Q, power = joint_forces(y, C)
-    f = h + Q
-    free = np.zeros(4)
-    if not (locked and not need_free):
-        fs = solve3(M, f)
-        free[0], free[1], free[2] = fs[0], fs[1], fs[2]
-    if locked:
-        m00 = M[0, 0]
-        m01 = M[0, 1] + M[0, 2]
-        m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
-        f0 = f[0]
-        f1 = f[1] + f[2]
-        det = m00 * m11 - m01 * m01
-        a = np.zeros(4)
-        a[0] = (m11 * f0 - m01 * f1) / det
-        a[1] = (m00 * f1 - m01 * f0) / det
-        a[2] = a[1]
-        return a, free, power
-    return free.copy(), free, power
-
-
-@njit(cache=True)
-def rhs(y, locked, P, C):
-    dy = np.zeros(NY)
-    a, free, power = accelerations(y, locked, P, C)
+        a4, f4, pw = accelerations4(y, locked, P, C, need_free)
+        for i in range(4):
+            a[i] = a4[i]
+            free[i] = f4[i]
+        for i in range(NPOW):
+            power[i] = pw[i]
+        _geometry_into(y, C, eps, deps)
+    else:
+        Q = W[R_Q]
+        q = y[0:3]
+        u = y[3:6]
+        M = stance_mass(q, P)
+        h = stance_forces(q, u, P)
+        _geometry_into(y, C, eps, deps)
+        _joint_forces_into(y, C, eps, deps, Q, power)
+        f0 = h[0] + Q[0]
+        f1 = h[1] + Q[1]
+        f2 = h[2] + Q[2]
+        for i in range(4):
+            free[i] = 0.0
+        if not (locked and not need_free):
+            free[0], free[1], free[2] = _solve3t(M, f0, f1, f2)
+        if locked:
+            m00 = M[0, 0]
+            m01 = M[0, 1] + M[0, 2]
+            m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
+            g1 = f1 + f2
+            det = m00 * m11 - m01 * m01
+            a[0] = (m11 * f0 - m01 * g1) / det
+            a[1] = (m00 * g1 - m01 * f0) / det
+            a[2] = a[1]
+            a[3] = 0.0
+        else:
+            for i in range(4):
+                a[i] = free[i]
+    for i in range(NY):
+        dy[i] = 0.0
     dy[0] = y[3]
     dy[1] = y[4]
     dy[2] = y[5] if not locked else y[4]
     dy[3] = a[0]
     dy[4] = a[1]
     dy[5] = a[2]
-    eps, deps = muscle_geometry(y, C)
     _gas_into(y, C, eps, deps, dy)
     tot = 0.0
     for i in range(NPOW):
@@ -452,6 +499,23 @@ def rhs(y, locked, P, C):
     if C[C_YIELDING] > 0.5:
         dy[Y_PSI_ST] = y[Y_DPSI_ST]
         dy[Y_DPSI_ST] = a[3]
+
+
+@njit(cache=True)
+def accelerations(y, locked, P, C, need_free=False):
+    """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
+    for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
+    stance knee yields (else 0)."""
+    W = np.empty((NW, NY))
+    _rhs_into(y, locked, P, C, need_free, W[R_K1], W)
+    return W[R_A, 0:4].copy(), W[R_FREE, 0:4].copy(), W[R_POW, 0:NPOW].copy()
+
+
+@njit(cache=True)
+def rhs(y, locked, P, C):
+    W = np.empty((NW, NY))
+    dy = np.empty(NY)
+    _rhs_into(y, locked, P, C, False, dy, W)
     return dy
 
 
@@ -473,8 +537,9 @@ def stance_knee_hold(y, a, C, P):
 
 
 @njit(cache=True)
-def events(y, locked, P, C, fx, fh):
-    """Event function values (NEV): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
+def _events_into(y, locked, P, C, fx, fh, a, free, ev):
+    """Into ev (NEV), given the accelerations a and (for the unlock test) the free-knee accelerations at y
+    (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
     acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
     stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
     foot [N] (1.0 when the running check is off)."""
@@ -482,18 +547,12 @@ def events(y, locked, P, C, fx, fh):
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
     yielding = C[C_YIELDING] > 0.5
-    ev = np.empty(NEV)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
     need_unlock = locked and C[C_FORCELOCK] < 0.5
     buckle = C[C_BUCKLE] > 0.5 and not yielding
     running = C[C_RUNNING] > 0.5 and not yielding  # (no generated 4-DOF ground reaction: off while yielding)
-    if need_unlock or buckle or running:
-        a, free, power = accelerations(y, locked, P, C, need_unlock)
-    else:
-        a = np.zeros(3)
-        free = np.zeros(3)
     if need_unlock:
         ev[3] = free[1] - free[2]
     else:
@@ -514,6 +573,16 @@ def events(y, locked, P, C, fx, fh):
         ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
     else:
         ev[7] = 1.0
+
+
+@njit(cache=True)
+def events(y, locked, P, C, fx, fh):
+    """Event function values (NEV) at y: see :func:`_events_into`."""
+    need_unlock = locked and C[C_FORCELOCK] < 0.5
+    W = np.empty((NW, NY))
+    _rhs_into(y, locked, P, C, need_unlock, W[R_K1], W)
+    ev = np.empty(NEV)
+    _events_into(y, locked, P, C, fx, fh, W[R_A], W[R_FREE], ev)
     return ev
 
 
@@ -527,23 +596,49 @@ def swing_foot_ahead(y, C, P):
 
 
 @njit(cache=True)
+def _dopri_into(y, h, locked, P, C, W, need_free):
+    """One Dormand-Prince 5(4) step of size h from y, with W[R_K1] = rhs(y) already there (first same as
+    last: the previous step's W[R_K7]). Leaves y5 in W[R_Y5], the error vector in W[R_ERR], rhs(y5) in
+    W[R_K7] and the accelerations at y5 (free-knee ones too with need_free) in W[R_A], W[R_FREE] for the
+    event functions. The same arithmetic, term by term, as the array form of :func:`dopri_step`."""
+    k1, k2, k3, k4, k5, k6, k7 = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
+    yt = W[R_YT]
+    y5 = W[R_Y5]
+    err = W[R_ERR]
+    for i in range(NY):
+        yt[i] = y[i] + h * (0.2 * k1[i])
+    _rhs_into(yt, locked, P, C, False, k2, W)
+    for i in range(NY):
+        yt[i] = y[i] + h * (3.0 / 40.0 * k1[i] + 9.0 / 40.0 * k2[i])
+    _rhs_into(yt, locked, P, C, False, k3, W)
+    for i in range(NY):
+        yt[i] = y[i] + h * (44.0 / 45.0 * k1[i] - 56.0 / 15.0 * k2[i] + 32.0 / 9.0 * k3[i])
+    _rhs_into(yt, locked, P, C, False, k4, W)
+    for i in range(NY):
+        yt[i] = y[i] + h * (19372.0 / 6561.0 * k1[i] - 25360.0 / 2187.0 * k2[i] + 64448.0 / 6561.0 * k3[i]
+                            - 212.0 / 729.0 * k4[i])
+    _rhs_into(yt, locked, P, C, False, k5, W)
+    for i in range(NY):
+        yt[i] = y[i] + h * (9017.0 / 3168.0 * k1[i] - 355.0 / 33.0 * k2[i] + 46732.0 / 5247.0 * k3[i]
+                            + 49.0 / 176.0 * k4[i] - 5103.0 / 18656.0 * k5[i])
+    _rhs_into(yt, locked, P, C, False, k6, W)
+    for i in range(NY):
+        y5[i] = y[i] + h * (35.0 / 384.0 * k1[i] + 500.0 / 1113.0 * k3[i] + 125.0 / 192.0 * k4[i]
+                            - 2187.0 / 6784.0 * k5[i] + 11.0 / 84.0 * k6[i])
+    _rhs_into(y5, locked, P, C, need_free, k7, W)
+    for i in range(NY):
+        err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * k1[i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * k3[i]
+                      + (125.0 / 192.0 - 393.0 / 640.0) * k4[i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * k5[i]
+                      + (11.0 / 84.0 - 187.0 / 2100.0) * k6[i] - 1.0 / 40.0 * k7[i])
+
+
+@njit(cache=True)
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
-    k1 = rhs(y, locked, P, C)
-    k2 = rhs(y + h * (0.2 * k1), locked, P, C)
-    k3 = rhs(y + h * (3.0 / 40.0 * k1 + 9.0 / 40.0 * k2), locked, P, C)
-    k4 = rhs(y + h * (44.0 / 45.0 * k1 - 56.0 / 15.0 * k2 + 32.0 / 9.0 * k3), locked, P, C)
-    k5 = rhs(y + h * (19372.0 / 6561.0 * k1 - 25360.0 / 2187.0 * k2 + 64448.0 / 6561.0 * k3
-                      - 212.0 / 729.0 * k4), locked, P, C)
-    k6 = rhs(y + h * (9017.0 / 3168.0 * k1 - 355.0 / 33.0 * k2 + 46732.0 / 5247.0 * k3
-                      + 49.0 / 176.0 * k4 - 5103.0 / 18656.0 * k5), locked, P, C)
-    y5 = y + h * (35.0 / 384.0 * k1 + 500.0 / 1113.0 * k3 + 125.0 / 192.0 * k4
-                  - 2187.0 / 6784.0 * k5 + 11.0 / 84.0 * k6)
-    k7 = rhs(y5, locked, P, C)
-    err = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * k1 + (500.0 / 1113.0 - 7571.0 / 16695.0) * k3
-               + (125.0 / 192.0 - 393.0 / 640.0) * k4 + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * k5
-               + (11.0 / 84.0 - 187.0 / 2100.0) * k6 - 1.0 / 40.0 * k7)
-    return y5, err
+    W = np.empty((NW, NY))
+    _rhs_into(y, locked, P, C, False, W[R_K1], W)
+    _dopri_into(y, h, locked, P, C, W, False)
+    return W[R_Y5].copy(), W[R_ERR].copy()
 
 
 @njit(cache=True)
@@ -555,22 +650,30 @@ def _active(k, e0, e1):
 
 
 @njit(cache=True)
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh):
-    """Illinois root finding of event k on [0, h] from state y; returns the step s to the event."""
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, W2, y1, yb, ev):
+    """Illinois root finding of event k on [0, h] from state y; returns the step s to the event and leaves
+    the state there (the full step from y, y1 for s = h) in yb. W2[R_K1] must hold rhs(y)."""
+    need_free = locked and C[C_FORCELOCK] < 0.5
     a, b = 0.0, h
     fa, fb = e0k, e1k
+    for i in range(NY):
+        yb[i] = y1[i]
     side = 0
     s = b
     for _ in range(100):
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
-        ys, _e = dopri_step(y, s, locked, P, C)
-        fs = events(ys, locked, P, C, fx, fh)[k]
+        _dopri_into(y, s, locked, P, C, W2, need_free)
+        ys = W2[R_Y5]
+        _events_into(ys, locked, P, C, fx, fh, W2[R_A], W2[R_FREE], ev)
+        fs = ev[k]
         if k == 3:
             fs = -fs  # make it a downward crossing
         if (fs <= 0.0):
             b, fb = s, fs
+            for i in range(NY):
+                yb[i] = ys[i]
             if side == -1:
                 fa *= 0.5
             side = -1
@@ -600,6 +703,14 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     if e0[7] <= 0.0:
         return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
+    need_free = locked and C[C_FORCELOCK] < 0.5  # the unlock event needs the free-knee accelerations
+    W = np.empty((NW, NY))  # the step's stages and scratch
+    W2 = np.empty((NW, NY))  # the event location's
+    e1 = np.empty(NEV)
+    ev = np.empty(NEV)
+    yb = np.empty(NY)
+    ys = np.empty(NY)
+    _rhs_into(y, locked, P, C, need_free, W[R_K1], W)
     nsteps = 0
     while t < t_end:
         if h > h_max:
@@ -608,7 +719,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        y1, err = dopri_step(y, h, locked, P, C)
+        _dopri_into(y, h, locked, P, C, W, need_free)
+        y1 = W[R_Y5]
+        err = W[R_ERR]
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -624,13 +737,14 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
-            continue
+            continue  # W[R_K1] = rhs(y) still holds
         nsteps += 1
-        e1 = events(y1, locked, P, C, fx, fh)
+        _events_into(y1, locked, P, C, fx, fh, W[R_A], W[R_FREE], e1)
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
         best_ahead = False
+        k1_copied = False
         for k in range(NEV):
             if k == 1 and not scuff_on:
                 continue
@@ -644,11 +758,14 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 if k == 3:
                     e0k = -e0k
                     e1k = -e1k
-                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh)
+                if not k1_copied:
+                    for i in range(NY):
+                        W2[R_K1, i] = W[R_K1, i]
+                    k1_copied = True
+                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, W2, y1, yb, ev)
                 if s < best_s:
-                    # validity of floor contacts: heel strike needs the swing thigh in front
-                    ys, _e = dopri_step(y, s, locked, P, C)
-                    ahead = swing_foot_ahead(ys, C, P) >= C[C_PHIMIN]
+                    # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
+                    ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a
@@ -657,8 +774,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     best_s = s
                     best_k = k
                     best_ahead = ahead
+                    for i in range(NY):
+                        ys[i] = yb[i]
         if best_k >= 0:
-            ys, _e = dopri_step(y, best_s, locked, P, C)
             code = EV_NONE
             if best_k == 0:
                 code = EV_HEEL if locked else EV_BENT
@@ -678,8 +796,11 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 code = EV_FALL
             return t + best_s, ys, code, h, nsteps
         t = t_end if last else t + h
-        y = y1
-        e0 = e1
+        for i in range(NY):
+            y[i] = y1[i]
+            W[R_K1, i] = W[R_K7, i]  # first same as last: rhs(y1)
+        for k in range(NEV):
+            e0[k] = e1[k]
         fac = 0.9 * en ** (-0.2) if en > 1e-10 else 5.0
         h *= min(5.0, max(0.2, fac))
     return t, y, EV_NONE, h, nsteps

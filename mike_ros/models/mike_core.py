@@ -264,9 +264,10 @@ def joint_forces(y, C):
 
 
 @njit(cache=True)
-def _gas_into(y, C, eps, deps, dy):
-    """The gas part of the right-hand side into dy: dp/dt of the four groups (dy[6:10]), the regulator
-    inflow (dy[Y_CO2]) and the vented outflow (dy[Y_VENT]); see :func:`gas_rates`."""
+def _gas_into(y, C, eps, deps, D, r):
+    """The gas part of the right-hand side into dy = D[r] (a row index, not a view: views cost reference
+    counting in the hot loop): dp/dt of the four groups (dy[6:10]), the regulator inflow (dy[Y_CO2]) and
+    the vented outflow (dy[Y_VENT]); see :func:`gas_rates`."""
     n = C[C_NMUS]
     rt = C[C_RT]
     pat = C[C_PATM]
@@ -298,11 +299,11 @@ def _gas_into(y, C, eps, deps, dy):
         else:
             # to the atmosphere; negative when the muscle is below it and draws air in (a negative vent)
             qout = orifice_flow_c(pabs, pat, C[C_AE_VENT], g_, rcr, cch, kk, ql, sl)
-        dy[Y_P + g] = (rt * (qin - qout) - pabs * dV) / V
+        D[r, Y_P + g] = (rt * (qin - qout) - pabs * dV) / V
         qin_t += qin
         qout_t += qout
-    dy[Y_CO2] = qin_t
-    dy[Y_VENT] = qout_t
+    D[r, Y_CO2] = qin_t
+    D[r, Y_VENT] = qout_t
 
 
 @njit(cache=True)
@@ -314,9 +315,9 @@ def gas_rates(y, C):
     n muscles (braid volume at the muscle's contraction; a slack muscle shorter than its maximum contraction
     keeps the maximal volume) plus the dead volume of hose, fittings and valve."""
     eps, deps = muscle_geometry(y, C)
-    dy = np.zeros(NY)
-    _gas_into(y, C, eps, deps, dy)
-    return dy[Y_P:Y_P + 4].copy(), dy[Y_CO2], dy[Y_VENT]
+    D = np.zeros((1, NY))
+    _gas_into(y, C, eps, deps, D, 0)
+    return D[0, Y_P:Y_P + 4].copy(), D[0, Y_CO2], D[0, Y_VENT]
 
 
 @njit(cache=True)
@@ -426,26 +427,21 @@ def solve3(M, f):
     return x
 
 
-# Rows of the integrator's workspace W (NW x NY floats, allocated once per integrate call, so that a step
-# allocates almost nothing): the seven Dormand-Prince stages, the stage argument, the step's result and
-# error, and the scratch of the right-hand side (accelerations, free-knee accelerations, muscle geometry,
-# joint torques, powers)
-R_K1, R_K7, R_YT, R_Y5, R_ERR = 0, 6, 7, 8, 9
-R_A, R_FREE, R_EPS, R_DEPS, R_Q, R_POW = 10, 11, 12, 13, 14, 15
-NW = 16
+# The integrator's workspace (allocated once per integrate call, so that a step allocates almost nothing,
+# and passed as separate arrays and row indices, not as views: a view costs an atomic reference-count
+# increment and decrement, which profiling showed to be the largest single cost of a stage):
+#   K (7 x NY): the seven Dormand-Prince stages; yt, y5, err (NY): the stage argument, the step's result
+#   and its error; S = (a, free, eps, deps, Q, power, qb, ub): the right-hand side's scratch (accelerations,
+#   free-knee accelerations, muscle geometry, joint torques, powers, q and u of the stance coordinates)
+R_K7 = 6
 
 
 @njit(cache=True)
-def _rhs_into(y, locked, P, C, need_free, dy, W):
-    """dy = dy/dt at y, and into W[R_A] the accelerations (q1'', q2'', q3'' and, while the stance knee
-    yields, psi_st''), into W[R_FREE] the free-knee accelerations (computed when the knee is free or
-    need_free: the knee-unlock test), into W[R_POW] the powers (POW_*), into W[R_EPS], W[R_DEPS] the muscle
-    geometry at y. With the knee locked q3'' = q2''."""
-    a = W[R_A]
-    free = W[R_FREE]
-    eps = W[R_EPS]
-    deps = W[R_DEPS]
-    power = W[R_POW]
+def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
+    """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
+    yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
+    the knee-unlock test), into power the powers (POW_*), into eps, deps the muscle geometry at y. With the
+    knee locked q3'' = q2''."""
     if C[C_YIELDING] > 0.5:
         a4, f4, pw = accelerations4(y, locked, P, C, need_free)
         for i in range(4):
@@ -455,11 +451,11 @@ def _rhs_into(y, locked, P, C, need_free, dy, W):
             power[i] = pw[i]
         _geometry_into(y, C, eps, deps)
     else:
-        Q = W[R_Q]
-        q = y[0:3]
-        u = y[3:6]
-        M = stance_mass(q, P)
-        h = stance_forces(q, u, P)
+        for i in range(3):
+            qb[i] = y[i]
+            ub[i] = y[3 + i]
+        M = stance_mass(qb, P)
+        h = stance_forces(qb, ub, P)
         _geometry_into(y, C, eps, deps)
         _joint_forces_into(y, C, eps, deps, Q, power)
         f0 = h[0] + Q[0]
@@ -483,22 +479,29 @@ def _rhs_into(y, locked, P, C, need_free, dy, W):
             for i in range(4):
                 a[i] = free[i]
     for i in range(NY):
-        dy[i] = 0.0
-    dy[0] = y[3]
-    dy[1] = y[4]
-    dy[2] = y[5] if not locked else y[4]
-    dy[3] = a[0]
-    dy[4] = a[1]
-    dy[5] = a[2]
-    _gas_into(y, C, eps, deps, dy)
+        K[kr, i] = 0.0
+    K[kr, 0] = y[3]
+    K[kr, 1] = y[4]
+    K[kr, 2] = y[5] if not locked else y[4]
+    K[kr, 3] = a[0]
+    K[kr, 4] = a[1]
+    K[kr, 5] = a[2]
+    _gas_into(y, C, eps, deps, K, kr)
     tot = 0.0
     for i in range(NPOW):
-        dy[Y_W + i] = power[i]
+        K[kr, Y_W + i] = power[i]
         tot += power[i]
-    dy[Y_WORK] = tot
+    K[kr, Y_WORK] = tot
     if C[C_YIELDING] > 0.5:
-        dy[Y_PSI_ST] = y[Y_DPSI_ST]
-        dy[Y_DPSI_ST] = a[3]
+        K[kr, Y_PSI_ST] = y[Y_DPSI_ST]
+        K[kr, Y_DPSI_ST] = a[3]
+
+
+@njit(cache=True)
+def _scratch():
+    """(a, free, eps, deps, Q, power, qb, ub): the scratch arrays of :func:`_rhs_into`."""
+    return (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(NPOW), np.zeros(3),
+            np.zeros(3))
 
 
 @njit(cache=True)
@@ -506,17 +509,18 @@ def accelerations(y, locked, P, C, need_free=False):
     """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
     for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
     stance knee yields (else 0)."""
-    W = np.empty((NW, NY))
-    _rhs_into(y, locked, P, C, need_free, W[R_K1], W)
-    return W[R_A, 0:4].copy(), W[R_FREE, 0:4].copy(), W[R_POW, 0:NPOW].copy()
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((1, NY))
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    return a, free, power
 
 
 @njit(cache=True)
 def rhs(y, locked, P, C):
-    W = np.empty((NW, NY))
-    dy = np.empty(NY)
-    _rhs_into(y, locked, P, C, False, dy, W)
-    return dy
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((1, NY))
+    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    return K[0].copy()
 
 
 @njit(cache=True)
@@ -579,10 +583,9 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
 def events(y, locked, P, C, fx, fh):
     """Event function values (NEV) at y: see :func:`_events_into`."""
     need_unlock = locked and C[C_FORCELOCK] < 0.5
-    W = np.empty((NW, NY))
-    _rhs_into(y, locked, P, C, need_unlock, W[R_K1], W)
+    a, free, power = accelerations(y, locked, P, C, need_unlock)
     ev = np.empty(NEV)
-    _events_into(y, locked, P, C, fx, fh, W[R_A], W[R_FREE], ev)
+    _events_into(y, locked, P, C, fx, fh, a, free, ev)
     return ev
 
 
@@ -596,49 +599,49 @@ def swing_foot_ahead(y, C, P):
 
 
 @njit(cache=True)
-def _dopri_into(y, h, locked, P, C, W, need_free):
-    """One Dormand-Prince 5(4) step of size h from y, with W[R_K1] = rhs(y) already there (first same as
-    last: the previous step's W[R_K7]). Leaves y5 in W[R_Y5], the error vector in W[R_ERR], rhs(y5) in
-    W[R_K7] and the accelerations at y5 (free-knee ones too with need_free) in W[R_A], W[R_FREE] for the
-    event functions. The same arithmetic, term by term, as the array form of :func:`dopri_step`."""
-    k1, k2, k3, k4, k5, k6, k7 = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
-    yt = W[R_YT]
-    y5 = W[R_Y5]
-    err = W[R_ERR]
+def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub):
+    """One Dormand-Prince 5(4) step of size h from y, with K[0] = rhs(y) already there (first same as last:
+    the previous step's K[R_K7]). Leaves y5 and the error vector in y5, err, rhs(y5) in K[R_K7] and the
+    accelerations at y5 (free-knee ones too with need_free) in a, free for the event functions. The same
+    arithmetic, term by term, as the array form this replaced (y + h * (0.2 * k1), ...)."""
     for i in range(NY):
-        yt[i] = y[i] + h * (0.2 * k1[i])
-    _rhs_into(yt, locked, P, C, False, k2, W)
+        yt[i] = y[i] + h * (0.2 * K[0, i])
+    _rhs_into(yt, locked, P, C, False, K, 1, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        yt[i] = y[i] + h * (3.0 / 40.0 * k1[i] + 9.0 / 40.0 * k2[i])
-    _rhs_into(yt, locked, P, C, False, k3, W)
+        yt[i] = y[i] + h * (3.0 / 40.0 * K[0, i] + 9.0 / 40.0 * K[1, i])
+    _rhs_into(yt, locked, P, C, False, K, 2, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        yt[i] = y[i] + h * (44.0 / 45.0 * k1[i] - 56.0 / 15.0 * k2[i] + 32.0 / 9.0 * k3[i])
-    _rhs_into(yt, locked, P, C, False, k4, W)
+        yt[i] = y[i] + h * (44.0 / 45.0 * K[0, i] - 56.0 / 15.0 * K[1, i] + 32.0 / 9.0 * K[2, i])
+    _rhs_into(yt, locked, P, C, False, K, 3, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        yt[i] = y[i] + h * (19372.0 / 6561.0 * k1[i] - 25360.0 / 2187.0 * k2[i] + 64448.0 / 6561.0 * k3[i]
-                            - 212.0 / 729.0 * k4[i])
-    _rhs_into(yt, locked, P, C, False, k5, W)
+        yt[i] = y[i] + h * (19372.0 / 6561.0 * K[0, i] - 25360.0 / 2187.0 * K[1, i] + 64448.0 / 6561.0 * K[2, i]
+                            - 212.0 / 729.0 * K[3, i])
+    _rhs_into(yt, locked, P, C, False, K, 4, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        yt[i] = y[i] + h * (9017.0 / 3168.0 * k1[i] - 355.0 / 33.0 * k2[i] + 46732.0 / 5247.0 * k3[i]
-                            + 49.0 / 176.0 * k4[i] - 5103.0 / 18656.0 * k5[i])
-    _rhs_into(yt, locked, P, C, False, k6, W)
+        yt[i] = y[i] + h * (9017.0 / 3168.0 * K[0, i] - 355.0 / 33.0 * K[1, i] + 46732.0 / 5247.0 * K[2, i]
+                            + 49.0 / 176.0 * K[3, i] - 5103.0 / 18656.0 * K[4, i])
+    _rhs_into(yt, locked, P, C, False, K, 5, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        y5[i] = y[i] + h * (35.0 / 384.0 * k1[i] + 500.0 / 1113.0 * k3[i] + 125.0 / 192.0 * k4[i]
-                            - 2187.0 / 6784.0 * k5[i] + 11.0 / 84.0 * k6[i])
-    _rhs_into(y5, locked, P, C, need_free, k7, W)
+        y5[i] = y[i] + h * (35.0 / 384.0 * K[0, i] + 500.0 / 1113.0 * K[2, i] + 125.0 / 192.0 * K[3, i]
+                            - 2187.0 / 6784.0 * K[4, i] + 11.0 / 84.0 * K[5, i])
+    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free, eps, deps, Q, power, qb, ub)
     for i in range(NY):
-        err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * k1[i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * k3[i]
-                      + (125.0 / 192.0 - 393.0 / 640.0) * k4[i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * k5[i]
-                      + (11.0 / 84.0 - 187.0 / 2100.0) * k6[i] - 1.0 / 40.0 * k7[i])
+        err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * K[0, i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * K[2, i]
+                      + (125.0 / 192.0 - 393.0 / 640.0) * K[3, i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * K[4, i]
+                      + (11.0 / 84.0 - 187.0 / 2100.0) * K[5, i] - 1.0 / 40.0 * K[6, i])
 
 
 @njit(cache=True)
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
-    W = np.empty((NW, NY))
-    _rhs_into(y, locked, P, C, False, W[R_K1], W)
-    _dopri_into(y, h, locked, P, C, W, False)
-    return W[R_Y5].copy(), W[R_ERR].copy()
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((7, NY))
+    yt = np.empty(NY)
+    y5 = np.empty(NY)
+    err = np.empty(NY)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub)
+    return y5, err
 
 
 @njit(cache=True)
@@ -650,9 +653,10 @@ def _active(k, e0, e1):
 
 
 @njit(cache=True)
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, W2, y1, yb, ev):
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub, y1, yb, ev):
     """Illinois root finding of event k on [0, h] from state y; returns the step s to the event and leaves
-    the state there (the full step from y, y1 for s = h) in yb. W2[R_K1] must hold rhs(y)."""
+    the state there (the step from y, y1 for s = h) in yb. K[0] must hold rhs(y); K, yt, ys, err and the
+    scratch are the trial steps' workspace."""
     need_free = locked and C[C_FORCELOCK] < 0.5
     a, b = 0.0, h
     fa, fb = e0k, e1k
@@ -664,9 +668,8 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, W2, y1, yb, ev):
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
-        _dopri_into(y, s, locked, P, C, W2, need_free)
-        ys = W2[R_Y5]
-        _events_into(ys, locked, P, C, fx, fh, W2[R_A], W2[R_FREE], ev)
+        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub)
+        _events_into(ys, locked, P, C, fx, fh, sa, sfree, ev)
         fs = ev[k]
         if k == 3:
             fs = -fs  # make it a downward crossing
@@ -704,13 +707,21 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
     need_free = locked and C[C_FORCELOCK] < 0.5  # the unlock event needs the free-knee accelerations
-    W = np.empty((NW, NY))  # the step's stages and scratch
-    W2 = np.empty((NW, NY))  # the event location's
+    # the step's workspace (see _rhs_into) and the event location's (suffix 2)
+    K = np.empty((7, NY))
+    yt = np.empty(NY)
+    y1 = np.empty(NY)
+    err = np.empty(NY)
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K2 = np.empty((7, NY))
+    ys2 = np.empty(NY)
+    err2 = np.empty(NY)
+    a2, free2, eps2, deps2, Q2, power2, qb2, ub2 = _scratch()
     e1 = np.empty(NEV)
     ev = np.empty(NEV)
     yb = np.empty(NY)
     ys = np.empty(NY)
-    _rhs_into(y, locked, P, C, need_free, W[R_K1], W)
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
     nsteps = 0
     while t < t_end:
         if h > h_max:
@@ -719,9 +730,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        _dopri_into(y, h, locked, P, C, W, need_free)
-        y1 = W[R_Y5]
-        err = W[R_ERR]
+        _dopri_into(y, h, locked, P, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -737,9 +746,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
-            continue  # W[R_K1] = rhs(y) still holds
+            continue  # K[0] = rhs(y) still holds
         nsteps += 1
-        _events_into(y1, locked, P, C, fx, fh, W[R_A], W[R_FREE], e1)
+        _events_into(y1, locked, P, C, fx, fh, a, free, e1)
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
@@ -760,9 +769,10 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     e1k = -e1k
                 if not k1_copied:
                     for i in range(NY):
-                        W2[R_K1, i] = W[R_K1, i]
+                        K2[0, i] = K[0, i]
                     k1_copied = True
-                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, W2, y1, yb, ev)
+                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
+                            Q2, power2, qb2, ub2, y1, yb, ev)
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
                     ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
@@ -798,7 +808,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         t = t_end if last else t + h
         for i in range(NY):
             y[i] = y1[i]
-            W[R_K1, i] = W[R_K7, i]  # first same as last: rhs(y1)
+            K[0, i] = K[R_K7, i]  # first same as last: rhs(y1)
         for k in range(NEV):
             e0[k] = e1[k]
         fac = 0.9 * en ** (-0.2) if en > 1e-10 else 5.0

@@ -705,7 +705,10 @@ class MikeModel:
         self.x_landing = float(ic.x)
         self._h = 1e-3
         self._knee_events = 0
-        self.nsteps_integrator = 0
+        self.nsteps_integrator = 0  # accepted steps since the reset
+        self.nrejected_integrator = 0  # rejected steps
+        self.nlocate_integrator = 0  # trial steps of the event location
+        self.ncalls_integrator = 0  # calls into the compiled integrator (Python round trips)
         if valves is None:
             sw, st, ks, kst = mirrored_pressure_indices(ic.stance)
             v = [False, False, True, True]
@@ -993,9 +996,12 @@ class MikeModel:
             if t_end <= self.t:
                 self._fall_classified("stalled", out)
                 break
-            t, y, code, h, n = core.integrate(self.t, self.y, t_end, self.locked, self._P, self._C, self._fx,
-                                              self._fh, p.rtol, p.atol, p.h_max, self._h)
+            t, y, code, h, n, nrej, nloc = core.integrate(self.t, self.y, t_end, self.locked, self._P, self._C,
+                                                          self._fx, self._fh, p.rtol, p.atol, p.h_max, self._h)
             self.nsteps_integrator += n
+            self.nrejected_integrator += nrej
+            self.nlocate_integrator += nloc
+            self.ncalls_integrator += 1
             self.t, self.y = t, y
             self._h = max(h, 1e-6)
             if code == core.EV_NONE:

@@ -654,8 +654,8 @@ def _active(k, e0, e1):
 
 @njit(cache=True)
 def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub, y1, yb, ev):
-    """Illinois root finding of event k on [0, h] from state y; returns the step s to the event and leaves
-    the state there (the step from y, y1 for s = h) in yb. K[0] must hold rhs(y); K, yt, ys, err and the
+    """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
+    of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold rhs(y); K, yt, ys, err and the
     scratch are the trial steps' workspace."""
     need_free = locked and C[C_FORCELOCK] < 0.5
     a, b = 0.0, h
@@ -664,7 +664,9 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
         yb[i] = y1[i]
     side = 0
     s = b
+    ntrial = 0
     for _ in range(100):
+        ntrial += 1
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
@@ -687,24 +689,25 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
             side = 1
         if b - a < 1e-13 * (1.0 + h) or fs == 0.0:
             break
-    return b
+    return b, ntrial
 
 
 @njit(cache=True)
 def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     """Integrate from (t0, y0) until t_end or the first event.
 
-    Returns (t, y, code, h_last, nsteps). At an event, (t, y) is the state exactly at the event, before
-    any impact map."""
+    Returns (t, y, code, h_last, nsteps, nrejected, nlocate): accepted and rejected steps and the trial
+    steps of the event location (each a full Dormand-Prince step: 6 right-hand sides, first same as last).
+    At an event, (t, y) is the state exactly at the event, before any impact map."""
     t = t0
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
     e0 = events(y, locked, P, C, fx, fh)
     if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
-        return t, y, EV_BUCKLE, h, 0
+        return t, y, EV_BUCKLE, h, 0, 0, 0
     if e0[7] <= 0.0:
-        return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
+        return t, y, EV_RUNNING, h, 0, 0, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
     need_free = locked and C[C_FORCELOCK] < 0.5  # the unlock event needs the free-knee accelerations
     # the step's workspace (see _rhs_into) and the event location's (suffix 2)
@@ -723,6 +726,8 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     ys = np.empty(NY)
     _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
     nsteps = 0
+    nrej = 0
+    nloc = 0
     while t < t_end:
         if h > h_max:
             h = h_max
@@ -746,6 +751,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
+            nrej += 1
             continue  # K[0] = rhs(y) still holds
         nsteps += 1
         _events_into(y1, locked, P, C, fx, fh, a, free, e1)
@@ -771,8 +777,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     for i in range(NY):
                         K2[0, i] = K[0, i]
                     k1_copied = True
-                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
+                s, ntr = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
                             Q2, power2, qb2, ub2, y1, yb, ev)
+                nloc += ntr
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
                     ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
@@ -804,7 +811,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 code = EV_RUNNING
             else:
                 code = EV_FALL
-            return t + best_s, ys, code, h, nsteps
+            return t + best_s, ys, code, h, nsteps, nrej, nloc
         t = t_end if last else t + h
         for i in range(NY):
             y[i] = y1[i]
@@ -813,4 +820,4 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             e0[k] = e1[k]
         fac = 0.9 * en ** (-0.2) if en > 1e-10 else 5.0
         h *= min(5.0, max(0.2, fac))
-    return t, y, EV_NONE, h, nsteps
+    return t, y, EV_NONE, h, nsteps, nrej, nloc

@@ -12,7 +12,9 @@ and right-hand-side evaluations per simulated second, events and Python round tr
 compiled integrator) per simulated second, the share of CPU time inside the compiled integrator versus the
 Python layer (model events, impacts, controller; from a second, instrumented run), and the compiled
 right-hand side's and event functions' cost per call in ns (from a timing loop over states of the walk).
-Usage: bench/mike_sim.py [--duration S] [--pressure MPA] [--sample-dt S] [--no-breakdown]
+The walk is run --repeat times (default 5; one walk is only ~0.1 s of CPU, so one sample is at the
+mercy of a shared machine): the real-time factors are of the median run, the ``*_best`` ones of the fastest.
+Usage: bench/mike_sim.py [--duration S] [--pressure MPA] [--sample-dt S] [--repeat N] [--no-breakdown]
   --sample-dt: also stop the integrator every S seconds (like the ROS sim node publishing joint states).
 """
 
@@ -143,17 +145,24 @@ def main():
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--pressure", type=float, default=0.55)
     ap.add_argument("--sample-dt", type=float, default=0.0)
+    ap.add_argument("--repeat", type=int, default=5, help="measured walks (median and best are reported)")
     ap.add_argument("--no-breakdown", action="store_true", help="skip the instrumented run and the cost loops")
     a = ap.parse_args()
     params = load_params()
     run(params, a.pressure, 2.0, a.sample_dt)  # warm-up (JIT)
-    m, wall = run(params, a.pressure, a.duration, a.sample_dt)
+    runs = [run(params, a.pressure, a.duration, a.sample_dt) for _ in range(max(1, a.repeat))]
+    walls = sorted(w for _m, w in runs)
+    cpus = sorted(m_.bench_cpu_s for m_, _w in runs)
+    m = runs[0][0]
+    wall = walls[len(walls) // 2]
+    m.bench_cpu_s = cpus[len(cpus) // 2]
     # real_time_factor_cpu: the same over this process's CPU time, i.e. without the time the shared machine
     # gave to other processes (on a loaded 2-core VM the wall-clock figure mostly measures the others)
     out = {"real_time_factor": m.t / wall, "real_time_factor_cpu": m.t / m.bench_cpu_s, "cpu_s": m.bench_cpu_s,
            "simulated_s": m.t, "wall_s": wall, "steps": m.steps,
            "fell": m.fallen, "integrator_steps": m.nsteps_integrator, "pressure_mpa": a.pressure,
-           "sample_dt": a.sample_dt}
+           "sample_dt": a.sample_dt, "repeats": len(runs),
+           "real_time_factor_best": m.t / walls[0], "real_time_factor_cpu_best": m.t / cpus[0]}
     T = m.t
     nstep = m.nsteps_integrator + m.nrejected_integrator + m.nlocate_integrator
     out.update({

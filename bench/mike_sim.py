@@ -75,8 +75,6 @@ def integrate_share(params, pressure, duration, sample_dt):
 def compiled_costs(params, pressure):
     """ns per call of the compiled right-hand side, event functions and Dormand-Prince step, averaged over
     states sampled every 0.1 s of a walk (CPU time of a compiled loop)."""
-    from numba import njit
-
     m = MikeModel(params, pressure_mpa=pressure)
     L = params.launch
     ctl = start_closed_loop(m, InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"],

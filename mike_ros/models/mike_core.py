@@ -194,8 +194,9 @@ def knee_hold_torque(p, C):
 
 @njit(cache=True)
 def _joint_forces_into(y, C, eps, deps, Q, powers):
-    """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
-    indices POW_*; their sum is the total power of muscles, springs, dampers and friction).
+    """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the
+    separately accounted mechanical powers [W] (NPOW entries, indices POW_*; their sum is the total power of
+    muscles, springs, dampers and friction).
 
     Each muscle pulls with its pull-only tension T = static + viscous + friction (mckibben.tension_parts) on
     its moment arm; its power -n T dL/dt is split into the static (pressure/elastic) part, booked on its group
@@ -543,10 +544,10 @@ def stance_knee_hold(y, a, C, P):
 @njit(cache=True)
 def _events_into(y, locked, P, C, fx, fh, a, free, ev):
     """Into ev (NEV), given the accelerations a and (for the unlock test) the free-knee accelerations at y
-    (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
-    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
-    stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
-    foot [N] (1.0 when the running check is off)."""
+    (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee
+    (flexion), unlock (free knee acceleration), fall (margin), stance-knee holding margin (supply - demand;
+    1.0 when buckling is off), stance-leg forward rate (-u1; crosses zero at the apex of a backward roll),
+    normal force at the stance foot [N] (1.0 when the running check is off)."""
     pts = points(y, C, P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
@@ -653,10 +654,11 @@ def _active(k, e0, e1):
 
 
 @njit(cache=True)
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub, y1, yb, ev):
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub,
+            y1, yb, ev):
     """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
-    of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold rhs(y); K, yt, ys, err and the
-    scratch are the trial steps' workspace."""
+    of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold
+    rhs(y); K, yt, ys, err and the scratch (s*) are the trial steps' workspace."""
     need_free = locked and C[C_FORCELOCK] < 0.5
     a, b = 0.0, h
     fa, fb = e0k, e1k

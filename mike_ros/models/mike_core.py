@@ -133,16 +133,14 @@ def hip_phi(y, C):
 
 
 @njit(cache=True)
-def muscle_geometry(y, C):
-    """Contraction eps and its rate of the four groups' muscles (A, B, C, D).
+def _geometry_into(y, C, eps, deps):
+    """Into eps, deps (4 each): contraction eps and its rate of the four groups' muscles (A, B, C, D).
 
     Hip (constant moment arm r, the muscle wraps a pulley): B is at its maximum contraction eps0 at
     phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
     extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (the swing knee, and the
     stance knee while it yields: psi_st = y[Y_PSI_ST], zero while it is locked)."""
     phi, dphi = hip_phi(y, C)
-    eps = np.empty(4)
-    deps = np.empty(4)
     rl = C[C_HM_R] / C[C_HM_L0] if C[C_HM_L0] > 0.0 else 0.0
     sp = C[C_PHISP]
     eps[0] = C[C_HM_EPS0] - rl * (phi + sp)
@@ -162,6 +160,15 @@ def muscle_geometry(y, C):
             # the stance knee: straight (psi_st = 0) unless it yields
             eps[g] = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
             deps[g] = -rk * y[Y_DPSI_ST]
+
+
+@njit(cache=True)
+def muscle_geometry(y, C):
+    """(eps, deps): contraction and its rate of the four groups' muscles (A, B, C, D); see
+    :func:`_geometry_into`."""
+    eps = np.empty(4)
+    deps = np.empty(4)
+    _geometry_into(y, C, eps, deps)
     return eps, deps
 
 
@@ -186,9 +193,10 @@ def knee_hold_torque(p, C):
 
 
 @njit(cache=True)
-def joint_forces(y, C):
-    """Generalized joint torques Q (3) and the separately accounted mechanical powers [W] (NPOW entries,
-    indices POW_*; their sum is the total power of muscles, springs, dampers and friction).
+def _joint_forces_into(y, C, eps, deps, Q, powers):
+    """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the
+    separately accounted mechanical powers [W] (NPOW entries, indices POW_*; their sum is the total power of
+    muscles, springs, dampers and friction).
 
     Each muscle pulls with its pull-only tension T = static + viscous + friction (mckibben.tension_parts) on
     its moment arm; its power -n T dL/dt is split into the static (pressure/elastic) part, booked on its group
@@ -196,10 +204,10 @@ def joint_forces(y, C):
     the smooth dry friction; the knee the passive flexion spring (booked with the extensors), the bearing
     damper and the dry friction."""
     n = C[C_NMUS]
-    eps, deps = muscle_geometry(y, C)
     phi, dphi = hip_phi(y, C)
     outer_stance = C[C_OUTER_STANCE] > 0.5
-    powers = np.zeros(NPOW)
+    for i in range(NPOW):
+        powers[i] = 0.0
     rh = C[C_HM_R]
     L0h = C[C_HM_L0]
     # hip: B (index 1) pulls phi positive, A (0) negative; dL/dt = -L0 deps/dt
@@ -217,7 +225,9 @@ def joint_forces(y, C):
     th += tb + tf
     powers[POW_DAMP] += tb * dphi
     powers[POW_FRICTION] += tf * dphi
-    Q = np.zeros(3)
+    Q[0] = 0.0
+    Q[1] = 0.0
+    Q[2] = 0.0
     if outer_stance:
         Q[0] += th
         Q[1] -= th
@@ -242,13 +252,23 @@ def joint_forces(y, C):
     powers[POW_KNEE_EXT] = -n * fs * dL - t_pass * dpsi
     powers[POW_DAMP] += -n * fv * dL - tkd * dpsi
     powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
+
+
+@njit(cache=True)
+def joint_forces(y, C):
+    """(Q (3), powers (NPOW)): see :func:`_joint_forces_into`."""
+    eps, deps = muscle_geometry(y, C)
+    Q = np.empty(3)
+    powers = np.empty(NPOW)
+    _joint_forces_into(y, C, eps, deps, Q, powers)
     return Q, powers
 
 
 @njit(cache=True)
-def _gas_into(y, C, eps, deps, dy):
-    """The gas part of the right-hand side into dy: dp/dt of the four groups (dy[6:10]), the regulator
-    inflow (dy[Y_CO2]) and the vented outflow (dy[Y_VENT]); see :func:`gas_rates`."""
+def _gas_into(y, C, eps, deps, D, r):
+    """The gas part of the right-hand side into dy = D[r] (a row index, not a view: views cost reference
+    counting in the hot loop): dp/dt of the four groups (dy[6:10]), the regulator inflow (dy[Y_CO2]) and
+    the vented outflow (dy[Y_VENT]); see :func:`gas_rates`."""
     n = C[C_NMUS]
     rt = C[C_RT]
     pat = C[C_PATM]
@@ -280,11 +300,11 @@ def _gas_into(y, C, eps, deps, dy):
         else:
             # to the atmosphere; negative when the muscle is below it and draws air in (a negative vent)
             qout = orifice_flow_c(pabs, pat, C[C_AE_VENT], g_, rcr, cch, kk, ql, sl)
-        dy[Y_P + g] = (rt * (qin - qout) - pabs * dV) / V
+        D[r, Y_P + g] = (rt * (qin - qout) - pabs * dV) / V
         qin_t += qin
         qout_t += qout
-    dy[Y_CO2] = qin_t
-    dy[Y_VENT] = qout_t
+    D[r, Y_CO2] = qin_t
+    D[r, Y_VENT] = qout_t
 
 
 @njit(cache=True)
@@ -296,9 +316,9 @@ def gas_rates(y, C):
     n muscles (braid volume at the muscle's contraction; a slack muscle shorter than its maximum contraction
     keeps the maximal volume) plus the dead volume of hose, fittings and valve."""
     eps, deps = muscle_geometry(y, C)
-    dy = np.zeros(NY)
-    _gas_into(y, C, eps, deps, dy)
-    return dy[Y_P:Y_P + 4].copy(), dy[Y_CO2], dy[Y_VENT]
+    D = np.zeros((1, NY))
+    _gas_into(y, C, eps, deps, D, 0)
+    return D[0, Y_P:Y_P + 4].copy(), D[0, Y_CO2], D[0, Y_VENT]
 
 
 @njit(cache=True)
@@ -386,7 +406,8 @@ def accelerations4(y, locked, P, C, need_free):
 
 
 @njit(cache=True)
-def solve3(M, f):
+def _solve3t(M, f0, f1, f2):
+    """Solution (x0, x1, x2) of the 3x3 system M x = f by cofactors."""
     a, b, c = M[0, 0], M[0, 1], M[0, 2]
     d, e, ff = M[1, 0], M[1, 1], M[1, 2]
     g, h, i = M[2, 0], M[2, 1], M[2, 2]
@@ -394,65 +415,113 @@ def solve3(M, f):
     B = -(d * i - ff * g)
     Cc = d * h - e * g
     det = a * A + b * B + c * Cc
+    x0 = (A * f0 + (c * h - b * i) * f1 + (b * ff - c * e) * f2) / det
+    x1 = (B * f0 + (a * i - c * g) * f1 + (c * d - a * ff) * f2) / det
+    x2 = (Cc * f0 + (b * g - a * h) * f1 + (a * e - b * d) * f2) / det
+    return x0, x1, x2
+
+
+@njit(cache=True)
+def solve3(M, f):
     x = np.empty(3)
-    x[0] = (A * f[0] + (c * h - b * i) * f[1] + (b * ff - c * e) * f[2]) / det
-    x[1] = (B * f[0] + (a * i - c * g) * f[1] + (c * d - a * ff) * f[2]) / det
-    x[2] = (Cc * f[0] + (b * g - a * h) * f[1] + (a * e - b * d) * f[2]) / det
+    x[0], x[1], x[2] = _solve3t(M, f[0], f[1], f[2])
     return x
+
+
+# The integrator's workspace (allocated once per integrate call, so that a step allocates almost nothing,
+# and passed as separate arrays and row indices, not as views: a view costs an atomic reference-count
+# increment and decrement, which profiling showed to be the largest single cost of a stage):
+#   K (7 x NY): the seven Dormand-Prince stages; yt, y5, err (NY): the stage argument, the step's result
+#   and its error; S = (a, free, eps, deps, Q, power, qb, ub): the right-hand side's scratch (accelerations,
+#   free-knee accelerations, muscle geometry, joint torques, powers, q and u of the stance coordinates)
+R_K7 = 6
+
+
+@njit(cache=True)
+def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
+    """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
+    yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
+    the knee-unlock test), into power the powers (POW_*), into eps, deps the muscle geometry at y. With the
+    knee locked q3'' = q2''."""
+    if C[C_YIELDING] > 0.5:
+        a4, f4, pw = accelerations4(y, locked, P, C, need_free)
+        for i in range(4):
+            a[i] = a4[i]
+            free[i] = f4[i]
+        for i in range(NPOW):
+            power[i] = pw[i]
+        _geometry_into(y, C, eps, deps)
+    else:
+        for i in range(3):
+            qb[i] = y[i]
+            ub[i] = y[3 + i]
+        M = stance_mass(qb, P)
+        h = stance_forces(qb, ub, P)
+        _geometry_into(y, C, eps, deps)
+        _joint_forces_into(y, C, eps, deps, Q, power)
+        f0 = h[0] + Q[0]
+        f1 = h[1] + Q[1]
+        f2 = h[2] + Q[2]
+        for i in range(4):
+            free[i] = 0.0
+        if not (locked and not need_free):
+            free[0], free[1], free[2] = _solve3t(M, f0, f1, f2)
+        if locked:
+            m00 = M[0, 0]
+            m01 = M[0, 1] + M[0, 2]
+            m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
+            g1 = f1 + f2
+            det = m00 * m11 - m01 * m01
+            a[0] = (m11 * f0 - m01 * g1) / det
+            a[1] = (m00 * g1 - m01 * f0) / det
+            a[2] = a[1]
+            a[3] = 0.0
+        else:
+            for i in range(4):
+                a[i] = free[i]
+    for i in range(NY):
+        K[kr, i] = 0.0
+    K[kr, 0] = y[3]
+    K[kr, 1] = y[4]
+    K[kr, 2] = y[5] if not locked else y[4]
+    K[kr, 3] = a[0]
+    K[kr, 4] = a[1]
+    K[kr, 5] = a[2]
+    _gas_into(y, C, eps, deps, K, kr)
+    tot = 0.0
+    for i in range(NPOW):
+        K[kr, Y_W + i] = power[i]
+        tot += power[i]
+    K[kr, Y_WORK] = tot
+    if C[C_YIELDING] > 0.5:
+        K[kr, Y_PSI_ST] = y[Y_DPSI_ST]
+        K[kr, Y_DPSI_ST] = a[3]
+
+
+@njit(cache=True)
+def _scratch():
+    """(a, free, eps, deps, Q, power, qb, ub): the scratch arrays of :func:`_rhs_into`."""
+    return (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(NPOW), np.zeros(3),
+            np.zeros(3))
 
 
 @njit(cache=True)
 def accelerations(y, locked, P, C, need_free=False):
-    """(q'' (3), free-knee q'' (3), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
-    for the knee-unlock test."""
-    if C[C_YIELDING] > 0.5:
-        return accelerations4(y, locked, P, C, need_free)
-    q = y[0:3]
-    u = y[3:6]
-    M = stance_mass(q, P)
-    h = stance_forces(q, u, P)
-    Q, power = joint_forces(y, C)
-    f = h + Q
-    free = np.zeros(4)
-    if not (locked and not need_free):
-        fs = solve3(M, f)
-        free[0], free[1], free[2] = fs[0], fs[1], fs[2]
-    if locked:
-        m00 = M[0, 0]
-        m01 = M[0, 1] + M[0, 2]
-        m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
-        f0 = f[0]
-        f1 = f[1] + f[2]
-        det = m00 * m11 - m01 * m01
-        a = np.zeros(4)
-        a[0] = (m11 * f0 - m01 * f1) / det
-        a[1] = (m00 * f1 - m01 * f0) / det
-        a[2] = a[1]
-        return a, free, power
-    return free.copy(), free, power
+    """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
+    for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
+    stance knee yields (else 0)."""
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((1, NY))
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    return a, free, power
 
 
 @njit(cache=True)
 def rhs(y, locked, P, C):
-    dy = np.zeros(NY)
-    a, free, power = accelerations(y, locked, P, C)
-    dy[0] = y[3]
-    dy[1] = y[4]
-    dy[2] = y[5] if not locked else y[4]
-    dy[3] = a[0]
-    dy[4] = a[1]
-    dy[5] = a[2]
-    eps, deps = muscle_geometry(y, C)
-    _gas_into(y, C, eps, deps, dy)
-    tot = 0.0
-    for i in range(NPOW):
-        dy[Y_W + i] = power[i]
-        tot += power[i]
-    dy[Y_WORK] = tot
-    if C[C_YIELDING] > 0.5:
-        dy[Y_PSI_ST] = y[Y_DPSI_ST]
-        dy[Y_DPSI_ST] = a[3]
-    return dy
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((1, NY))
+    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    return K[0].copy()
 
 
 @njit(cache=True)
@@ -473,27 +542,22 @@ def stance_knee_hold(y, a, C, P):
 
 
 @njit(cache=True)
-def events(y, locked, P, C, fx, fh):
-    """Event function values (NEV): heel (gap), scuff (gap + tol), knee (flexion), unlock (free knee
-    acceleration), fall (margin), stance-knee holding margin (supply - demand; 1.0 when buckling is off),
-    stance-leg forward rate (-u1; crosses zero at the apex of a backward roll), normal force at the stance
-    foot [N] (1.0 when the running check is off)."""
+def _events_into(y, locked, P, C, fx, fh, a, free, ev):
+    """Into ev (NEV), given the accelerations a and (for the unlock test) the free-knee accelerations at y
+    (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee
+    (flexion), unlock (free knee acceleration), fall (margin), stance-knee holding margin (supply - demand;
+    1.0 when buckling is off), stance-leg forward rate (-u1; crosses zero at the apex of a backward roll),
+    normal force at the stance foot [N] (1.0 when the running check is off)."""
     pts = points(y, C, P)
     R = P[9]
     gap = pts[5] - R - floor_height(pts[4], fx, fh)
     yielding = C[C_YIELDING] > 0.5
-    ev = np.empty(NEV)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
     need_unlock = locked and C[C_FORCELOCK] < 0.5
     buckle = C[C_BUCKLE] > 0.5 and not yielding
     running = C[C_RUNNING] > 0.5 and not yielding  # (no generated 4-DOF ground reaction: off while yielding)
-    if need_unlock or buckle or running:
-        a, free, power = accelerations(y, locked, P, C, need_unlock)
-    else:
-        a = np.zeros(3)
-        free = np.zeros(3)
     if need_unlock:
         ev[3] = free[1] - free[2]
     else:
@@ -514,6 +578,15 @@ def events(y, locked, P, C, fx, fh):
         ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
     else:
         ev[7] = 1.0
+
+
+@njit(cache=True)
+def events(y, locked, P, C, fx, fh):
+    """Event function values (NEV) at y: see :func:`_events_into`."""
+    need_unlock = locked and C[C_FORCELOCK] < 0.5
+    a, free, power = accelerations(y, locked, P, C, need_unlock)
+    ev = np.empty(NEV)
+    _events_into(y, locked, P, C, fx, fh, a, free, ev)
     return ev
 
 
@@ -527,22 +600,48 @@ def swing_foot_ahead(y, C, P):
 
 
 @njit(cache=True)
+def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub):
+    """One Dormand-Prince 5(4) step of size h from y, with K[0] = rhs(y) already there (first same as last:
+    the previous step's K[R_K7]). Leaves y5 and the error vector in y5, err, rhs(y5) in K[R_K7] and the
+    accelerations at y5 (free-knee ones too with need_free) in a, free for the event functions. The same
+    arithmetic, term by term, as the array form this replaced (y + h * (0.2 * k1), ...)."""
+    for i in range(NY):
+        yt[i] = y[i] + h * (0.2 * K[0, i])
+    _rhs_into(yt, locked, P, C, False, K, 1, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        yt[i] = y[i] + h * (3.0 / 40.0 * K[0, i] + 9.0 / 40.0 * K[1, i])
+    _rhs_into(yt, locked, P, C, False, K, 2, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        yt[i] = y[i] + h * (44.0 / 45.0 * K[0, i] - 56.0 / 15.0 * K[1, i] + 32.0 / 9.0 * K[2, i])
+    _rhs_into(yt, locked, P, C, False, K, 3, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        yt[i] = y[i] + h * (19372.0 / 6561.0 * K[0, i] - 25360.0 / 2187.0 * K[1, i] + 64448.0 / 6561.0 * K[2, i]
+                            - 212.0 / 729.0 * K[3, i])
+    _rhs_into(yt, locked, P, C, False, K, 4, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        yt[i] = y[i] + h * (9017.0 / 3168.0 * K[0, i] - 355.0 / 33.0 * K[1, i] + 46732.0 / 5247.0 * K[2, i]
+                            + 49.0 / 176.0 * K[3, i] - 5103.0 / 18656.0 * K[4, i])
+    _rhs_into(yt, locked, P, C, False, K, 5, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        y5[i] = y[i] + h * (35.0 / 384.0 * K[0, i] + 500.0 / 1113.0 * K[2, i] + 125.0 / 192.0 * K[3, i]
+                            - 2187.0 / 6784.0 * K[4, i] + 11.0 / 84.0 * K[5, i])
+    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NY):
+        err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * K[0, i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * K[2, i]
+                      + (125.0 / 192.0 - 393.0 / 640.0) * K[3, i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * K[4, i]
+                      + (11.0 / 84.0 - 187.0 / 2100.0) * K[5, i] - 1.0 / 40.0 * K[6, i])
+
+
+@njit(cache=True)
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
-    k1 = rhs(y, locked, P, C)
-    k2 = rhs(y + h * (0.2 * k1), locked, P, C)
-    k3 = rhs(y + h * (3.0 / 40.0 * k1 + 9.0 / 40.0 * k2), locked, P, C)
-    k4 = rhs(y + h * (44.0 / 45.0 * k1 - 56.0 / 15.0 * k2 + 32.0 / 9.0 * k3), locked, P, C)
-    k5 = rhs(y + h * (19372.0 / 6561.0 * k1 - 25360.0 / 2187.0 * k2 + 64448.0 / 6561.0 * k3
-                      - 212.0 / 729.0 * k4), locked, P, C)
-    k6 = rhs(y + h * (9017.0 / 3168.0 * k1 - 355.0 / 33.0 * k2 + 46732.0 / 5247.0 * k3
-                      + 49.0 / 176.0 * k4 - 5103.0 / 18656.0 * k5), locked, P, C)
-    y5 = y + h * (35.0 / 384.0 * k1 + 500.0 / 1113.0 * k3 + 125.0 / 192.0 * k4
-                  - 2187.0 / 6784.0 * k5 + 11.0 / 84.0 * k6)
-    k7 = rhs(y5, locked, P, C)
-    err = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * k1 + (500.0 / 1113.0 - 7571.0 / 16695.0) * k3
-               + (125.0 / 192.0 - 393.0 / 640.0) * k4 + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * k5
-               + (11.0 / 84.0 - 187.0 / 2100.0) * k6 - 1.0 / 40.0 * k7)
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K = np.empty((7, NY))
+    yt = np.empty(NY)
+    y5 = np.empty(NY)
+    err = np.empty(NY)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub)
     return y5, err
 
 
@@ -555,22 +654,33 @@ def _active(k, e0, e1):
 
 
 @njit(cache=True)
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh):
-    """Illinois root finding of event k on [0, h] from state y; returns the step s to the event."""
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub,
+            y1, yb, ev):
+    """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
+    of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold
+    rhs(y); K, yt, ys, err and the scratch (s*) are the trial steps' workspace."""
+    need_free = locked and C[C_FORCELOCK] < 0.5
     a, b = 0.0, h
     fa, fb = e0k, e1k
+    for i in range(NY):
+        yb[i] = y1[i]
     side = 0
     s = b
+    ntrial = 0
     for _ in range(100):
+        ntrial += 1
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
-        ys, _e = dopri_step(y, s, locked, P, C)
-        fs = events(ys, locked, P, C, fx, fh)[k]
+        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub)
+        _events_into(ys, locked, P, C, fx, fh, sa, sfree, ev)
+        fs = ev[k]
         if k == 3:
             fs = -fs  # make it a downward crossing
         if (fs <= 0.0):
             b, fb = s, fs
+            for i in range(NY):
+                yb[i] = ys[i]
             if side == -1:
                 fa *= 0.5
             side = -1
@@ -581,26 +691,45 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh):
             side = 1
         if b - a < 1e-13 * (1.0 + h) or fs == 0.0:
             break
-    return b
+    return b, ntrial
 
 
 @njit(cache=True)
 def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     """Integrate from (t0, y0) until t_end or the first event.
 
-    Returns (t, y, code, h_last, nsteps). At an event, (t, y) is the state exactly at the event, before
-    any impact map."""
+    Returns (t, y, code, h_last, nsteps, nrejected, nlocate): accepted and rejected steps and the trial
+    steps of the event location (each a full Dormand-Prince step: 6 right-hand sides, first same as last).
+    At an event, (t, y) is the state exactly at the event, before any impact map."""
     t = t0
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
     e0 = events(y, locked, P, C, fx, fh)
     if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
-        return t, y, EV_BUCKLE, h, 0
+        return t, y, EV_BUCKLE, h, 0, 0, 0
     if e0[7] <= 0.0:
-        return t, y, EV_RUNNING, h, 0  # no compressive contact from the start (e.g. just after an impact)
+        return t, y, EV_RUNNING, h, 0, 0, 0  # no compressive contact from the start (e.g. just after an impact)
     scuff_on = C[C_SCUFF] >= 0.0
+    need_free = locked and C[C_FORCELOCK] < 0.5  # the unlock event needs the free-knee accelerations
+    # the step's workspace (see _rhs_into) and the event location's (suffix 2)
+    K = np.empty((7, NY))
+    yt = np.empty(NY)
+    y1 = np.empty(NY)
+    err = np.empty(NY)
+    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    K2 = np.empty((7, NY))
+    ys2 = np.empty(NY)
+    err2 = np.empty(NY)
+    a2, free2, eps2, deps2, Q2, power2, qb2, ub2 = _scratch()
+    e1 = np.empty(NEV)
+    ev = np.empty(NEV)
+    yb = np.empty(NY)
+    ys = np.empty(NY)
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
     nsteps = 0
+    nrej = 0
+    nloc = 0
     while t < t_end:
         if h > h_max:
             h = h_max
@@ -608,7 +737,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        y1, err = dopri_step(y, h, locked, P, C)
+        _dopri_into(y, h, locked, P, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -624,13 +753,15 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if en > 1.0 or not np.isfinite(en):
             fac = 0.9 * en ** (-0.2) if np.isfinite(en) else 0.2
             h *= max(0.2, fac)
-            continue
+            nrej += 1
+            continue  # K[0] = rhs(y) still holds
         nsteps += 1
-        e1 = events(y1, locked, P, C, fx, fh)
+        _events_into(y1, locked, P, C, fx, fh, a, free, e1)
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
         best_ahead = False
+        k1_copied = False
         for k in range(NEV):
             if k == 1 and not scuff_on:
                 continue
@@ -644,11 +775,16 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 if k == 3:
                     e0k = -e0k
                     e1k = -e1k
-                s = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh)
+                if not k1_copied:
+                    for i in range(NY):
+                        K2[0, i] = K[0, i]
+                    k1_copied = True
+                s, ntr = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
+                            Q2, power2, qb2, ub2, y1, yb, ev)
+                nloc += ntr
                 if s < best_s:
-                    # validity of floor contacts: heel strike needs the swing thigh in front
-                    ys, _e = dopri_step(y, s, locked, P, C)
-                    ahead = swing_foot_ahead(ys, C, P) >= C[C_PHIMIN]
+                    # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
+                    ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a
@@ -657,8 +793,9 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     best_s = s
                     best_k = k
                     best_ahead = ahead
+                    for i in range(NY):
+                        ys[i] = yb[i]
         if best_k >= 0:
-            ys, _e = dopri_step(y, best_s, locked, P, C)
             code = EV_NONE
             if best_k == 0:
                 code = EV_HEEL if locked else EV_BENT
@@ -676,10 +813,13 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                 code = EV_RUNNING
             else:
                 code = EV_FALL
-            return t + best_s, ys, code, h, nsteps
+            return t + best_s, ys, code, h, nsteps, nrej, nloc
         t = t_end if last else t + h
-        y = y1
-        e0 = e1
+        for i in range(NY):
+            y[i] = y1[i]
+            K[0, i] = K[R_K7, i]  # first same as last: rhs(y1)
+        for k in range(NEV):
+            e0[k] = e1[k]
         fac = 0.9 * en ** (-0.2) if en > 1e-10 else 5.0
         h *= min(5.0, max(0.2, fac))
-    return t, y, EV_NONE, h, nsteps
+    return t, y, EV_NONE, h, nsteps, nrej, nloc

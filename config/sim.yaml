@@ -11,7 +11,8 @@ mike_sim:
     simplest_leg_length_m: 1.0   # EST: unit leg; sets the simplest walker's time unit sqrt(l/g) = 0.32 s
     time_mode: realtime          # 'realtime' or 'lockstep' (deterministic, as fast as possible)
     real_time_factor: 1.0
-    sample_period_s: 0.05        # EST: lockstep sample spacing; 10x the controller's watchdog resolution
+    sample_period_s: 0.05        # EST: lockstep stop spacing (outputs published; a sample only where the controller
+                                 # could act: switch change, next_deadline, sample_due; README "Lockstep"); range 0.001-0.2
     foot_switch_rate_hz: 200.0   # EST: a microcontroller polling Mike's switches (the LART board, ref. [28])
     joint_state_rate_hz: 100.0
     marker_rate_hz: 25.0

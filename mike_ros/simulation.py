@@ -10,16 +10,17 @@ switches and joint states out, plus the simulation-only truth (heel strikes, mus
   B on puts the outer leg in front (+phi_sp), A on the inner leg, neither (or both) leaves the hip passive.
 
 :class:`SimulationCore` owns a plant and the lockstep schedule (DESIGN.md, "Deterministic
-co-simulation"): integrate until the next foot-switch change, the controller's declared deadline or the
-next sample instant, whichever comes first; there publish a sample and wait for the controller's
-answer. :func:`run_closed_loop` runs the same schedule in-process with
+co-simulation"; README, "Lockstep"): integrate until the next foot-switch change, the controller's declared
+deadline or the next sample instant, whichever comes first; there publish the outputs, and, when the
+controller could act on that instant (a foot-switch change, its deadline, its watchdog's ``sample_due``),
+a sample, and wait for the controller's answer. :func:`run_closed_loop` runs the same schedule in-process with
 :class:`mike_ros.control.valve_controller.ValveControllerCore` — the very code the controller node wraps.
 """
 
 import math
 from dataclasses import dataclass, field
 
-from mike_ros.control.feet_forward import ValveState
+from mike_ros.control.feet_forward import TIME_EPS, ValveState
 from mike_ros.errors import UserError
 
 G = 9.81
@@ -348,15 +349,29 @@ def make_plant(model, warm_up=True, **kw):
 # Lockstep schedule
 # ------------------------------------------------------------------------------------------------
 class SimulationCore:
-    """One plant, the current valve command and the lockstep schedule."""
+    """One plant, the current valve command and the lockstep schedule.
 
-    def __init__(self, plant, sample_period_s=0.05):
+    The plant stops (:meth:`next_stop`) every ``sample_period_s``, at the controller's ``next_deadline``
+    and at every foot-switch change, as it always has: the outputs (joint states, truth) are published
+    there and the trajectory does not depend on how many of the stops the controller sees. A stop is an
+    *exchange* (a sample out, the controller's answer awaited: one round trip) only when the controller
+    could act on it (:meth:`exchange_due`): a foot-switch change, a fall, its ``next_deadline``, or its
+    declared ``sample_due`` (the watchdog's keep-alive and plausibility limits,
+    :meth:`mike_ros.control.valve_controller.ValveControllerCore.next_sample_due`). A controller that
+    declares no ``sample_due`` gets a sample at every stop (the schedule before issue 13)."""
+
+    def __init__(self, plant, sample_period_s=0.05, exchange_every_stop=False):
         if not sample_period_s > 0:
             raise UserError(f"sample_period_s must be > 0 s, got {sample_period_s}")
         self.plant = plant
         self.sample_period_s = float(sample_period_s)
+        self.exchange_every_stop = bool(exchange_every_stop)
         self.deadline = None  # the controller's declared next_deadline [s], or None
-        self.seq = 0
+        self.sample_due = None  # the controller's declared sample_due [s], or None (= sample every stop)
+        self.seq = 0  # samples sent = lockstep round trips
+        self.stops = 0  # plant stops (advance calls)
+        self.last_sample_t = None
+        self.max_sample_gap_s = 0.0  # longest simulated time between two samples (after the launch)
         self.valves = ValveState()
         self.heel_strikes = []
         self.fall = None
@@ -369,14 +384,25 @@ class SimulationCore:
             stop = self.deadline
         return stop
 
-    def apply(self, valves, deadline=None):
+    def apply(self, valves, deadline=None, sample_due=None):
         self.valves = valves
         self.plant.set_valves(valves)
         self.deadline = deadline if deadline and deadline > 0 else None
+        self.sample_due = sample_due if sample_due and sample_due > 0 else None
+
+    def exchange_due(self, res):
+        """Whether the stop just reached (``res``: its :class:`AdvanceResult`) must be sent to the
+        controller and its answer awaited. Due times count from TIME_EPS before them, the tolerance of the
+        controller's timers: a stop the controller would have acted on is never skipped."""
+        if self.exchange_every_stop or self.sample_due is None or res.switch_changed or res.fall is not None:
+            return True
+        t = self.plant.t
+        return any(d is not None and t >= d - TIME_EPS for d in (self.deadline, self.sample_due))
 
     def advance(self, t_stop=None):
         """Integrate to the next stop (or ``t_stop``), stopping early at a foot-switch change."""
         res = self.plant.advance(self.next_stop() if t_stop is None else t_stop)
+        self.stops += 1
         self.heel_strikes.extend(res.heel_strikes)
         if res.fall is not None and self.fall is None:
             self.fall = (res.fall[0], res.fall[1], res.t, self.plant.walker()["steps"])
@@ -388,28 +414,39 @@ class SimulationCore:
         walker lifted before a launch, at time ``t``), so the controller sees the touchdown after it."""
         self.seq += 1
         inner, outer = (False, False) if airborne else self.plant.foot_switches()
-        return self.seq, self.plant.t if t is None else t, inner, outer
+        t = self.plant.t if t is None else t
+        if airborne:
+            self.last_sample_t = None  # a launch starts the gap count afresh
+        elif self.last_sample_t is not None:
+            self.max_sample_gap_s = max(self.max_sample_gap_s, t - self.last_sample_t)
+        if not airborne:
+            self.last_sample_t = t
+        return self.seq, t, inner, outer
 
 
 LAUNCH_HOLD_S = 0.1  # [s] the sim node's default launch_hold_s: lifted, held, put down
 
 
 def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_period_s=0.05, on_heel_strike=None,
-                    launch_hold_s=LAUNCH_HOLD_S, wire_time=None):
+                    launch_hold_s=LAUNCH_HOLD_S, wire_time=None, exchange_every_stop=False):
     """Plant + controller core in lockstep, in-process (batch experiments; no ROS).
 
     The controller sees exactly what the ROS controller node sees: samples (t, inner, outer) at the
-    foot-switch changes, the controller's deadlines and every ``sample_period_s``. ``wire_time``: a
-    function applied to the times that cross the wire (the samples' stamps, the declared deadline), e.g.
-    the graph's integer-nanosecond stamps (:func:`mike_ros.experiments.rigs.stamp_round_trip`). Returns the core."""
-    core = SimulationCore(plant, sample_period_s)
+    stops :meth:`SimulationCore.exchange_due` picks (foot-switch changes, falls, the controller's
+    deadlines and declared ``sample_due``), ``exchange_every_stop``: at every stop (every
+    ``sample_period_s``, the schedule before issue 13; the same heel strikes). ``wire_time``: a function
+    applied to the times that cross the wire (the samples' stamps, the declared deadlines), e.g. the
+    graph's integer-nanosecond stamps (:func:`mike_ros.experiments.rigs.stamp_round_trip`). Returns the core."""
+    core = SimulationCore(plant, sample_period_s, exchange_every_stop=exchange_every_stop)
     wire = wire_time or (lambda t: t)
+    due = getattr(controller, "next_sample_due", lambda: None)
 
     def exchange(airborne=False, t=None):
         seq, t, inner, outer = core.next_sample(airborne, t)
         out = controller.on_sample(wire(t), inner, outer, seq)
-        deadline = controller.next_deadline()
-        core.apply(out.valves, None if deadline is None else wire(deadline))
+        deadline, sample_due = controller.next_deadline(), due()
+        core.apply(out.valves, None if deadline is None else wire(deadline),
+                   None if sample_due is None else wire(sample_due))
 
     # a launch as the sim node does it: lifted (both feet up), held, then the stance foot is put down
     exchange(airborne=True, t=plant.t - launch_hold_s)
@@ -425,9 +462,10 @@ def run_closed_loop(plant, controller, steps=None, duration_s=None, sample_perio
         if duration_s is not None:
             t_stop = min(t_stop, duration_s)
         n = len(core.heel_strikes)
-        core.advance(t_stop)
+        res = core.advance(t_stop)
         if on_heel_strike is not None:
             for hs in core.heel_strikes[n:]:
                 on_heel_strike(hs)
-        exchange()
+        if core.exchange_due(res):
+            exchange()
     return core

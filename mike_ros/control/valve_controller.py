@@ -111,6 +111,27 @@ class ValveControllerCore:
         times = [t for t in times if t is not None]
         return min(times) if times else None
 
+    def next_sample_due(self):
+        """Latest time by which the next sample must arrive so that the controller acts as it would with
+        samples at every instant: :meth:`next_deadline`, the instant a plausibility limit runs out
+        (``max_double_support_s`` / ``max_flight_s``, checked at samples) and the silence watchdog's
+        keep-alive, ``watchdog_timeout_s / 2`` after the last sample (half: a lockstep simulator stops on
+        its own grid, up to one sample period later, and the stamps cross the wire rounded). None: no need.
+
+        Between such instants a sample without a foot-switch change leaves the valves and
+        :meth:`next_deadline` as they are, so a lockstep simulator may skip it (README, "Lockstep")."""
+        times = [self.next_deadline()]
+        if not self.safe:
+            p = self.params
+            if self.last_sample_t is not None:
+                times.append(self.last_sample_t + 0.5 * p.watchdog_timeout_s)
+            if self.both_since is not None:
+                times.append(self.both_since + p.max_double_support_s)
+            if self.none_since is not None:
+                times.append(self.none_since + p.max_flight_s)
+        times = [t for t in times if t is not None]
+        return min(times) if times else None
+
     # --- inputs ------------------------------------------------------------------------------
     def on_sample(self, t, inner, outer, seq=0):
         """A foot-switch sample stamped ``t`` [s]; returns the :class:`Output` to publish."""

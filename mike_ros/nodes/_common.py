@@ -433,6 +433,19 @@ class StoppableNode:
     def running(self):
         return not self._stop_requested and self.context.ok()
 
+    _executor = None
+
+    def spin_once(self, timeout_sec=None):
+        """``rclpy.spin_once(self, ...)`` on an executor of this node's own that keeps the node:
+        ``rclpy.spin_once`` adds the node to the global executor and removes it again on every call,
+        which rebuilds the wait set each time (measured: most of a lockstep round trip's CPU, issue 13)."""
+        if self._executor is None:
+            from rclpy.executors import SingleThreadedExecutor
+
+            self._executor = SingleThreadedExecutor(context=self.context)
+            self._executor.add_node(self)
+        self._executor.spin_once(timeout_sec=timeout_sec)
+
 
 class _StopOnSignal:
     """SIGINT/SIGTERM handler of :func:`run_node`. For a :class:`StoppableNode` the first signal asks it

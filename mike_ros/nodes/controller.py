@@ -2,7 +2,8 @@
 :class:`mike_ros.control.valve_controller.ValveControllerCore` (debounce, feet-forward law, watchdog).
 
 Subscribes ``foot_switches`` (mike_ros/FootSwitches), publishes ``valve_command`` (mike_ros/ValveCommand,
-reliable) once per received sample (the full valve state, echoing the sample's ``seq``) and whenever a
+reliable) once per received sample (the full valve state, echoing the sample's ``seq``, with its next
+deadline and the time its next sample is due: the lockstep contract, README "Lockstep") and whenever a
 timer changes the valves. Event times are the samples' header stamps (the sender's clock);
 timers run on the node clock, so with ``use_sim_time`` the knee timer follows ``/clock``. The node never
 imports anything of the simulator: which side of the wire it is on is a matter of topic configuration
@@ -11,7 +12,6 @@ imports anything of the simulator: which side of the wire it is on is a matter o
 
 import sys
 
-import rclpy
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
@@ -122,6 +122,9 @@ class ControllerNode(StoppableNode, Node):
         deadline = self.core.next_deadline()
         if deadline is not None:
             msg.next_deadline = s_to_stamp(deadline)
+        due = self.core.next_sample_due()  # the lockstep contract: no sample needed before this
+        if due is not None:
+            msg.sample_due = s_to_stamp(due)
         self.pub.publish(msg)
         for level, text in out.log:
             if level == "warn":
@@ -185,7 +188,7 @@ class ControllerNode(StoppableNode, Node):
         # rclpy.spin(), stopping at a SIGINT/SIGTERM (run_node): the watchdog timer wakes the wait set
         # every watchdog_timeout_s / 5 anyway, so the 0.1 s bound costs nothing
         while self.running():
-            rclpy.spin_once(self, timeout_sec=0.1)
+            self.spin_once(timeout_sec=0.1)
 
     def close(self):
         pass

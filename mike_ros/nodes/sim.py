@@ -10,9 +10,12 @@ Time modes (parameter ``time_mode``):
 - ``realtime``: paced by the wall clock (times ``real_time_factor``); valve commands act when they
   arrive; foot switches are published at ``foot_switch_rate_hz`` and at once on every change.
 - ``lockstep``: as fast as possible and deterministic. The sim integrates to the next foot-switch change,
-  the controller's declared ``next_deadline`` or the next sample instant (``sample_period_s``), publishes
-  ``/clock`` and a sample there, and waits for the ValveCommand that echoes the sample's ``seq``; only
-  that command is applied. Two runs with the same parameters give the same heel strikes, bit for bit.
+  the controller's declared ``next_deadline`` or the next stop (``sample_period_s``) and publishes its
+  outputs there. Only where the controller could act (a foot-switch change, a fall, ``next_deadline``, the
+  ``sample_due`` its watchdog declared; README "Lockstep") it publishes ``/clock`` and a sample and waits
+  for the ValveCommand that echoes the sample's ``seq``; only that command is applied. So ``/clock``
+  advances from sample to sample (4-6 per simulated second for Mike), the outputs carry exact stamps. Two runs with
+  the same parameters give the same heel strikes, bit for bit, and the same as the in-process rig.
 
 Start: the sim holds the walker until a controller subscribes and, with ``wait_for_subscribers``, until
 the named outputs have matched subscribers (a recorder misses no heel strike). Alone: a second publisher
@@ -31,7 +34,6 @@ import os
 import sys
 import time
 
-import rclpy
 from geometry_msgs.msg import Point
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -62,7 +64,9 @@ PARAMS = {
     "simplest_leg_length_m": (1.0, "leg length that sets the simplest walker's time unit sqrt(l/g) [m]"),
     "time_mode": ("realtime", "'realtime' (wall-clock paced) or 'lockstep' (deterministic, fast)"),
     "real_time_factor": (1.0, "realtime mode: simulated seconds per wall second"),
-    "sample_period_s": (0.05, "lockstep mode: longest simulated time between two samples [s]"),
+    "sample_period_s": (0.05, "lockstep mode: longest simulated time between two stops [s] (outputs published); a "
+                              "stop is also a sample (a round trip) only where the controller could act on it: a "
+                              "foot-switch change, its next_deadline or sample_due (at every stop if it declares none)"),
     "foot_switch_rate_hz": (200.0, "realtime mode: foot-switch sample rate [Hz] (plus every change)"),
     "joint_state_rate_hz": (100.0, "joint_states rate [Hz] of simulated time"),
     "marker_rate_hz": (25.0, "sim/markers rate [Hz] of simulated time (0 = off)"),
@@ -102,8 +106,9 @@ RULES = {
     "time_mode": OneOf("realtime", "lockstep"),
     "real_time_factor": Range(0.0, 100.0, lo_open=True,
                               why="wall-clock pacing; faster than 100x use time_mode:=lockstep (as fast as possible)"),
-    "sample_period_s": Range(1e-4, 0.2, why="lockstep sample spacing: below 0.1 ms only messages are simulated, above "
-                                            "0.2 s the controller's watchdog (0.5 s) would starve"),
+    "sample_period_s": Range(1e-4, 0.2, why="lockstep stop spacing: below 0.1 ms only messages are simulated, above "
+                                            "0.2 s a controller that declares no sample_due would starve its "
+                                            "watchdog (0.5 s)"),
     "foot_switch_rate_hz": Range(10.0, 10000.0, why="the controller's 0.5 s watchdog needs several samples; above "
                                                     "10 kHz the samples only flood DDS (Mike's sampler: 200 Hz)"),
     "joint_state_rate_hz": Range(0.1, 10000.0),
@@ -206,9 +211,13 @@ class SimNode(StoppableNode, Node):
         self.latency_log = []  # (wall time of the contact sample [CLOCK_MONOTONIC s], latency [s], seq)
         self.slips = []  # (simulated time [s], slipped wall time [s]) of each stall not caught up
         self.commands = 0
+        self.round_trips = []  # lockstep: wall time [s] from a sample's publication to its answer
         self.fall_published = False
         self.done = False
         self.wall_start = None
+        self.cpu_start = None
+        self.seq_start = 0
+        self.stops_start = 0
         self.sim_start = plant.t
         # a sim started beside a running one has discovered it while its plant was being built: look now,
         # before anything is published (every attribute is set: the check may spin)
@@ -224,6 +233,7 @@ class SimNode(StoppableNode, Node):
         self.commands += 1
         valves = ValveState(msg.hip_a, msg.hip_b, msg.knee_c, msg.knee_d)
         deadline = msg.next_deadline.sec + msg.next_deadline.nanosec * 1e-9
+        due = msg.sample_due.sec + msg.sample_due.nanosec * 1e-9
         seq = msg.foot_switch_seq
         now = time.monotonic()
         for s in [s for s in self.sent_edges if s <= seq]:
@@ -231,10 +241,10 @@ class SimNode(StoppableNode, Node):
             self.latency_log.append((t_pub, now - t_pub, s))
         if self.lockstep:
             if self.awaited_seq is not None and seq == self.awaited_seq:
-                self.pending_cmd = (valves, deadline)
+                self.pending_cmd = (valves, deadline, due)
                 self.acked_seq = seq
         else:
-            self.core.apply(valves, deadline)
+            self.core.apply(valves, deadline, due)
             self.acked_seq = max(self.acked_seq, seq)
 
     def on_reset(self, req, resp):
@@ -317,26 +327,32 @@ class SimNode(StoppableNode, Node):
             self.fall_published = True
             self.get_logger().warn(f"the walker fell ({mode}) after {steps} steps at t = {tf:.3f} s: {detail}")
         v = self.v
+        # the periodic outputs are built only for topics somebody subscribes to (a count lookup costs ~2 us,
+        # building and serialising them ~0.1 ms per stop); their rate schedule runs on regardless
+        listened = (lambda pub: pub.get_subscription_count() > 0)
         if force or t >= self.next_pub["js"]:
             self.next_pub["js"] = t + 1.0 / v["joint_state_rate_hz"]
-            pos, vel = self.plant.joint_state()
-            js = JointState(name=self.plant.joint_names, position=pos, velocity=vel,
-                                        effort=[0.0] * len(pos))
-            js.header.stamp = stamp
-            self.pub_js.publish(js)
+            if listened(self.pub_js):
+                pos, vel = self.plant.joint_state()
+                js = JointState(name=self.plant.joint_names, position=pos, velocity=vel, effort=[0.0] * len(pos))
+                js.header.stamp = stamp
+                self.pub_js.publish(js)
         # also at every heel strike: the walker's hip position there places the experiments' step-downs
         if force or t >= self.next_pub["truth"] or (res is not None and res.heel_strikes):
             self.next_pub["truth"] = t + 1.0 / v["truth_rate_hz"]
-            mus = MuscleState(**self.plant.muscles())
-            mus.header.stamp = stamp
-            self.pub_mus.publish(mus)
-            w = self.plant.walker()
-            wm = WalkerState(model=self.plant.model_name, time=t, fallen=self.plant.fallen, **w)
-            wm.header.stamp = stamp
-            self.pub_walker.publish(wm)
+            if listened(self.pub_mus):
+                mus = MuscleState(**self.plant.muscles())
+                mus.header.stamp = stamp
+                self.pub_mus.publish(mus)
+            if listened(self.pub_walker):
+                w = self.plant.walker()
+                wm = WalkerState(model=self.plant.model_name, time=t, fallen=self.plant.fallen, **w)
+                wm.header.stamp = stamp
+                self.pub_walker.publish(wm)
         if v["marker_rate_hz"] > 0 and (force or t >= self.next_pub["markers"]):
             self.next_pub["markers"] = t + 1.0 / v["marker_rate_hz"]
-            self.pub_markers.publish(self.markers(stamp))
+            if listened(self.pub_markers):
+                self.pub_markers.publish(self.markers(stamp))
 
     def markers(self, stamp):
         legs = Marker(ns="walker", id=0, type=Marker.LINE_LIST, action=Marker.ADD)
@@ -367,7 +383,7 @@ class SimNode(StoppableNode, Node):
         t0 = last_send = time.monotonic()
         warned = False
         while self.running() and self.acked_seq < seq:
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.spin_once(timeout_sec=0.05)
             self.check_alone()  # (a second sim's samples make the controller answer out of turn)
             now = time.monotonic()
             if self.acked_seq < seq and now - last_send > self.v["ack_resend_s"]:
@@ -382,6 +398,7 @@ class SimNode(StoppableNode, Node):
             self.core.apply(*self.pending_cmd)
             self.pending_cmd = None
         self.awaited_seq = None
+        self.round_trips.append(time.monotonic() - t0)
 
     def launch(self):
         """A hand launch: lifted at ``lift_t`` (a sample with both feet up), put down ``launch_hold_s``
@@ -449,7 +466,7 @@ class SimNode(StoppableNode, Node):
                 # one too and refuses as well, even if it only just started
                 t_end = time.monotonic() + REFUSE_LINGER_S
                 while self.context.ok() and time.monotonic() < t_end:
-                    rclpy.spin_once(self, timeout_sec=0.05)
+                    self.spin_once(timeout_sec=0.05)
                 raise UserError(f"{what}; a lockstep simulation must be the only one on its domain: stop the "
                                 f"other or give each its own ROS_DOMAIN_ID")
             if n > self.others_warned:
@@ -471,7 +488,7 @@ class SimNode(StoppableNode, Node):
         t0 = time.monotonic()
         warned = False
         while self.running() and (self.pub_fs.get_subscription_count() == 0 or self.missing_subscribers()):
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.spin_once(timeout_sec=0.05)
             self.check_alone()
             if not warned and time.monotonic() - t0 > 3.0:
                 missing = self.missing_subscribers()
@@ -490,12 +507,11 @@ class SimNode(StoppableNode, Node):
         t1 = time.monotonic()
         while self.running() and self.count_publishers(self.v["valve_command_topic"]) == 0 \
                 and time.monotonic() - t1 < 5.0:
-            rclpy.spin_once(self, timeout_sec=0.05)
+            self.spin_once(timeout_sec=0.05)
 
     def spin(self):
         self.wait_for_controller()
-        self.wall_start = time.monotonic()
-        self.sim_start = self.plant.t
+        self.mark_start()
         if self.lockstep:
             self.run_lockstep()
         else:
@@ -505,13 +521,12 @@ class SimNode(StoppableNode, Node):
         while self.running() and not self.done:
             if self.launch_pending:
                 self.launch()
-                self.wall_start = time.monotonic()
-                self.sim_start = self.plant.t
+                self.mark_start()
             if self.plant.fallen:
                 self.publish_state(None, force=True)
                 if self.check_done():
                     break
-                rclpy.spin_once(self, timeout_sec=0.1)  # frozen until a reset
+                self.spin_once(timeout_sec=0.1)  # frozen until a reset
                 self.check_alone()
                 continue
             t_stop = self.core.next_stop()
@@ -519,10 +534,18 @@ class SimNode(StoppableNode, Node):
                 t_stop = min(t_stop, self.v["stop_after_s"])
             res = self.core.advance(t_stop)
             self.publish_state(res)
-            seq = self.publish_sample(edge=res.switch_changed)
-            self.wait_ack(seq)
+            # one round trip where the controller could act on this instant; elsewhere /clock stands still
+            # too (it wakes every sim-time node: most of the controller's CPU), the outputs carry their stamps
+            if self.core.exchange_due(res):
+                self.wait_ack(self.publish_sample(edge=res.switch_changed))
             if self.check_done():
                 break
+
+    def mark_start(self):
+        """Where the stats' rates count from (after the first launch)."""
+        self.wall_start, self.cpu_start = time.monotonic(), time.process_time()
+        self.sim_start, self.seq_start, self.stops_start = self.plant.t, self.core.seq, self.core.stops
+        self.round_trips.clear()
 
     def run_realtime(self):
         v = self.v
@@ -533,7 +556,7 @@ class SimNode(StoppableNode, Node):
         sim0 = self.plant.t
         next_tick = wall0
         while self.running() and not self.done:
-            rclpy.spin_once(self, timeout_sec=0)
+            self.spin_once(timeout_sec=0)
             self.check_alone()
             if self.launch_pending:
                 self.launch()
@@ -570,7 +593,7 @@ class SimNode(StoppableNode, Node):
             delay = next_tick - time.monotonic()
             if delay > 0:
                 # wait for commands while pacing: a valve command acts as soon as it arrives
-                rclpy.spin_once(self, timeout_sec=delay)
+                self.spin_once(timeout_sec=delay)
                 rest = next_tick - time.monotonic()
                 if rest > 0:
                     time.sleep(rest)
@@ -584,7 +607,7 @@ class SimNode(StoppableNode, Node):
         stalled = False
         while (self.context.ok() if closing else self.running()) and seq in self.sent_edges \
                 and time.monotonic() < t_end:
-            rclpy.spin_once(self, timeout_sec=max(0.0, t_end - time.monotonic()))
+            self.spin_once(timeout_sec=max(0.0, t_end - time.monotonic()))
             now = time.monotonic()
             if not stalled and now > t_end + self.v["max_catch_up_s"]:
                 # the machine stalled during the wait (both ends stood still): the answer is on its way
@@ -599,6 +622,15 @@ class SimNode(StoppableNode, Node):
             return lat[min(len(lat) - 1, int(math.ceil(q * len(lat))) - 1)] * 1e3 if lat else None
 
         # lockstep waits for every answer, so nothing can be missed there; latencies are still reported
+        rt = self.round_trips
+        rt_wall = sorted(rt)
+
+        def rt_pct(v, q):
+            return v[min(len(v) - 1, int(q * len(v)))] * 1e3 if v else None
+
+        def rt_mean(v):
+            return sum(v) / len(v) * 1e3 if v else None
+
         budget = self.v["latency_budget_s"]
         missed = None if self.lockstep else sum(1 for x in lat if x > budget) + len(self.sent_edges)
         return {
@@ -622,6 +654,13 @@ class SimNode(StoppableNode, Node):
             "latency_log": [list(x) for x in self.latency_log]
             + [[t, None, s] for s, t in self.sent_edges.items()],
             "commands_received": self.commands,
+            # lockstep cost (issue 13): samples = round trips, plant stops, this process's CPU time
+            "samples": self.core.seq - self.seq_start, "stops": self.core.stops - self.stops_start,
+            "samples_per_sim_s": (self.core.seq - self.seq_start) / sim if sim > 0 else None,
+            "max_sample_gap_s": self.core.max_sample_gap_s,
+            "cpu_time_s": time.process_time() - (self.cpu_start or time.process_time()),
+            "round_trips": len(rt), "round_trip_ms_p50": rt_pct(rt_wall, 0.5), "round_trip_ms_mean": rt_mean(rt_wall),
+            "round_trip_ms_p99": rt_pct(rt_wall, 0.99),
         }
 
     def close(self):

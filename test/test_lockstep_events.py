@@ -147,3 +147,26 @@ def test_graph_lockstep_samples_and_heel_strikes_as_in_process(procs, tmp_path):
     assert s["round_trips"] == s["samples"]
     assert s["samples_per_sim_s"] < s["stops"] / s["sim_time_s"] / 3
     assert s["max_sample_gap_s"] < P.watchdog_timeout_s
+
+
+def test_bench_graph_reports_round_trips_and_cpu_figures(procs):
+    """bench/graph.py's lockstep part (issue 13 items 1 and 5): the round-trip count and rate, their wall
+    cost, CPU-time figures, the schedule before (a sample every stop) for comparison, and the graph's
+    heel strikes checked against the in-process rig's."""
+    import os
+    import sys
+
+    from conftest import REPO
+
+    bench = procs.start([sys.executable, os.path.join(REPO, "bench", "graph.py"), "--lockstep-steps", "20",
+                         "--realtime-steps", "0"])
+    out, err = bench.communicate(timeout=300)
+    assert bench.returncode == 0, err[-2000:]
+    r = json.loads(out.strip().splitlines()[-1])
+    assert r["lockstep_steps"] == 20 and r["lockstep_heel_strikes_match_inprocess"] is True
+    assert r["lockstep_round_trips"] == r["inprocess_round_trips"] - 2  # the launch's two are not counted
+    assert 0 < r["lockstep_round_trips_per_sim_s"] < r["every_stop_round_trips_per_sim_s"] / 3
+    assert r["lockstep_max_sample_gap_s"] < P.watchdog_timeout_s
+    for key in ("lockstep_round_trip_ms_p50", "lockstep_round_trip_ms_p99", "lockstep_sim_s_per_cpu_s",
+                "lockstep_overhead_cpu_ms_per_round_trip", "lockstep_sim_cpu_s", "lockstep_controller_cpu_s"):
+        assert isinstance(r[key], float) and r[key] > 0, key

@@ -28,7 +28,8 @@ PARAMS = {
     "valve_command_topic": ("valve_command", "topic of mike_ros/ValveCommand output"),
     "knee_release_s": (0.400, "knee extensors off time after a foot contact [s] (paper: 400 ms)"),
     "debounce_s": (0.010, "foot-switch lockout after an accepted change [s]"),
-    "watchdog_timeout_s": (0.5, "foot-switch silence that puts the valves in the safe state [s]"),
+    "watchdog_timeout_s": (0.5, "foot-switch silence that puts the valves in the safe state [s]; a lockstep sim "
+                                "is asked (ValveCommand.sample_due) for a sample every half of it"),
     "max_double_support_s": (2.0, "both switches closed longer than this is implausible [s]"),
     "max_flight_s": (2.0, "both switches open longer than this is implausible [s]"),
     "min_step_period_s": (0.15, "alternating contacts closer than this are implausible [s]"),

@@ -434,15 +434,22 @@ class StoppableNode:
         return not self._stop_requested and self.context.ok()
 
     _executor = None
+    events_executor = False  # a node class may choose rclpy's EventsExecutor (C++ wait and dispatch)
 
     def spin_once(self, timeout_sec=None):
         """``rclpy.spin_once(self, ...)`` on an executor of this node's own that keeps the node:
         ``rclpy.spin_once`` adds the node to the global executor and removes it again on every call,
-        which rebuilds the wait set each time (measured: most of a lockstep round trip's CPU, issue 13)."""
+        which rebuilds the wait set each time (issue 13: most of a lockstep round trip's CPU)."""
         if self._executor is None:
             from rclpy.executors import SingleThreadedExecutor
 
-            self._executor = SingleThreadedExecutor(context=self.context)
+            make = SingleThreadedExecutor
+            if self.events_executor:
+                try:  # rclpy >= Jazzy; experimental there
+                    from rclpy.experimental import EventsExecutor as make
+                except ImportError:
+                    pass
+            self._executor = make(context=self.context)
             self._executor.add_node(self)
         self._executor.spin_once(timeout_sec=timeout_sec)
 

@@ -185,6 +185,11 @@ class ControllerNode(StoppableNode, Node):
         self.values = values
         return SetParametersResult(successful=True)
 
+    # rclpy's EventsExecutor waits and dispatches in C++: measured (bench/graph.py, lockstep) it halves the
+    # controller's CPU per sample against the SingleThreadedExecutor, whose Python wait-set rebuild per
+    # wake-up (a sample, /clock, a timer) was most of it
+    events_executor = True
+
     def spin(self):
         # rclpy.spin(), stopping at a SIGINT/SIGTERM (run_node): the watchdog timer wakes the wait set
         # every watchdog_timeout_s / 5 anyway, so the 0.1 s bound costs nothing

@@ -91,6 +91,7 @@ PARAMS = {
 }
 
 GRAPH_CHECK_S = 0.25  # wall time between two looks for another simulator on the domain
+FULL_SPIN_S = 0.02  # lockstep: wall time between two turns of the executor (services, graph events) in a wait
 REFUSE_LINGER_S = 1.0  # a lockstep sim that found another stays visible this long before it exits
 
 
@@ -181,7 +182,9 @@ class SimNode(StoppableNode, Node):
         self.pub_walker = self.create_publisher(WalkerState, "sim/walker", rel)  # experiments read every one
         self.pub_fall = self.create_publisher(Fall, "sim/fall", rel)
         self.pub_markers = self.create_publisher(MarkerArray, "sim/markers", 10)
-        self.create_subscription(ValveCommand, v["valve_command_topic"], self.on_command, rel)
+        self.sub_cmd = self.create_subscription(ValveCommand, v["valve_command_topic"], self.on_command, rel)
+        self._cmd_wait_set = None
+        self._next_full_spin = 0.0
         outputs = [self.pub_fs, self.pub_js, self.pub_clock, self.pub_hs, self.pub_mus, self.pub_walker,
                    self.pub_fall, self.pub_markers]
         self.awaited_subscribers = self.parse_wait_for_subscribers(v["wait_for_subscribers"],
@@ -383,7 +386,12 @@ class SimNode(StoppableNode, Node):
         t0 = last_send = time.monotonic()
         warned = False
         while self.running() and self.acked_seq < seq:
-            self.spin_once(timeout_sec=0.05)
+            if time.monotonic() >= self._next_full_spin:
+                # every FULL_SPIN_S the node's other callbacks (services, graph events) get their turn
+                self._next_full_spin = time.monotonic() + FULL_SPIN_S
+                self.spin_once(timeout_sec=0)
+            else:
+                self.take_command(timeout_s=0.05)
             self.check_alone()  # (a second sim's samples make the controller answer out of turn)
             now = time.monotonic()
             if self.acked_seq < seq and now - last_send > self.v["ack_resend_s"]:
@@ -399,6 +407,25 @@ class SimNode(StoppableNode, Node):
             self.pending_cmd = None
         self.awaited_seq = None
         self.round_trips.append(time.monotonic() - t0)
+
+    def take_command(self, timeout_s):
+        """Lockstep's wait for the answer: take a ValveCommand straight from its subscription, waiting (up
+        to ``timeout_s``) on that subscription alone. The executor's wait rebuilds, in Python, a wait set of
+        every entity of the node (publishers' events, services, parameter services) each time."""
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        sub = self.sub_cmd
+        info = sub.handle.take_message(sub.msg_type, sub.raw)
+        if info is None:
+            if self._cmd_wait_set is None:
+                self._cmd_wait_set = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, self.context.handle)
+            ws = self._cmd_wait_set
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.wait(int(timeout_s * 1e9))
+            info = sub.handle.take_message(sub.msg_type, sub.raw)
+        if info is not None:
+            self.on_command(info[0])
 
     def launch(self):
         """A hand launch: lifted at ``lift_t`` (a sample with both feet up), put down ``launch_hold_s``

@@ -17,12 +17,16 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PASSIVE = SimplestParams(gamma=0.004)
 
 
-def test_kernel_matches_the_scalar_step_map():
-    """Outcome and end state of the compiled iteration equal a plain loop over the scalar step map."""
+@pytest.mark.parametrize("kernel", ["reference", "lanes"])
+def test_kernel_matches_the_scalar_step_map(kernel):
+    """Outcome and end state of the compiled iteration equal a plain loop over the scalar step map: bit for bit
+    with the reference kernel, to round-off (1e-12) with the lanes kernel (its in-line sin/cos are within 2 ulp
+    of libm's); the outcomes and step counts exactly."""
     rng = np.random.default_rng(3)
     th = rng.uniform(0.14, 0.17, 40)
     thd = rng.uniform(-0.17, -0.14, 40)
-    code, steps, period, th_e, thd_e = direct.iterate_until(th, thd, PASSIVE, n_max=60)
+    code, steps, period, th_e, thd_e = direct.iterate_until(th, thd, PASSIVE, n_max=60, kernel=kernel)
+    tol = 0.0 if kernel == "reference" else 1e-12
     for i in range(th.size):
         a, b = th[i], thd[i]
         for n in range(int(steps[i])):
@@ -33,7 +37,7 @@ def test_kernel_matches_the_scalar_step_map():
             a, b = r.theta, r.theta_dot
         else:
             assert code[i] in (WALK, direct.UNRESOLVED)
-            assert a == th_e[i] and b == thd_e[i]
+            assert abs(a - th_e[i]) <= tol and abs(b - thd_e[i]) <= tol
 
 
 def test_direct_converges_where_hsu_does_not():

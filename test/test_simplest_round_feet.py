@@ -51,8 +51,10 @@ def test_point_foot_limit_is_todays_basin_label_for_label(k, grid):
 
 @pytest.mark.parametrize("k", sorted(STEPMAP_BEFORE))
 def test_point_foot_step_map_bit_for_bit(k):
+    """The reference kernel (the lanes kernel is compared with it in test/test_basin_lanes.py: same labels,
+    states equal to round-off, not bit for bit)."""
     th, thd = cellmap.make_grid(100).centres()
-    code, a, b, t = stepmap.step_map_batch(th, thd, SimplestParams(k=k, foot_radius=0.0))
+    code, a, b, t = stepmap.step_map_batch(th, thd, SimplestParams(k=k, foot_radius=0.0), kernel="reference")
     h = hashlib.sha256(code.tobytes() + a.tobytes() + b.tobytes() + t.tobytes()).hexdigest()
     assert h == STEPMAP_BEFORE[k]
 

@@ -323,39 +323,55 @@ def refine_attractors(raw, step_fn, n_iter=400, max_refine=60, tol=1e-6, iterate
     return merged
 
 
-def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None, foot_radius=0.0):
+def cell_map(grid, step_fn, gamma, model, params, progress=None, iterate_fn=None, foot_radius=0.0, timings=None):
     """Run the cell mapping with ``step_fn(theta, theta_dot) -> (code, theta+, theta_dot+, t)``; the feasible
-    region (the fraction's reference) is that of feet of radius ``foot_radius``."""
+    region (the fraction's reference) is that of feet of radius ``foot_radius``.
+
+    ``timings`` (a dict, optional) receives wall and CPU (``time.process_time``, all threads) seconds of the
+    phases: ``map`` (cell centres and one step map per cell), ``label`` (image cells, Hsu's sequence following,
+    the feasible mask, the attractor list) and ``refine`` (iterating the true map from the attractors)."""
     t0 = time.perf_counter()
+    marks = [(time.perf_counter(), time.process_time())]
     th_c, thd_c = grid.centres()
     if progress:
         progress(f"mapping {grid.n} cells")
     code, th1, thd1, _ = step_fn(th_c, thd_c)
+    marks.append((time.perf_counter(), time.process_time()))
     img = images(grid, code, th1, thd1, gamma, foot_radius)
     if progress:
         progress("following sequences")
     group, cyc_start, cyc_cells = hsu_label(img, N_SINKS)
     feas = fz.feasible(th_c, thd_c, foot_radius)
     raw = _attractor_list(grid, group, cyc_start, cyc_cells, th_c, thd_c, feas, max_list=10 ** 9)
+    marks.append((time.perf_counter(), time.process_time()))
     atts = refine_attractors(raw, step_fn, iterate_fn=iterate_fn)[:20]
+    marks.append((time.perf_counter(), time.process_time()))
     secs = time.perf_counter() - t0
+    if timings is not None:
+        for q, name in enumerate(("map", "label", "refine")):
+            timings[f"{name}_s"] = marks[q + 1][0] - marks[q][0]
+            timings[f"{name}_cpu_s"] = marks[q + 1][1] - marks[q][1]
     res = BasinResult(grid, group, feas, atts, secs, model, params, first_code=code)
     res.n_cell_cycles = len(raw)
     return res
 
 
-def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
+def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None, kernel="lanes", timings=None):
     """Basin of attraction of the simplest walker (k = 0 passive, k > 0 hip spring), Figs. 4, 5, 7; with
-    circular feet if ``params.foot_radius`` > 0 (fraction of that walker's feasible region)."""
+    circular feet if ``params.foot_radius`` > 0 (fraction of that walker's feasible region).
+
+    ``kernel``: the step map's batch kernel ("lanes" or "reference", :func:`mike_ros.analysis.stepmap.step_map_batch`;
+    same labels). ``timings``: a dict that receives the seconds of the phases (see :func:`cell_map`)."""
     from mike_ros.analysis import stepmap
 
+    stepmap.check_kernel(kernel)
     R = float(params.foot_radius)
     grid = make_grid(n, window, R)
     rt = stepmap.BASIN_RTOL if rtol is None else rtol
     at = stepmap.BASIN_ATOL if atol is None else atol
 
     def fn(th, thd):
-        return stepmap.step_map_batch(th, thd, params, rt, at)
+        return stepmap.step_map_batch(th, thd, params, rt, at, kernel=kernel)
 
     def it(th, thd, n_iter, n_keep):
         return stepmap.iterate_batch(th, thd, n_iter, n_keep, params, rt, at)
@@ -363,7 +379,8 @@ def simplest_basin(n, params, window=None, rtol=None, atol=None, progress=None):
     meta = {"gamma": params.gamma, "k": params.k, "phi_sp": params.phi_sp, "c": params.damping}
     if R:
         meta["foot_radius"] = R
-    return cell_map(grid, fn, params.gamma, "simplest", meta, progress, iterate_fn=it, foot_radius=R)
+    return cell_map(grid, fn, params.gamma, "simplest", meta, progress, iterate_fn=it, foot_radius=R,
+                    timings=timings)
 
 
 def rimless_basin(n, gamma, alpha, window=None, progress=None):

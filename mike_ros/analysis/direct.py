@@ -82,10 +82,14 @@ def iterate_until_kernel(theta, theta_dot, gamma, k, c, phsp, R, rtol, atol, t_m
         thd_out[i] = thd
 
 
-def iterate_until(theta, theta_dot, params, n_max=400, tol=1e-7, rtol=None, atol=None):
-    """Follow each start (arrays) to convergence or failure -> (code, steps, period, theta, theta_dot)."""
+def iterate_until(theta, theta_dot, params, n_max=400, tol=1e-7, rtol=None, atol=None, kernel="lanes"):
+    """Follow each start (arrays) to convergence or failure -> (code, steps, period, theta, theta_dot).
+
+    ``kernel``: "lanes" (point feet: :func:`mike_ros.models.simplest_lanes.iterate_until_lanes_kernel`, the
+    step map vectorised across starts) or "reference" (:func:`iterate_until_kernel`, one start at a time)."""
     from mike_ros.analysis import stepmap
 
+    stepmap.check_kernel(kernel)
     theta = np.ascontiguousarray(theta, dtype=np.float64).ravel()
     theta_dot = np.ascontiguousarray(theta_dot, dtype=np.float64).ravel()
     n = theta.size
@@ -95,9 +99,16 @@ def iterate_until(theta, theta_dot, params, n_max=400, tol=1e-7, rtol=None, atol
     th = np.empty(n)
     thd = np.empty(n)
     g, k, c, ph, R = stepmap._pars(params)  # R: foot radius (0: point feet)
-    iterate_until_kernel(theta, theta_dot, g, k, c, ph, R, stepmap.BASIN_RTOL if rtol is None else rtol,
-                         stepmap.BASIN_ATOL if atol is None else atol, stepmap.T_MAX, int(n_max), float(tol), 1e3 * float(tol),
-                         code, steps, period, th, thd)
+    rt = stepmap.BASIN_RTOL if rtol is None else rtol
+    at = stepmap.BASIN_ATOL if atol is None else atol
+    if kernel == "lanes" and R == 0.0 and int(n_max) >= 1:
+        from mike_ros.models import simplest_lanes
+
+        simplest_lanes.iterate_until_lanes_kernel(theta, theta_dot, g, k, c, ph, rt, at, stepmap.T_MAX, int(n_max),
+                                                  float(tol), 1e3 * float(tol), code, steps, period, th, thd)
+    else:
+        iterate_until_kernel(theta, theta_dot, g, k, c, ph, R, rt, at, stepmap.T_MAX, int(n_max), float(tol),
+                             1e3 * float(tol), code, steps, period, th, thd)
     return code, steps, period, th, thd
 
 
@@ -124,7 +135,7 @@ def _group_attractors(th, thd, period, conv, tol=1e-4):
     return label, atts
 
 
-def direct_basin(n, params, window=None, n_max=400, tol=1e-7, progress=None):
+def direct_basin(n, params, window=None, n_max=400, tol=1e-7, progress=None, kernel="lanes"):
     """Basin of the simplest walker by direct simulation of every feasible cell centre.
 
     Returns a :class:`~mike_ros.analysis.cellmap.BasinResult` (group: sink index for failures, N_SINKS + a for
@@ -137,7 +148,7 @@ def direct_basin(n, params, window=None, n_max=400, tol=1e-7, progress=None):
     feas = fz.feasible(th_c, thd_c, R)
     if progress:
         progress(f"direct simulation of {int(feas.sum())} feasible cell centres")
-    code, steps, period, th_e, thd_e = iterate_until(th_c, thd_c, params, n_max, tol)
+    code, steps, period, th_e, thd_e = iterate_until(th_c, thd_c, params, n_max, tol, kernel=kernel)
     group = np.full(grid.n, N_SINKS - 1, np.int64)  # placeholder, overwritten below
     for c, s in SINK_OF.items():
         group[code == c] = s
@@ -171,7 +182,7 @@ def fraction(res):
     return s["fraction_of_feasible"]
 
 
-def resolution_check(n, params, window=None, hsu_fraction=None, direct_result=None, progress=None):
+def resolution_check(n, params, window=None, hsu_fraction=None, direct_result=None, progress=None, kernel="lanes"):
     """How far a grid-``n`` basin fraction can be trusted: Hsu's cell mapping and direct simulation of the
     cell centres, each at grid n and n/2. ``relative_uncertainty`` is for the method that was reported
     (``direct_result`` given: direct, else Hsu): for direct, |f(n) - f(n/2)| / f(n); for Hsu, its distance to
@@ -180,11 +191,12 @@ def resolution_check(n, params, window=None, hsu_fraction=None, direct_result=No
 
     half = max(2, n // 2)
     if hsu_fraction is None:
-        hsu_fraction = fraction(cellmap.simplest_basin(n, params, window))
-    hsu_half = fraction(cellmap.simplest_basin(half, params, window))
-    d = direct_result if direct_result is not None else direct_basin(n, params, window, progress=progress)
+        hsu_fraction = fraction(cellmap.simplest_basin(n, params, window, kernel=kernel))
+    hsu_half = fraction(cellmap.simplest_basin(half, params, window, kernel=kernel))
+    d = (direct_result if direct_result is not None
+         else direct_basin(n, params, window, progress=progress, kernel=kernel))
     f_direct = fraction(d)
-    f_direct_half = fraction(direct_basin(half, params, window))
+    f_direct_half = fraction(direct_basin(half, params, window, kernel=kernel))
 
     def rel(a, b):
         return abs(a - b) / b if b > 0 else (0.0 if a == b else math.inf)

@@ -6,7 +6,10 @@ the heel-strike rule, the failure classification and the setpoint sign conventio
 
 - :func:`step_map` -- one step, compiled Dormand-Prince 5(4) with located heel strike.
 - :func:`step_map_batch` -- many initial conditions at once (numba ``prange`` over both cores): the kernel
-  behind the cell mapping.
+  behind the cell mapping. ``kernel="lanes"`` (default, point feet): cells advanced in lockstep with a
+  vectorised trial step (:mod:`mike_ros.models.simplest_lanes`, ~2.8x less CPU, same cell-mapping labels);
+  ``kernel="reference"``: one cell after the other (:func:`mike_ros.models.simplest.step_map_batch_kernel`),
+  the reference the lanes kernel is tested against. Circular feet always run the reference.
 - :func:`reference_step` -- the same step with scipy ``solve_ivp`` (DOP853, tight tolerances, event
   functions), an independent check of the compiled integrator.
 """
@@ -23,6 +26,7 @@ from mike_ros.models.simplest import BACKWARD, FORWARD, OUTCOME_NAMES, RUNNING, 
 BASIN_RTOL, BASIN_ATOL = 1e-8, 1e-10
 FIXED_RTOL, FIXED_ATOL = 1e-13, 1e-14
 T_MAX = 40.0  # a step longer than this is "stalled at the apex" -> backward (passive step ~3.8)
+KERNELS = ("lanes", "reference")
 
 
 @dataclass
@@ -48,8 +52,20 @@ def step_map(theta, theta_dot, params=SimplestParams(), rtol=FIXED_RTOL, atol=FI
     return StepResult(int(code), float(th), float(thd), float(t))
 
 
-def step_map_batch(theta, theta_dot, params=SimplestParams(), rtol=BASIN_RTOL, atol=BASIN_ATOL, t_max=T_MAX):
-    """S of eq. (3) for arrays of initial conditions -> (outcome int8, theta+, theta_dot+, step_time)."""
+def check_kernel(kernel):
+    from mike_ros.errors import UserError
+
+    if kernel not in KERNELS:
+        raise UserError(f"kernel must be one of {', '.join(KERNELS)} (got {kernel!r})")
+    return kernel
+
+
+def step_map_batch(theta, theta_dot, params=SimplestParams(), rtol=BASIN_RTOL, atol=BASIN_ATOL, t_max=T_MAX,
+                   kernel="lanes"):
+    """S of eq. (3) for arrays of initial conditions -> (outcome int8, theta+, theta_dot+, step_time).
+
+    ``kernel``: "lanes" (vectorised across cells; circular feet fall back to the reference) or "reference"."""
+    check_kernel(kernel)
     theta = np.ascontiguousarray(theta, dtype=np.float64).ravel()
     theta_dot = np.ascontiguousarray(theta_dot, dtype=np.float64).ravel()
     n = theta.size
@@ -58,7 +74,12 @@ def step_map_batch(theta, theta_dot, params=SimplestParams(), rtol=BASIN_RTOL, a
     thd1 = np.empty(n)
     t1 = np.empty(n)
     g, k, c, ph, R = _pars(params)
-    sm.step_map_batch_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, R, code, th1, thd1, t1)
+    if kernel == "lanes" and R == 0.0:
+        from mike_ros.models import simplest_lanes
+
+        simplest_lanes.step_map_lanes_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, code, th1, thd1, t1)
+    else:
+        sm.step_map_batch_kernel(theta, theta_dot, g, k, c, ph, rtol, atol, t_max, R, code, th1, thd1, t1)
     return code, th1, thd1, t1
 
 

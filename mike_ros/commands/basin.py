@@ -51,6 +51,9 @@ def main(argv, prog="mike-ros basin"):
     p.add_argument("--method", choices=["hsu", "direct"], default="hsu",
                    help="hsu: simple cell mapping (Section II-D); direct: follow the true step map from every "
                         "cell centre to convergence or failure (simplest walker only)")
+    p.add_argument("--kernel", choices=["lanes", "reference"], default="lanes",
+                   help="step-map kernel of the simplest walker: lanes (cells in lockstep, vectorised; default) or "
+                        "reference (one cell at a time, the kernel the lanes one is tested against; same labels)")
     p.add_argument("--no-check", action="store_true",
                    help="skip the resolution check (Hsu at grid/2 and direct simulation of the cell centres)")
     from mike_ros.studies import engine
@@ -96,16 +99,17 @@ def main(argv, prog="mike-ros basin"):
         if args.method == "direct":
             from mike_ros.analysis import direct
 
-            res = direct.direct_basin(args.grid, params, args.window, progress=prog_fn)
+            res = direct.direct_basin(args.grid, params, args.window, progress=prog_fn, kernel=args.kernel)
         elif tiled:  # the cell images in tiles on the study engine, the labelling global (same labels)
             from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
 
             kw = engine.engine_kwargs(args)
             kw["executor"] = kw["executor"] or "auto"
             out_dir = args.out or f"runs/studies/simplest-cellmap-{args.grid}"
-            res, run = simplest_basin_tiled(args.grid, params, out_dir, args.window, progress=prog_fn, **kw)
+            res, run = simplest_basin_tiled(args.grid, params, out_dir, args.window, progress=prog_fn,
+                                            kernel=args.kernel, **kw)
         else:
-            res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn)
+            res = cellmap.simplest_basin(args.grid, params, args.window, progress=prog_fn, kernel=args.kernel)
         try:
             from mike_ros.analysis.fixed_point import find_fixed_point
 
@@ -131,9 +135,10 @@ def main(argv, prog="mike-ros basin"):
         if prog_fn:
             prog_fn("resolution check (Hsu at grid/2, direct simulation of the cell centres)")
         if args.method == "direct":
-            chk = direct.resolution_check(args.grid, params, args.window, direct_result=res)
+            chk = direct.resolution_check(args.grid, params, args.window, direct_result=res, kernel=args.kernel)
         else:
-            chk = direct.resolution_check(args.grid, params, args.window, hsu_fraction=out["fraction_of_feasible"])
+            chk = direct.resolution_check(args.grid, params, args.window, hsu_fraction=out["fraction_of_feasible"],
+                                          kernel=args.kernel)
         out["resolution_check"] = chk
     if args.plot:
         from mike_ros.analysis.plots import plot_basin

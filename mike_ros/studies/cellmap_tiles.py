@@ -6,7 +6,8 @@ row-major grid of :class:`~mike_ros.analysis.cellmap.Grid`), batch = a tile of c
 returns the image cell (or sink) of its cells. The labelling (:func:`~mike_ros.analysis.cellmap.hsu_label`)
 follows sequences across the whole grid, so it stays global: it runs once on the client over the images
 read back in trial-id order. The labels are those of the single-process code, cell for cell: the same
-centres (same floating-point expression), the same compiled step map, the same image rule.
+centres (same floating-point expression), the same compiled step map (``kernel``, default the lane-batched
+one, :mod:`mike_ros.models.simplest_lanes`), the same image rule.
 
 Dimensionless units (time in sqrt(l/g)), as in :mod:`mike_ros.analysis.cellmap`.
 """
@@ -44,7 +45,8 @@ def trial_batch(ctx, ids, seeds):
     grid = _grid(ctx)
     params = SimplestParams(**ctx["params"])
     th, thd = tile_centres(grid, ids)
-    code, th1, thd1, _ = stepmap.step_map_batch(th, thd, params, ctx["rtol"], ctx["atol"])
+    code, th1, thd1, _ = stepmap.step_map_batch(th, thd, params, ctx["rtol"], ctx["atol"],
+                                                kernel=ctx.get("kernel", "lanes"))
     R = float(getattr(params, "foot_radius", 0.0))  # circular feet (when the model has them)
     img = cellmap.images(grid, code, th1, thd1, params.gamma, R) if R else cellmap.images(grid, code, th1, thd1,
                                                                                          params.gamma)
@@ -65,11 +67,12 @@ def _one_thread_on_a_dask_worker():
     numba.set_num_threads(1)
 
 
-def make_study(n, params, window=None, rtol=None, atol=None, tile_cells=None):
+def make_study(n, params, window=None, rtol=None, atol=None, tile_cells=None, kernel="lanes"):
     from dataclasses import asdict
 
     from mike_ros.analysis import cellmap, stepmap
 
+    stepmap.check_kernel(kernel)
     R = float(getattr(params, "foot_radius", 0.0))
     grid = cellmap.make_grid(n, window, R) if R else cellmap.make_grid(n, window)
     rt = stepmap.BASIN_RTOL if rtol is None else rtol
@@ -79,14 +82,15 @@ def make_study(n, params, window=None, rtol=None, atol=None, tile_cells=None):
         tile_cells = int(min(1_000_000, max(10_000, -(-n_cells // 64))))
     p = asdict(params)  # every field, so that a field added to SimplestParams travels to the workers too
     g = [grid.n_theta, grid.n_theta_dot, grid.theta_min, grid.theta_max, grid.theta_dot_min, grid.theta_dot_max]
-    ctx = {"grid": g, "params": p, "rtol": rt, "atol": at}
+    # the kernel is not part of the spec: both give the same images (test/test_basin_lanes.py)
+    ctx = {"grid": g, "params": p, "rtol": rt, "atol": at, "kernel": kernel}
     spec = {"model": "simplest", "grid": g, "params": p, "rtol": rt, "atol": at}
     return Study(name="simplest-cellmap", n_trials=n_cells, batch_size=tile_cells, trial_batch=trial_batch,
                  context=ctx, spec=spec, cost_s=CELL_COST_S), grid
 
 
 def simplest_basin_tiled(n, params, out, window=None, rtol=None, atol=None, tile_cells=None, progress=None,
-                         **engine_kw):
+                         kernel="lanes", **engine_kw):
     """:func:`mike_ros.analysis.cellmap.simplest_basin` with the images computed in tiles on the engine.
 
     Returns (BasinResult, StudyResult)."""
@@ -95,7 +99,7 @@ def simplest_basin_tiled(n, params, out, window=None, rtol=None, atol=None, tile
     from mike_ros.studies.engine import run_study
 
     t0 = time.perf_counter()
-    study, grid = make_study(n, params, window, rtol, atol, tile_cells)
+    study, grid = make_study(n, params, window, rtol, atol, tile_cells, kernel)
     run = run_study(study, out, desc="cell images", **engine_kw)
     img = np.ascontiguousarray(run.table.column("image").to_numpy())
     code = run.table.column("code").to_numpy()
@@ -109,7 +113,7 @@ def simplest_basin_tiled(n, params, out, window=None, rtol=None, atol=None, tile
     rt, at = study.context["rtol"], study.context["atol"]
 
     def fn(th, thd):
-        return stepmap.step_map_batch(th, thd, params, rt, at)
+        return stepmap.step_map_batch(th, thd, params, rt, at, kernel=kernel)
 
     def it(th, thd, n_iter, n_keep):
         return stepmap.iterate_batch(th, thd, n_iter, n_keep, params, rt, at)

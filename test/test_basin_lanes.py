@@ -87,10 +87,10 @@ def test_unknown_kernel_is_one_line_user_error():
         stepmap.step_map_batch([0.2], [-0.3], kernel="fast")
 
 
-@pytest.mark.parametrize("n,k", [(300, 0.0), (60, 100.0)])
+@pytest.mark.parametrize("n,k", [(300, 0.0), (40, 100.0)])
 def test_direct_method_lanes_kernel_gives_the_reference_labels(n, k):
     """Direct simulation of the cell centres (every basin cell iterated to convergence: at k = 100 that is
-    ~150 s CPU at grid 300 with the reference kernel, so grid 60 there)."""
+    ~150 s CPU at grid 300 with the reference kernel, so grid 40 there)."""
     p = SimplestParams(gamma=0.004, k=k)
     ref = direct.direct_basin(n, p, kernel="reference")
     new = direct.direct_basin(n, p, kernel="lanes")

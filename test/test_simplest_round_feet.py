@@ -1,7 +1,7 @@
 """The simplest walker with circular feet (foot_radius R; tools/derive_simplest_round_feet.py).
 
-- R = 0 is today's point-foot model exactly: the basin label for label and the step map bit for bit equal
-  those of the code before feet had a radius (hashes recorded from commit a2ae287), and the CLI's
+- R = 0 is today's point-foot model exactly: the basin label for label and the step map (reference kernel)
+  bit for bit equal those of the code before feet had a radius (hashes recorded from commit a2ae287), and the CLI's
   ``--foot-radius 0`` output equals the default one;
 - R -> 0 is continuous: a tiny radius runs the round-foot code path and gives the point-foot basin;
 - invariants: the stance phase conserves the hip's energy including the slope's work on the rolling foot;

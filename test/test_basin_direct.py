@@ -20,13 +20,13 @@ PASSIVE = SimplestParams(gamma=0.004)
 @pytest.mark.parametrize("kernel", ["reference", "lanes"])
 def test_kernel_matches_the_scalar_step_map(kernel):
     """Outcome and end state of the compiled iteration equal a plain loop over the scalar step map: bit for bit
-    with the reference kernel, to round-off (1e-12) with the lanes kernel (its in-line sin/cos are within 2 ulp
-    of libm's); the outcomes and step counts exactly."""
+    with the reference kernel, to round-off (1e-10, cells are 1e-3) with the lanes kernel (its in-line sin/cos
+    are within 2 ulp of libm's); the outcomes and step counts exactly."""
     rng = np.random.default_rng(3)
     th = rng.uniform(0.14, 0.17, 40)
     thd = rng.uniform(-0.17, -0.14, 40)
     code, steps, period, th_e, thd_e = direct.iterate_until(th, thd, PASSIVE, n_max=60, kernel=kernel)
-    tol = 0.0 if kernel == "reference" else 1e-12
+    tol = 0.0 if kernel == "reference" else 1e-10
     for i in range(th.size):
         a, b = th[i], thd[i]
         for n in range(int(steps[i])):

@@ -21,6 +21,9 @@ What is and is not the same as the reference:
   reference's at grids 300 and 1000, k = 0 and 100 (``test/test_basin_lanes.py``); an image could only change
   for a walking image within ~1e-11 of a cell edge. ``kernel="reference"`` in
   :func:`mike_ros.analysis.stepmap.step_map_batch` (``mike-ros basin --kernel reference``) runs the old kernel;
+- the trial step may fuse a multiply and an add (``fastmath={"contract"}``, FMA; no other fast-math flag:
+  no reassociation, no finite-math assumptions), ~15 % less CPU, again a round-off-level change (labels
+  identical at the four tested grids/stiffnesses);
 - two rewrites are exact: K[s][0] = theta_dot and K[s][2] = phi_dot of the stage state (as in ``_rhs``), and
   the contact-force sign test of eq. (7), f_v = -cos(theta) (theta_dot^2 - cos(theta - gamma)) < 0, is
   ``theta_dot^2 - cos(theta - gamma) > 0`` where cos(theta) > 0 (|theta| < 1.5): the factor is positive and
@@ -85,10 +88,12 @@ def _f3(a0, a2, a3, gamma, k, c, phsp, a1):
     return s, s2 * (a1 * a1 - cg) + s - k * (a2 - phsp) - c * a3, cg
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def _trial_steps(wk, gamma, k, c, phsp, rtol, atol):
     """One Dormand-Prince trial step in every lane: wk[_YN..], wk[_FN..] = f(trial), wk[_ERR] (the RMS error
-    norm of :func:`mike_ros.models.simplest._integrate`). Operation order as in ``_dp_step``."""
+    norm of :func:`mike_ros.models.simplest._integrate`). Operation order as in ``_dp_step``; error_model
+    "numpy" drops the division-by-zero branches (the divisors atol + rtol |y| are positive) so that the loop
+    vectorises."""
     W = LANES
     for j in range(W):
         y0 = wk[(_Y + 0) * W + j]

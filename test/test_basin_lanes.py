@@ -29,7 +29,7 @@ def _both(n, k):
 
 @pytest.mark.parametrize("n,k", [(300, 0.0), (300, 100.0), (1000, 100.0),
                                  pytest.param(1000, 0.0, marks=pytest.mark.skipif(
-                                     not LONG, reason="10^6 cells through both kernels; MIKE_ROS_LONG_TESTS=1 runs it"))])
+                                     not LONG, reason="10^6 cells, both kernels; MIKE_ROS_LONG_TESTS=1 runs it"))])
 def test_lanes_kernel_gives_the_reference_labels(n, k):
     p, ref, new = _both(n, k)
     assert np.array_equal(ref.first_code, new.first_code)  # every cell's first-step outcome

@@ -1,7 +1,7 @@
 """The simplest walker with circular feet (foot_radius R; tools/derive_simplest_round_feet.py).
 
-- R = 0 is today's point-foot model exactly: the basin label for label and the step map bit for bit equal
-  those of the code before feet had a radius (hashes recorded from commit a2ae287), and the CLI's
+- R = 0 is today's point-foot model exactly: the basin label for label and the step map (reference kernel)
+  bit for bit equal those of the code before feet had a radius (hashes recorded from commit a2ae287), and the CLI's
   ``--foot-radius 0`` output equals the default one;
 - R -> 0 is continuous: a tiny radius runs the round-foot code path and gives the point-foot basin;
 - invariants: the stance phase conserves the hip's energy including the slope's work on the rolling foot;
@@ -51,8 +51,10 @@ def test_point_foot_limit_is_todays_basin_label_for_label(k, grid):
 
 @pytest.mark.parametrize("k", sorted(STEPMAP_BEFORE))
 def test_point_foot_step_map_bit_for_bit(k):
+    """The reference kernel (the lanes kernel is compared with it in test/test_basin_lanes.py: same labels,
+    states equal to round-off, not bit for bit)."""
     th, thd = cellmap.make_grid(100).centres()
-    code, a, b, t = stepmap.step_map_batch(th, thd, SimplestParams(k=k, foot_radius=0.0))
+    code, a, b, t = stepmap.step_map_batch(th, thd, SimplestParams(k=k, foot_radius=0.0), kernel="reference")
     h = hashlib.sha256(code.tobytes() + a.tobytes() + b.tobytes() + t.tobytes()).hexdigest()
     assert h == STEPMAP_BEFORE[k]
 

@@ -20,19 +20,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from mike_ros.analysis.mike_gait import gait_at, step_down_outcome, step_ledger  # noqa: E402
 from mike_ros.models.mike import load_params  # noqa: E402
-
-
-def _clean(v):
-    if isinstance(v, dict):
-        return {k: _clean(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_clean(x) for x in v]
-    if isinstance(v, (np.floating, float)):
-        v = float(v)
-        return v if np.isfinite(v) else None
-    if isinstance(v, np.bool_):
-        return bool(v)
-    return v
+from mike_ros.studies.hip_study import json_clean as _clean  # noqa: E402  (one JSON-safe-number helper)
 
 
 def main(argv=None):

@@ -251,30 +251,10 @@ def walk(params, pressure_mpa, n_steps=20, ic=None, floor=None, t_end=math.inf, 
                 co2_kg=model.co2_used_kg, gas_vented_kg=model.gas_vented_kg, trajectory=traj, model=model)
 
 
-def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, steps_after=12,
-                       knee_pressure_mpa=None):
-    """Walk from the level-floor fixed point, meet a step-down of ``height`` [m] after ``steps_before``
-    steps, and report whether the walker is still walking ``steps_after`` steps later."""
-    if x_fp is None:
-        x_fp = fixed_point(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)["x"]
-    model = MikeModel(params, pressure_mpa=pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
-    ic = ic_from_section(x_fp, model.pressure)
-    # place the edge mid-stride of step `steps_before`: estimate the position from the fixed-point step length
-    S = StepMap(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
-    S(np.asarray(x_fp))
-    L = S.last.data["step_length"]
-    x_edge = (steps_before + 0.5) * L
-    floor = Floor([(x_edge, height)], leg_length=params.leg_length) if height > 0 else Floor()
-    model.floor = floor
-    ctl = start_closed_loop(model, ic)
-    heels = run_closed_loop(model, ctl, n_steps=steps_before + steps_after + 1)
-    stepped = any(e.data["floor"] < -0.5 * height for e in heels) if height > 0 else True
-    return (not model.fallen) and stepped, model.fall_reason, heels
-
-
-def step_down_outcome(params, pressure_mpa, height, x_fp, steps_before=2, steps_after=12, knee_pressure_mpa=None):
-    """:func:`survives_step_down` with the classified fall: dict(survives, fall (model.fall_info or None),
-    steps (heel strikes after the start))."""
+def _step_down_run(params, pressure_mpa, height, x_fp, steps_before, steps_after, knee_pressure_mpa):
+    """Walk from the level-floor section state ``x_fp``, meet a step-down of ``height`` [m] mid-stride of
+    step ``steps_before`` (edge position from the fixed-point step length), ``steps_after`` more steps.
+    Returns (survived, model, heels)."""
     model = MikeModel(params, pressure_mpa=pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
     ic = ic_from_section(x_fp, model.pressure)
     S = StepMap(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)
@@ -284,26 +264,49 @@ def step_down_outcome(params, pressure_mpa, height, x_fp, steps_before=2, steps_
     ctl = start_closed_loop(model, ic)
     heels = run_closed_loop(model, ctl, n_steps=steps_before + steps_after + 1)
     stepped = any(e.data["floor"] < -0.5 * height for e in heels) if height > 0 else True
-    return dict(survives=(not model.fallen) and stepped, fall=model.fall_info, steps=len(heels))
+    return (not model.fallen) and stepped, model, heels
 
 
-def max_step_down(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4, knee_pressure_mpa=None):
-    """Largest survivable step-down [m] at a pressure (bisection on the height)."""
+def survives_step_down(params, pressure_mpa, height, x_fp=None, steps_before=2, steps_after=12,
+                       knee_pressure_mpa=None):
+    """Walk from the level-floor fixed point, meet a step-down of ``height`` [m] after ``steps_before``
+    steps, and report whether the walker is still walking ``steps_after`` steps later: (survived,
+    fall_reason, heel strikes)."""
+    if x_fp is None:
+        x_fp = fixed_point(params, pressure_mpa, knee_pressure_mpa=knee_pressure_mpa)["x"]
+    ok, model, heels = _step_down_run(params, pressure_mpa, height, x_fp, steps_before, steps_after,
+                                      knee_pressure_mpa)
+    return ok, model.fall_reason, heels
+
+
+def step_down_outcome(params, pressure_mpa, height, x_fp, steps_before=2, steps_after=12, knee_pressure_mpa=None):
+    """:func:`survives_step_down` with the classified fall: dict(survives, fall (model.fall_info or None),
+    steps (heel strikes after the start))."""
+    ok, model, heels = _step_down_run(params, pressure_mpa, height, x_fp, steps_before, steps_after,
+                                      knee_pressure_mpa)
+    return dict(survives=ok, fall=model.fall_info, steps=len(heels))
+
+
+def step_down_limit(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4, knee_pressure_mpa=None):
+    """Largest survivable step-down from the fixed point, by the experiment protocol's bisection
+    (:func:`mike_ros.experiments.protocols.bisect_step_down`) over :func:`step_down_outcome`: its dict
+    (max_step_down_m, first_fall_m, fall = the classified fall at first_fall_m, at_upper_bound, trials)."""
+    from mike_ros.experiments.protocols import bisect_step_down
+
     kp = dict(knee_pressure_mpa=knee_pressure_mpa)
     if x_fp is None:
         x_fp = fixed_point(params, pressure_mpa, **kp)["x"]
-    lo, hi = 0.0, h_hi
-    ok, _, _ = survives_step_down(params, pressure_mpa, hi, x_fp, **kp)
-    if ok:
-        return hi
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        ok, _, _ = survives_step_down(params, pressure_mpa, mid, x_fp, **kp)
-        if ok:
-            lo = mid
-        else:
-            hi = mid
-    return lo
+
+    def outcome(h):
+        r = step_down_outcome(params, pressure_mpa, h, x_fp, **kp)
+        return r["survives"], r["fall"]
+
+    return bisect_step_down(outcome, h_hi, tol)
+
+
+def max_step_down(params, pressure_mpa, x_fp=None, h_hi=0.1, tol=5e-4, knee_pressure_mpa=None):
+    """Largest survivable step-down [m] at a pressure (:func:`step_down_limit`)."""
+    return step_down_limit(params, pressure_mpa, x_fp, h_hi, tol, knee_pressure_mpa)["max_step_down_m"]
 
 
 def eig_json(eig):

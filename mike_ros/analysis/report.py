@@ -208,6 +208,11 @@ FORMATS = {
     "yesno": lambda v: "yes" if v else "no",
     "str": lambda v: f"{v}",
     "mpalist": lambda v: ", ".join(f"{p:.2f}" for p in v) if v else "none",
+    "f1": lambda v: f"{v:.1f}",
+    "f2n": lambda v: "-" if v is None else f"{v:.2f}",
+    "f3n": lambda v: "-" if v is None else f"{v:.3f}",
+    "g2n": lambda v: "-" if v is None else f"{v:.2g}",
+    "sha": lambda v: f"{v[:12]}" if isinstance(v, str) and len(v) >= 12 else f"{v}",
 }
 
 
@@ -249,9 +254,119 @@ OPTIONAL_SECTIONS = [
     ("failure_modes", "Failure modes of the trials that fell"),
     ("muscle_pressures", "Hip and knee muscle pressures"),
     ("mike_basin", "Basin of attraction of Mike's gait"),
+    ("hip_study", "Does a stiffer hip keep Mike from falling? The hip-pressure study (issue 10 item 7)"),
     ("uncertainty", "Uncertainty bands of the estimated parameters"),
 ]
 RENDERERS = {}
+
+
+def _render_mike_basin(e, c, key):
+    k = key
+    out = [c.say("Slice {sl} of the heel-strike section at {p} MPa, {g} x {g} cells over theta {a0}-{a1} rad and "
+                 "theta_dot {b0}-{b1} rad/s, the other section coordinates at the fixed point; each cell centre is "
+                 "followed for up to {ms} heel strikes until it converges to the gait (scaled distance below {tol}) "
+                 "or falls. It walks from {pct} % of the slice (walking fraction {wf}).",
+                 sl=(f"{k}.slice_text", "str"), p=(f"{k}.hip_pressure_mpa", "f2"), g=(f"{k}.grid", "d"),
+                 a0=(f"{k}.window.0", "f2"), a1=(f"{k}.window.1", "f2"), b0=(f"{k}.window.2", "f2"),
+                 b1=(f"{k}.window.3", "f2"), ms=(f"{k}.max_steps", "d"), tol=(f"{k}.tol", "g3"),
+                 pct=(f"{k}.walk_percent", "f1"), wf=(f"{k}.walk_fraction", "f4")), "",
+           "- " + c.say("Outcome of the cells: {o}.", o=(f"{k}.outcomes_text", "str"))]
+    for i, sd in enumerate(e.get("step_downs", [])):
+        sk = f"{k}.step_downs.{i}"
+        if sd["survives"]:
+            out.append("- " + c.say("From the fixed-point gait, a step-down of {h} mm (the arrow) is survived.",
+                                    h=(f"{sk}.height_mm", "f2")))
+        else:
+            out.append("- " + c.say("From the fixed-point gait, a step-down of {h} mm (the arrow) is not survived: "
+                                    "{why}.", h=(f"{sk}.height_mm", "f2"), why=(f"{sk}.fall_reason", "str")))
+    out += ["- " + c.say("Study engine: {ex}, {s} s including the figure.", ex=(f"{k}.executor", "str"),
+                         s=(f"{k}.seconds", "s0")), "", f"![Mike's basin of attraction]({e['path']})"]
+    return out
+
+
+def _render_hip_study(e, c, key):
+    k = key
+    out = [c.say("Hip regulator pressures {ps} MPa, the knee regulator fixed at {kf} MPa ('fixed') and equal to the "
+                 "hip's ('equal'). Per pressure: a stable level-floor gait (from the neighbouring pressure's fixed "
+                 "point, the default guess or the hand launch) and |lambda|max; the largest step-down survived from "
+                 "the fixed point (the experiment protocol's bisection up to {hh} mm, resolution {ht} mm) and the "
+                 "classified fall at the smallest that fails; the share of a {lg} grid of hand launches that walk "
+                 "20 steps; the hip or knee group that puts the most work into a steady step. Computed in this run "
+                 "({s} s; rows on the study engine: {ex}).",
+                 ps=(f"{k}.pressures_mpa", "mpalist"), kf=(f"{k}.knee_pressure_fixed_mpa", "f2"),
+                 hh=(f"{k}.h_hi_m", "mm2"), ht=(f"{k}.h_tol_m", "mm3"), lg=(f"{k}.launch_grid_text", "str"),
+                 s=(f"{k}.seconds", "s0"), ex=(f"{k}.engine.executor", "str")), "",
+           "| knee (MPa) | hip (MPa) | gait | \\|lambda\\|max | level-floor failure | largest step-down (mm) | "
+           "failure after a step-down | launch fraction | energy source |", "|---|---|---|---|---|---|---|---|---|"]
+    for i, row in enumerate(e["rows"]):
+        out.append(_hip_row(c, f"{k}.rows.{i}", row))
+    out += [""]
+    for s_ in e["verdicts"]:
+        v = f"{k}.verdicts.{s_}"
+        ve = e["verdicts"][s_]
+        if ve["lowest_stable_mpa"] is None:
+            out.append("- " + c.say("Knee {ks}: no stable gait at any hip pressure studied; the paper's {pp} MPa: {rel}.",
+                                    ks=(f"{v}.knee_study", "str"), pp=(f"{v}.paper_threshold_mpa", "f2"),
+                                    rel=(f"{v}.paper_threshold_relation", "str")))
+        else:
+            out.append("- " + c.say("Knee {ks}: the lowest hip pressure with a stable gait is {low} MPa (the limit lies "
+                                    "in {lim}); the paper's {pp} MPa is {rel}.", ks=(f"{v}.knee_study", "str"),
+                                    low=(f"{v}.lowest_stable_mpa", "f2"), lim=(f"{v}.limit_text", "str"),
+                                    pp=(f"{v}.paper_threshold_mpa", "f2"),
+                                    rel=(f"{v}.paper_threshold_relation", "str")))
+        if ve["step_down_min_mm"] is not None:
+            out.append("  " + c.say("Fig. 11's trend (a larger step-down at a higher hip pressure) holds here: {g}; "
+                                    "from {mn} mm at {pl} MPa to {mx} mm at {ph} MPa; the falls after a step-down: "
+                                    "{modes}.", g=(f"{v}.step_down_grows_with_hip_pressure", "yesno"),
+                                    mn=(f"{v}.step_down_min_mm", "f2"), pl=(f"{v}.step_down_at_lowest_mpa", "f2"),
+                                    mx=(f"{v}.step_down_max_mm", "f2"), ph=(f"{v}.step_down_at_highest_mpa", "f2"),
+                                    modes=(f"{v}.step_down_failure_modes", "str")))
+        out.append("  " + c.say("What fails at each pressure: {wf}.", wf=(f"{v}.what_fails", "str")))
+    out += ["", "'failure after a step-down': the classified fall (`walk --json`'s mode) at the smallest step-down "
+            "that fell; 'level-floor failure': the hand launch's fall where no stable gait exists."]
+    return out
+
+
+def _hip_row(c, r, row):
+    return c.say("| {ks} {kp} | {hp} | {g} | {lam} | {lf} | {sd} | {sf} | {fr} | {src} |",
+                 ks=(f"{r}.knee_study", "str"), kp=(f"{r}.knee_pressure_mpa", "f2"),
+                 hp=(f"{r}.hip_pressure_mpa", "f2"), g=(f"{r}.gait_text", "str"),
+                 lam=(f"{r}.max_abs_eigenvalue", "f3n"), lf=(f"{r}.level_floor_failure_mode", "str"),
+                 sd=(f"{r}.max_step_down_mm", "f2n"), sf=(f"{r}.step_down_failure_mode", "str"),
+                 fr=(f"{r}.launch_fraction", "f2"), src=(f"{r}.energy_source", "str"))
+
+
+def _render_uncertainty(e, c, key):
+    k = key
+    out = [c.say("Not computed in this run: these bands come from the stored study file `{f}` ({n} Latin-hypercube "
+                 "samples over {np} EST ranges, {ws} s on the study engine, {ex}; too slow for the demo). Its model: "
+                 "{m}; code commit {cc} (stored in {sc}); config sha256 {h}. This run's config sha256 {hn}, the same "
+                 "config: {same}.", f=(f"{k}.file", "str"), n=(f"{k}.samples", "d"), np=(f"{k}.n_parameters", "d"),
+                 ws=(f"{k}.wall_s", "s0"), ex=(f"{k}.executor", "str"), m=(f"{k}.model", "str"),
+                 cc=(f"{k}.code_commit", "sha"), sc=(f"{k}.stored_in_commit", "sha"), h=(f"{k}.config_sha256", "sha"),
+                 hn=(f"{k}.config_sha256_now", "sha"), same=(f"{k}.same_config", "yesno"))]
+    if not e["same_config"]:
+        out.append("**The config has changed since that study: its bands describe the stored config's model, not "
+                   "this run's.**")
+    out += ["", "- " + c.say("{v} of {n} samples have a stable gait at 0.55 MPa; the bands are over those.",
+                             v=(f"{k}.valid", "d"), n=(f"{k}.samples", "d")),
+            "- " + c.say("Low-pressure limit (lowest pressure with a stable gait): 5-95 % band {a}-{b} MPa, median {m} "
+                         "MPa (n = {n}); dominated by {d} (Spearman rho {r}; ranked by {rb}). The paper's {pp} MPa "
+                         "lies inside the band: {inb}.", a=(f"{k}.threshold.p5", "f3"), b=(f"{k}.threshold.p95", "f3"),
+                         m=(f"{k}.threshold.p50", "f3"), n=(f"{k}.threshold.n", "d"),
+                         d=(f"{k}.threshold.dominant", "str"), r=(f"{k}.threshold.spearman", "g2n"),
+                         rb=(f"{k}.threshold.ranked_by", "str"), pp=(f"{k}.paper_threshold_mpa", "f2"),
+                         inb=(f"{k}.paper_in_threshold_band", "yesno")),
+            "- " + c.say("Largest step-down at {p0} MPa ({proto}): 5-95 % band {a}-{b} mm, median {m} mm (n = {n}); "
+                         "dominated by {d} (Spearman rho {r}).", proto=(f"{k}.step_down_protocol", "str"),
+                         p0=(f"{k}.p_nominal_mpa", "f2"),
+                         a=(f"{k}.step_down.p5", "f2"), b=(f"{k}.step_down.p95", "f2"), m=(f"{k}.step_down.p50", "f2"),
+                         n=(f"{k}.step_down.n", "d"), d=(f"{k}.step_down.dominant", "str"),
+                         r=(f"{k}.step_down.spearman", "g2n"))]
+    return out
+
+
+RENDERERS.update(mike_basin=_render_mike_basin, hip_study=_render_hip_study, uncertainty=_render_uncertainty)
 
 
 def _scalars(entry, prefix=""):

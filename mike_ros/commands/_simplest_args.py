@@ -62,6 +62,14 @@ def params_from(args):
     return SimplestParams(gamma=args.gamma, k=args.k, phi_sp=args.phi_sp, c=args.c, foot_radius=float(R))
 
 
+def check_plot(args):
+    """Refuse (one line, before any work) a ``--plot FILE`` that cannot be written as a PNG."""
+    if getattr(args, "plot", None) is not None:
+        from mike_ros.fsutil import check_output_file
+
+        check_output_file(args.plot, "--plot", ".png")
+
+
 def emit_json(obj):
     json.dump(obj, sys.stdout, indent=None, separators=(",", ": "))
     sys.stdout.write("\n")

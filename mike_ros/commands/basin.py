@@ -61,10 +61,7 @@ def main(argv, prog="mike-ros basin"):
     if args.method == "direct" and args.model != "simplest":
         raise UserError("--method direct is implemented for --model simplest only (the rimless wheel's map "
                         "is exact and one-dimensional: Hsu's method resolves it)")
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
-
-        check_output_file(args.plot, "--plot", ".png")
+    sa.check_plot(args)
     from mike_ros.analysis import cellmap
 
     sa.finite("foot-radius", args.foot_radius)

@@ -26,10 +26,7 @@ def main(argv, prog="mike-ros bifurcation"):
     p.add_argument("--plot", metavar="FILE")
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
-
-        check_output_file(args.plot, "--plot", ".png")
+    sa.check_plot(args)
     gmin, gmax = sa.finite("gamma-min", args.gamma_min), sa.finite("gamma-max", args.gamma_max)
     if not (0 < gmin < gmax):
         raise UserError(f"need 0 < --gamma-min < --gamma-max (got {gmin}, {gmax})")

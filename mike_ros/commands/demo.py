@@ -7,7 +7,10 @@ graph (also on Ctrl-C), analyses the bags (:mod:`mike_ros.analysis.bag_analysis`
 ``runs/<timestamp>/`` (+ ``runs/latest``): ``bags/`` (with ``sim/markers``), ``summary.json``, ``report.md``
 (generated from the summary only: :func:`mike_ros.analysis.report.demo_report`), ``launch.gif``,
 ``step_down.gif``, ``fig9_joint_angles.png``, ``fig10_step_down_strip.png``, ``convergence.png``,
-``step_down.png``, ``return_map.png``. ``--quick``: three pressures and a coarse bisection (for tests).
+``step_down.png``, ``return_map.png``; and the studies (:func:`studies`): Mike's basin of attraction at
+0.55 MPa (``mike_basin.png``), the hip-pressure study of issue 10 item 7 and the uncertainty bands of the
+stored 200-sample study. ``--quick``: three pressures and a coarse bisection, a smaller basin and hip
+study (for tests).
 """
 
 import datetime
@@ -252,6 +255,7 @@ def main(argv, prog="mike-ros demo"):
     progress("the level gait's low-pressure limit (fixed-point continuation)")
     summary["level_gait_limit"] = level_gait_limit(a.quick)
     summary["co2"] = co2_rate(launch_bag["path"])
+    studies(summary, run_dir, a.quick)
     plot_analysis(dict(bags=[b for b in res["bags"] if b["meta"].get("protocol") == "launch"] +
                        [b for b in res["bags"] if b["meta"].get("protocol") != "launch"],
                        fits=res["fits"], step_down_table=res["step_down_table"]), run_dir, PAPER_THRESHOLD_MPA)
@@ -282,6 +286,24 @@ def main(argv, prog="mike-ros demo"):
     if comparison:
         progress(f"  fixed point from bags vs simulator within tolerance: {comparison['within_tolerance']}")
     return 0
+
+
+def studies(summary, run_dir, quick):
+    """The studies of issues 10 (item 7) and 11 into ``summary`` (:mod:`mike_ros.commands.demo_studies`):
+    ``mike_basin``, ``hip_study`` (computed in this run) and ``uncertainty`` (the stored study's bands);
+    an entry that cannot be made is listed in ``summary['omitted']`` with the reason."""
+    from mike_ros.commands import demo_studies as ds
+
+    omitted = summary.setdefault("omitted", {})
+    t0 = time.monotonic()
+    summary["mike_basin"] = ds.mike_basin(run_dir, quick, progress)
+    summary["hip_study"] = ds.hip_study(run_dir, quick, progress, PAPER_THRESHOLD_MPA)
+    unc, why = ds.uncertainty(progress, PAPER_THRESHOLD_MPA)
+    if unc is None:
+        omitted["uncertainty"] = why
+    else:
+        summary["uncertainty"] = unc
+    summary["studies_wall_s"] = time.monotonic() - t0
 
 
 def paper_comparison(table, steps_to_converge):

@@ -37,10 +37,7 @@ def main(argv, prog="mike-ros fixed-point"):
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="FILE", help="write theta and phi over the fixed-point step as PNG")
     args = p.parse_args(argv)
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
-
-        check_output_file(args.plot, "--plot", ".png")
+    sa.check_plot(args)
 
     if args.model == "rimless":
         return _rimless(args)

@@ -37,10 +37,7 @@ def main(argv, prog="mike-ros basin"):
     engine.add_engine_args(p)
     args = p.parse_args(argv)
     engine_kw = engine.engine_kwargs(args)
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
-
-        check_output_file(args.plot, "--plot", ".png")
+    sa.check_plot(args)
     from mike_ros.models.mike import load_params
     from mike_ros.studies import mike_basin as mb
 

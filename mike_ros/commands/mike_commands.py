@@ -154,10 +154,9 @@ def walk_main(argv, prog="mike-ros walk"):
     p.add_argument("--swing-rate", type=float, default=None, help="launch swing-leg rate [rad/s] (default config)")
     p.add_argument("--quiet", action="store_true", help="no progress bar (it shows only when stderr is a terminal)")
     args = p.parse_args(argv)
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
+    from mike_ros.commands._simplest_args import check_plot
 
-        check_output_file(args.plot, "--plot", ".png")
+    check_plot(args)
     if args.steps < 1 or args.steps > 100000:
         raise UserError(f"--steps {args.steps} must be between 1 and 100000")
     params = _params(args)

@@ -31,10 +31,7 @@ def main(argv, prog="mike-ros uncertainty"):
     engine.add_engine_args(p)
     args = p.parse_args(argv)
     engine_kw = engine.engine_kwargs(args)
-    if args.plot is not None:
-        from mike_ros.fsutil import check_output_file
-
-        check_output_file(args.plot, "--plot", ".png")
+    sa.check_plot(args)
     if not (0.005 <= args.pressure_step <= 0.2):
         raise UserError(f"--pressure-step {args.pressure_step}: give 0.005..0.2 MPa")
     from mike_ros.config import load_yaml

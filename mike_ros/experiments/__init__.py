@@ -7,11 +7,11 @@
 """
 
 from mike_ros.experiments.protocols import (PROTOCOLS, FallEvent, HeelStrikeEvent, Observation, Rig, Settings,
-                                            edge_position, json_ready, launch, run_protocol, run_trial, step_down,
+                                            bisect_step_down, edge_position, json_ready, launch, run_protocol, run_trial, step_down,
                                             step_down_sweep, trial_name)
 
 __all__ = ["PROTOCOLS", "FallEvent", "HeelStrikeEvent", "Observation", "Rig", "Settings", "InProcessRig",
-           "edge_position", "json_ready", "launch", "run_protocol", "run_trial", "step_down", "step_down_sweep",
+           "bisect_step_down", "edge_position", "json_ready", "launch", "run_protocol", "run_trial", "step_down", "step_down_sweep",
            "trial_name"]
 
 

@@ -184,28 +184,28 @@ def step_down(rig, pressure_mpa, height_m, steps_before=12, steps_after=10, prot
     return dict(pressure_mpa=pressure_mpa, walks=True, step_down_m=height_m, step_down_x_m=x, survived=r["walked"])
 
 
-def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005, steps_before=12, steps_after=10,
-                    protocol="step-down-sweep", on_trial=None, knee_mpa=None):
-    """Largest step-down survived at ``pressure_mpa`` by bisection on the height in [0, ``max_height_m``] to
-    ``resolution_m`` (Fig. 11). Returns the row of ``results.json``'s ``sweep``: pressure_mpa, walks,
-    max_step_down_m (largest survived), first_fall_m (smallest fall found), resolution_m, at_upper_bound
-    (survived ``max_height_m``), trials, step_down_x_m."""
-    n = steps_before + 1 + steps_after
-    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before, knee_mpa)
-    row = dict(pressure_mpa=pressure_mpa, walks=ref["walked"], max_step_down_m=None, first_fall_m=None,
-               resolution_m=resolution_m, at_upper_bound=False, trials=1)
-    if not ref["walked"]:
-        return row
-    x = edge_position(ref, steps_before)
-    row["step_down_x_m"] = x
+def bisect_step_down(outcome, max_height_m, resolution_m):
+    """Largest survived step-down by bisection on the height in [0, ``max_height_m``] to ``resolution_m``
+    [m]: the one bisection of the project (the experiment protocol's, also used by
+    :func:`mike_ros.analysis.mike_gait.max_step_down` and :mod:`mike_ros.studies.hip_study`).
+
+    ``outcome(h)`` runs one step-down of height ``h`` and returns ``(survived, fall)``: ``fall`` is the
+    classified fall of that trial (anything JSON-able; ``None`` when it survived). Returns dict(
+    max_step_down_m (largest survived, 0.0 if every height tried fell), first_fall_m (smallest height that
+    fell, None when ``max_height_m`` was survived), fall (the fall at ``first_fall_m``), at_upper_bound,
+    trials (calls of ``outcome``))."""
+    res = dict(max_step_down_m=None, first_fall_m=None, fall=None, at_upper_bound=False, trials=0)
 
     def survives(h):
-        row["trials"] += 1
-        return _trial(rig, on_trial, protocol, pressure_mpa, n, h, x, steps_before, knee_mpa)["walked"]
+        res["trials"] += 1
+        ok, fall = outcome(h)
+        if not ok:
+            res["fall"] = fall
+        return ok
 
     lo, hi = 0.0, max_height_m
     if survives(hi):
-        lo, row["at_upper_bound"] = hi, True
+        lo, res["at_upper_bound"] = hi, True
     else:
         while hi - lo > resolution_m * (1 + 1e-9):
             mid = 0.5 * (lo + hi)
@@ -213,8 +213,34 @@ def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005,
                 lo = mid
             else:
                 hi = mid
-        row["first_fall_m"] = hi
-    row["max_step_down_m"] = lo
+        res["first_fall_m"] = hi
+    res["max_step_down_m"] = lo
+    return res
+
+
+def step_down_sweep(rig, pressure_mpa, max_height_m=0.004, resolution_m=0.00005, steps_before=12, steps_after=10,
+                    protocol="step-down-sweep", on_trial=None, knee_mpa=None):
+    """Largest step-down survived at ``pressure_mpa`` by bisection on the height in [0, ``max_height_m``] to
+    ``resolution_m`` (Fig. 11, :func:`bisect_step_down`). Returns the row of ``results.json``'s ``sweep``:
+    pressure_mpa, walks, max_step_down_m (largest survived), first_fall_m (smallest fall found), fall (that
+    trial's :class:`FallEvent` as a dict; on level floor, the reference's fall), resolution_m, at_upper_bound
+    (survived ``max_height_m``), trials, step_down_x_m."""
+    n = steps_before + 1 + steps_after
+    ref = _trial(rig, on_trial, protocol, pressure_mpa, n, 0.0, None, steps_before, knee_mpa)
+    row = dict(pressure_mpa=pressure_mpa, walks=ref["walked"], max_step_down_m=None, first_fall_m=None,
+               fall=ref["fall"], resolution_m=resolution_m, at_upper_bound=False, trials=1)
+    if not ref["walked"]:
+        return row
+    x = edge_position(ref, steps_before)
+    row["step_down_x_m"] = x
+
+    def outcome(h):
+        r = _trial(rig, on_trial, protocol, pressure_mpa, n, h, x, steps_before, knee_mpa)
+        return r["walked"], r["fall"]
+
+    b = bisect_step_down(outcome, max_height_m, resolution_m)
+    row.update(max_step_down_m=b["max_step_down_m"], first_fall_m=b["first_fall_m"], fall=b["fall"],
+               at_upper_bound=b["at_upper_bound"], trials=1 + b["trials"])
     return row
 
 

@@ -49,7 +49,8 @@ def plot_mike_basin(table, study, per_p, arrows, path):
     ext = [*_unit(names[0], w[:2]), *_unit(names[1], w[2:])]
     n_p = len(ctx["pressures_mpa"])
     ncol = n_p + (1 if n_p > 1 else 0)
-    fig, axes = plt.subplots(1, ncol, figsize=(4.3 * ncol, 4.9), squeeze=False)
+    width = max(4.3 * ncol, 7.0)  # one panel: room for the legend and the title
+    fig, axes = plt.subplots(1, ncol, figsize=(width, 4.9 if ncol > 1 else 6.0), squeeze=False)
     axes = axes[0]
     cmap = ListedColormap(mb.OUTCOME_COLORS)
     present = set()
@@ -95,12 +96,18 @@ def plot_mike_basin(table, study, per_p, arrows, path):
     if arrows:
         legend.append(plt.Line2D([], [], marker="o", mfc="white", mec="k", color="k", ls="-", label="after step-down: walks on"))
         legend.append(plt.Line2D([], [], marker="X", mfc="white", mec="k", color="k", ls="", label="after step-down: falls"))
-    fig.legend(handles=legend, loc="lower center", ncol=min(6, len(legend)), fontsize=8, frameon=False)
-    fig.suptitle(f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells; the other section coordinates at "
-                 "each pressure's fixed point.\nArrow: state at the first heel strike after a step-down of "
-                 + (", ".join(f"{1e3 * s['height_m']:g}" for s in arrows[0]) + " mm" if arrows else "-")
-                 + " (its other coordinates differ from the slice's)", fontsize=9)
-    fig.tight_layout(rect=(0, 0.09, 1, 0.93))
+    fig.legend(handles=legend, loc="lower center", ncol=min(6 if ncol > 1 else 3, len(legend)), fontsize=8,
+               frameon=False)
+    import textwrap
+
+    chars = int(width * 14)  # ~14 characters of 9 pt text per inch
+    title = [f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells; the other section coordinates at "
+             "each pressure's fixed point.",
+             "Arrow: state at the first heel strike after a step-down of "
+             + (", ".join(f"{1e3 * s['height_m']:g}" for s in arrows[0]) + " mm" if arrows else "-")
+             + " (its other coordinates differ from the slice's)"]
+    fig.suptitle("\n".join(textwrap.fill(t, chars) for t in title), fontsize=9)
+    fig.tight_layout(rect=(0, 0.09 if ncol > 1 else 0.13, 1, 0.93 if ncol > 1 else 0.97))
     _save(fig, path)
 
 

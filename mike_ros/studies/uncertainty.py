@@ -10,9 +10,8 @@ EST parameter; one trial per sample. A trial rebuilds the model from the config 
   :func:`mike_ros.analysis.mike_gait.pressure_threshold` (continuation from 0.55 MPa, then bisection);
 - the largest survivable step-down at 0.55 MPa: the experiment protocol
   ``mike_ros.experiments.protocols.step_down_sweep`` on the in-process rig (the code the ROS experiment node
-  runs: hand launch, bisection on the height) when that package is present, else
-  :func:`mike_ros.analysis.mike_gait.max_step_down` (bisection from the fixed point). :func:`step_down_protocol`
-  says which, and the output records it. The threshold has no experiment protocol: mike_gait's is used.
+  runs: hand launch, bisection on the height); the output records it (:data:`STEP_DOWN_PROTOCOL`). The
+  threshold has no experiment protocol: mike_gait's is used.
 
 Ranges: the plausible range written beside each EST value in the config (``{value: v, range: [lo, hi]}``,
 or a ``<key>_range: [lo, hi]`` next to a numeric ``<key>``); a config without any is refused. Sensitivity: SALib's
@@ -115,31 +114,25 @@ def trial_batch(ctx, ids, seeds):
         th = mg.pressure_threshold(params, p_hi=p0, step=ctx["p_step"], tol=ctx["p_tol"])
         if th["threshold_mpa"] is not None:
             cols["threshold_mpa"][k] = th["threshold_mpa"]
-        cols["max_step_down_m"][k] = _max_step_down(params, p0, fp["x"], ctx)
+        cols["max_step_down_m"][k] = _max_step_down(params, p0, ctx)
     cols["status"] = status
     return cols
 
 
+STEP_DOWN_PROTOCOL = ("mike_ros.experiments.protocols.step_down_sweep on the InProcessRig (hand launch, step-down met "
+                      "in step 13, 10 steps after it; the experiment node's protocol)")
+
+
 def step_down_protocol():
-    """Which step-down protocol the study uses: the pure experiment protocol when present."""
-    try:
-        import mike_ros.experiments.protocols  # noqa: F401
-    except ImportError:
-        return "mike_ros.analysis.mike_gait.max_step_down (bisection from the fixed point)"
-    return ("mike_ros.experiments.protocols.step_down_sweep on the InProcessRig (hand launch, step-down met in "
-            "step 13, 10 steps after it; the experiment node's protocol)")
+    """The step-down protocol the study uses (recorded in the study spec and the output)."""
+    return STEP_DOWN_PROTOCOL
 
 
-def _max_step_down(params, p0, x_fp, ctx):
+def _max_step_down(params, p0, ctx):
     """Largest survivable step-down [m] at ``p0``: the experiment protocol (the same code the ROS
-    experiment node runs) on the in-process rig, else mike_gait's bisection from the fixed point."""
-    from mike_ros.analysis import mike_gait as mg
-
-    try:
-        from mike_ros.experiments.protocols import step_down_sweep
-        from mike_ros.experiments.rigs import InProcessRig
-    except ImportError:
-        return mg.max_step_down(params, p0, x_fp=x_fp, h_hi=ctx["h_hi"], tol=ctx["h_tol"])
+    experiment node runs) on the in-process rig."""
+    from mike_ros.experiments.protocols import step_down_sweep
+    from mike_ros.experiments.rigs import InProcessRig
     from mike_ros.simulation import MikePlant
 
     rig = InProcessRig(plant=MikePlant(pressure_mpa=p0, params=params))

@@ -31,6 +31,8 @@ install(DIRECTORY ${PROJECT_NAME}/
 )
 install(FILES package.xml DESTINATION ${PYTHON_INSTALL_DIR}/${PROJECT_NAME})
 install(DIRECTORY config launch DESTINATION share/${PROJECT_NAME})
+# the stored 200-sample uncertainty study: the demo report quotes its bands (too slow to rerun there)
+install(FILES docs/mike_uncertainty_200.json DESTINATION share/${PROJECT_NAME}/docs)
 
 # The `ros2 run` executables and the `mike-ros` console entry, with the shebang of the Python that
 # this build found (the ROS install's python3, or the .venv interpreter without ROS).

@@ -131,6 +131,40 @@ def test_optional_sections_omitted_with_a_reason(demo_run):
     assert any(v["key"] == "energy_ledger.heel_strike_loss_j" for c in claims for v in c["values"])
 
 
+def test_studies_in_the_report_are_this_run_s_or_the_stored_file_s(demo_run):
+    """The basin and the hip study are computed in the run (their stores exist, the walking fraction is
+    the basin store's); the uncertainty bands are the stored file's, and the report says so."""
+    import json as _json
+
+    import pyarrow.parquet as pq
+
+    from mike_ros.studies import mike_basin as mb
+
+    s, report, run = demo_run["summary"], demo_run["report"], demo_run["dir"]
+    b = s["mike_basin"]
+    t = pq.read_table(os.path.join(run, "studies", "mike_basin"))
+    code = t.column("outcome").to_numpy()
+    assert t.num_rows == b["grid"] ** 2 == b["cells"]
+    assert b["walk_fraction"] == float((code == mb.WALKS).sum() / b["cells"])
+    assert f"It walks from {100 * b['walk_fraction']:.1f} % of the slice" in report
+    h = s["hip_study"]
+    assert len(h["rows"]) == len(h["pressures_mpa"]) * 2 and h["engine"]["trials"] == len(h["rows"])
+    table = [ln for ln in report.splitlines() if ln.startswith("| fixed ") or ln.startswith("| equal ")]
+    assert len(table) == len(h["rows"])
+    for k in ("fixed", "equal"):
+        v = h["verdicts"][k]
+        assert f"Knee {k}: " in report and v["paper_threshold_relation"] in report
+        walking = [r["hip_pressure_mpa"] for r in h["rows"] if r["knee_study"] == k and r["gait"]]
+        assert v["lowest_stable_mpa"] == (min(walking) if walking else None)
+    u = s["uncertainty"]
+    with open(os.path.join(REPO, "docs", "mike_uncertainty_200.json"), encoding="utf-8") as f:
+        d = _json.load(f)
+    assert u["source"] == "stored" and u["samples"] == d["samples"] and u["threshold"]["p5"] == d["outputs"]["threshold_mpa"]["p5"]
+    assert u["step_down"]["p95"] == d["outputs"]["max_step_down_m"]["p95"] * 1e3
+    assert "Not computed in this run: these bands come from the stored study file" in report
+    assert u["config_sha256"] == d["provenance"]["config_sha256"]
+
+
 # ------------------------------------------------------------------------------------------------
 # the pictures
 # ------------------------------------------------------------------------------------------------
@@ -140,7 +174,7 @@ def test_report_pictures_are_real_images(demo_run):
     run, report = demo_run["dir"], demo_run["report"]
     shown = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
     for name in ("launch.gif", "step_down.gif", "fig9_joint_angles.png", "fig10_step_down_strip.png",
-                 "step_down.png", "convergence.png"):
+                 "step_down.png", "convergence.png", "mike_basin.png"):
         assert name in shown, name
     for name in shown:
         with Image.open(os.path.join(run, name)) as im:

@@ -8,8 +8,8 @@ import sys
 import pytest
 
 from mike_ros.errors import UserError
-from mike_ros.experiments import (FallEvent, HeelStrikeEvent, Observation, Settings, edge_position, json_ready,
-                                  run_protocol, step_down_sweep)
+from mike_ros.experiments import (FallEvent, HeelStrikeEvent, Observation, Settings, bisect_step_down, edge_position,
+                                  json_ready, run_protocol, step_down_sweep)
 
 
 class ScriptedRig:
@@ -66,6 +66,37 @@ def test_bisection_on_a_scripted_rig():
     assert [c[0] for c in first] == ["begin", "pressure", "reset", "run", "end"]
     assert [c[0] for c in rig.calls[5:11]] == ["begin", "pressure", "reset", "step", "run", "end"]
     assert trials[0]["step_down_m"] == 0.0 and trials[0]["bag"] == "step-down-sweep_0.550MPa_0.0000mm.mcap"
+
+
+def test_the_sweep_returns_the_fall_of_the_smallest_failing_step_down():
+    trials = []
+    row = step_down_sweep(ScriptedRig(limit_m=0.0011), 0.55, max_height_m=0.004, resolution_m=0.0001,
+                          on_trial=trials.append)
+    failing = [t for t in trials if not t["walked"]]
+    smallest = min(failing, key=lambda t: t["step_down_m"])
+    assert smallest["step_down_m"] == row["first_fall_m"] and row["fall"] == smallest["fall"]
+    assert row["fall"]["mode"] == "forward"
+    up = step_down_sweep(ScriptedRig(limit_m=1.0), 0.55, max_height_m=0.004)
+    assert up["at_upper_bound"] and up["fall"] is None and up["max_step_down_m"] == 0.004
+    level = step_down_sweep(ScriptedRig(walks=False), 0.30)
+    assert level["fall"]["mode"] == "knee buckle"  # no gait: the level-floor reference's fall
+
+
+def test_bisect_step_down_is_the_plain_bisection():
+    """The one bisection (also mike_gait.max_step_down's and the hip study's): largest survived height within
+    the resolution of the smallest failing one, the fall of that one, every call counted."""
+    calls = []
+
+    def outcome(h):
+        calls.append(h)
+        return (h <= 0.00123), (None if h <= 0.00123 else {"mode": "knee collapse", "h": h})
+
+    b = bisect_step_down(outcome, 0.02, 5e-5)
+    assert b["max_step_down_m"] <= 0.00123 < b["first_fall_m"] <= b["max_step_down_m"] + 5e-5 * (1 + 1e-9)
+    assert b["fall"] == {"mode": "knee collapse", "h": b["first_fall_m"]} and b["trials"] == len(calls)
+    assert calls[0] == 0.02 and not b["at_upper_bound"]
+    none = bisect_step_down(lambda h: (False, {"mode": "forward"}), 0.004, 0.001)
+    assert none["max_step_down_m"] == 0.0 and none["first_fall_m"] == 0.001 and none["fall"] == {"mode": "forward"}
 
 
 def test_reference_that_falls_and_settings_validation():

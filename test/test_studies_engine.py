@@ -7,6 +7,8 @@ import os
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from mike_ros.errors import UserError
 from mike_ros.studies import engine, store
@@ -111,6 +113,12 @@ def test_parquet_store_reads_with_plain_pyarrow(params, mike_fp, tmp_path):
     assert t.num_rows == 4 and engine.tables_identical(t, res.table, ignore=())
 
 
+# What runs where (issue 11: tiled labels == single-process labels):
+# - every run (CI, `make test`): grid 300 in-process in 7 tiles that cut rows (below); a patch of cells as fine as
+#   grid 1000's, with the default tile size (test_tiled_cell_mapping_at_grid_1000_resolution_...); a Hypothesis
+#   property over grid sizes, windows, spring stiffness and tile sizes (test_tiled_cell_mapping_property);
+#   grid 120 on a real `dask scheduler` + two workers (test_studies_dask.py);
+# - MIKE_ROS_LONG_TESTS=1 only: the whole grid 1000 (10^6 cells, twice).
 @pytest.mark.parametrize("grid", [300, pytest.param(1000, marks=pytest.mark.skipif(
     not os.environ.get("MIKE_ROS_LONG_TESTS"), reason="10^6 cells twice: minutes on a loaded 2-core machine; "
     "MIKE_ROS_LONG_TESTS=1 runs it"))])
@@ -129,6 +137,54 @@ def test_tiled_cell_mapping_labels_equal_the_single_process_result(grid, tmp_pat
     s1.pop("seconds"), s2.pop("seconds")
     assert s1 == s2
     assert s1["basin_cells"] > 0
+
+
+def _tiled_equals_single(grid, p, window, tile_cells, out):
+    from mike_ros.analysis import cellmap
+    from mike_ros.studies.cellmap_tiles import simplest_basin_tiled
+
+    single = cellmap.simplest_basin(grid, p, window=window)
+    tiled, run = simplest_basin_tiled(grid, p, out, window=window, executor="inprocess", quiet=True,
+                                      tile_cells=tile_cells)
+    assert np.array_equal(single.group, tiled.group)
+    assert np.array_equal(single.first_code, tiled.first_code)
+    s1, s2 = single.summary(), tiled.summary()
+    s1.pop("seconds"), s2.pop("seconds")
+    assert s1 == s2
+    return single, run
+
+
+def test_tiled_cell_mapping_at_grid_1000_resolution_with_the_default_tiles(tmp_path):
+    """The long test's cells (grid 1000 over the default window: 0.00085 rad x 0.001 rad/s) on a 250 x 250
+    patch around the k = 25 gait, tiled with the engine's default tile size: what grid 1000 adds over grid 300
+    is the finer cells (longer sequences, more cells per cycle) and the default tiling, at 1/16 of its cost."""
+    from mike_ros.analysis import cellmap, feasible as fz
+    from mike_ros.models.simplest import SimplestParams
+
+    p = SimplestParams(gamma=0.004, k=25.0)
+    w = fz.default_window(0.0)
+    d_th, d_thd = (w[1] - w[0]) / 1000, (w[3] - w[2]) / 1000
+    gait = next(a for a in cellmap.simplest_basin(40, p).attractors if a["converged"])
+    th0, thd0 = gait["theta"], gait["theta_dot"]
+    window = (th0 - 125 * d_th, th0 + 125 * d_th, thd0 - 125 * d_thd, thd0 + 125 * d_thd)
+    single, run = _tiled_equals_single(250, p, window, None, str(tmp_path / "t"))
+    assert run.computed_batches == 7  # the default: 10^4-cell tiles (62 500 cells), the last one partial
+    assert single.summary()["basin_cells"] > 0
+
+
+# 5 examples, the same on every run (derandomize: a failure is reproducible, no example database written)
+@settings(max_examples=5, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(grid=st.integers(4, 60), k=st.sampled_from([0.0, 25.0, 100.0]),
+       window=st.tuples(st.floats(0.0, 0.3), st.floats(0.35, 0.85), st.floats(-1.0, -0.5), st.floats(-0.4, 0.0)),
+       tile=st.integers(1, 4000))
+def test_tiled_cell_mapping_property(grid, k, window, tile, tmp_path_factory):
+    """Tiled == single process for any grid size, window, spring stiffness and tile size (one cell per tile
+    up to the whole grid in one tile)."""
+    from mike_ros.models.simplest import SimplestParams
+
+    _tiled_equals_single(grid, SimplestParams(gamma=0.004, k=k), window, min(tile, grid * grid),
+                         str(tmp_path_factory.mktemp("prop")))
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -78,11 +78,14 @@ def uncertainty(progress, paper_threshold_mpa, config_name="mike.yaml"):
     """The 5-95 % bands of the low-pressure limit and of the 0.55 MPa step-down limit, with the dominating
     parameter, from the stored study file (``docs/mike_uncertainty_200.json``) and its provenance; says
     whether the config it was run with is the one this demo runs."""
-    from mike_ros.config import find_config
+    from mike_ros.config import config_dirs, find_config
 
-    path = os.path.join(REPO, UNCERTAINTY_FILE)
-    if not os.path.exists(path):
-        return None, f"the stored study file {UNCERTAINTY_FILE} is not in this tree"
+    # the source tree's docs/, else the installed copy (share/mike_ros/docs/, beside share/mike_ros/config/)
+    candidates = [os.path.join(REPO, UNCERTAINTY_FILE)] + [
+        os.path.join(os.path.dirname(d), "docs", os.path.basename(UNCERTAINTY_FILE)) for d in config_dirs()]
+    path = next((c for c in candidates if os.path.exists(c)), None)
+    if path is None:
+        return None, f"the stored study file {UNCERTAINTY_FILE} is neither in this tree nor installed"
     progress(f"uncertainty bands from the stored study {UNCERTAINTY_FILE}")
     with open(path, encoding="utf-8") as f:
         d = json.load(f)

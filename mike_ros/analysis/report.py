@@ -348,8 +348,8 @@ def _render_uncertainty(e, c, key):
     if not e["same_config"]:
         out.append("**The config has changed since that study: its bands describe the stored config's model, not "
                    "this run's.**")
-    out += ["", "- " + c.say("{v} of {n} samples have a stable gait at 0.55 MPa; the bands are over those.",
-                             v=(f"{k}.valid", "d"), n=(f"{k}.samples", "d")),
+    out += ["", "- " + c.say("{v} of {n} samples have a stable gait at {p0} MPa; the bands are over those.",
+                             v=(f"{k}.valid", "d"), n=(f"{k}.samples", "d"), p0=(f"{k}.p_nominal_mpa", "f2")),
             "- " + c.say("Low-pressure limit (lowest pressure with a stable gait): 5-95 % band {a}-{b} MPa, median {m} "
                          "MPa (n = {n}); dominated by {d} (Spearman rho {r}; ranked by {rb}). The paper's {pp} MPa "
                          "lies inside the band: {inb}.", a=(f"{k}.threshold.p5", "f3"), b=(f"{k}.threshold.p95", "f3"),

@@ -36,6 +36,7 @@ from mike_ros.studies.engine import Study
 
 PRESSURES_MPA = (0.55, 0.50, 0.45, 0.40, 0.35, 0.30, 0.25, 0.20, 0.15, 0.10)  # visited high to low
 KNEE_STUDIES = ("fixed", "equal")
+PAPER_THRESHOLD_MPA = 0.35  # PAPER IV-C: "lower than 0.35 MPa did not provide stable walking at all"
 LEDGER_KEYS = ("hip_swing_fwd", "hip_stance_fwd", "knee_extensors", "damping", "friction", "heel_strike_loss",
                "knee_strike_loss", "balance")
 
@@ -196,7 +197,7 @@ def mode(f):
     return str(f)
 
 
-def verdicts(rows, paper_threshold_mpa=0.35):
+def verdicts(rows, paper_threshold_mpa=PAPER_THRESHOLD_MPA):
     """Per knee study, computed from the rows: the lowest hip pressure with a stable gait and the highest
     one below it without; where the paper's threshold falls relative to them; whether the largest step-down
     grows with the hip pressure (Fig. 11's trend) and its range; what fails at each pressure."""

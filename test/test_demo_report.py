@@ -163,6 +163,13 @@ def test_studies_in_the_report_are_this_run_s_or_the_stored_file_s(demo_run):
     assert u["step_down"]["p95"] == d["outputs"]["max_step_down_m"]["p95"] * 1e3
     assert "Not computed in this run: these bands come from the stored study file" in report
     assert u["config_sha256"] == d["provenance"]["config_sha256"]
+    # after a change of config/mike.yaml the report says that the stored bands are of another model
+    from mike_ros.analysis.report import demo_report
+
+    s2 = {k: v for k, v in s.items() if k != "report_claims"}
+    s2["uncertainty"] = dict(u, same_config=False, config_sha256_now="0" * 64)
+    assert "The config has changed since that study" in demo_report(s2)[0]
+    assert ("The config has changed since that study" in report) == (not u["same_config"])
 
 
 # ------------------------------------------------------------------------------------------------

@@ -40,8 +40,10 @@ def test_backward_roll_is_backward_not_a_knee_buckle(capsys):
 
 
 def test_knee_collapse_names_torque_and_extensor(params, fp55):
-    """A stance extensor without pressure cannot hold the knee: knee collapse, holding torque > supply."""
-    m = MikeModel(params, pressure_mpa=0.55)
+    """A stance extensor without pressure cannot hold the knee: with the locked knee (stance_knee_yields
+    false) a knee collapse, holding torque > supply. The default knee yields instead, so no locked-knee
+    buckle is reported then."""
+    m = MikeModel(replace(params, knee_yield=False), pressure_mpa=0.55)
     x = np.array(fp55["x"])
     x[6] = 0.0  # stance-knee extensor empty
     ctl = start_closed_loop(m, ic_from_section(x, m.pressure))
@@ -50,6 +52,11 @@ def test_knee_collapse_names_torque_and_extensor(params, fp55):
     assert m.fallen and f["mode"] == "knee collapse" and f["quantity"] == "stance_knee_holding_torque_nm"
     assert f["margin"] <= 1e-9 and f["value"] > f["extra"]["extensor_torque_nm"] - 1e-9
     assert "stance knee buckled" in m.fall_reason
+    assert params.knee_yield
+    m = MikeModel(params, pressure_mpa=0.55)
+    run_closed_loop(m, start_closed_loop(m, ic_from_section(x, m.pressure)), n_steps=1)
+    assert m.fall_info is None or (m.fall_info["mode"] in FALL_MODES
+                                    and m.fall_info["quantity"] != "stance_knee_holding_torque_nm")
 
 
 def test_running_is_loss_of_compressive_contact(params):

@@ -63,7 +63,10 @@ def test_stop_escalates_to_sigkill_and_takes_the_whole_group():
         assert alive(p.pid) and alive(grandchild)
         used = group.stop(p)
     assert used == signal.SIGKILL and p.returncode == -signal.SIGKILL
-    assert not alive(grandchild)
+    from conftest import wait_for
+
+    # the orphaned grandchild is killed by the group SIGKILL, then reaped by init: wait for that event
+    assert wait_for(lambda: not alive(grandchild), timeout=10)
 
 
 def test_stop_takes_what_the_leader_left_in_its_group():

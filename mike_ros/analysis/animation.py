@@ -18,8 +18,9 @@ Sources:
   y_hip = h + R + (l - R) cos(theta) for a foot arc rolling on a floor at height h, signed so that the arc's
   contact point x0 = x_hip + R theta + (l - R) sin(theta) stays fixed during a step (rolling without slip,
   the model's contact law); then the swing thigh = theta +- hip angle, the swing shank = thigh - knee flexion.
-  It assumes a locked stance knee and a complete record: in a trial that falls, the frames around the
-  fall may be off by millimetres (sim/markers are preferred for that reason).
+  It assumes a locked stance knee and a complete record: a record in which the stance knee yields (its
+  flexion in joint_states is not zero) is not reconstructed but re-simulated; in a trial that falls, the
+  frames around the fall may be off by millimetres (sim/markers are preferred for that reason).
   A bag with neither (or with gaps: a recorder that fell behind loses messages) is re-simulated in-process
   from its trial record (:func:`frames_from_replay`) and drawn only if that reproduces its heel strikes.
 
@@ -321,6 +322,8 @@ def reconstruct_from_walker(walker_msgs, js_msgs, geo, floor):
         m = js[i][1]
         pos = dict(zip(m.name, m.position))
         hip, ki, ko = pos.get("hip", 0.0), pos.get("knee_inner", 0.0), pos.get("knee_outer", 0.0)
+        if abs(ki if w.stance_leg == "inner" else ko) > 1e-9:
+            return []  # a yielding stance knee: the hip height no longer gives theta (the caller re-simulates)
         if w.stance_leg != last_stance or x0 is None:
             # a step starts with the stance foot in front; the foot rolls on the level it landed on
             # (terrain.py), so that level, found where the arc touches, holds for the whole step

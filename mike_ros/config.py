@@ -46,11 +46,10 @@ def load_yaml(name, _depth=0):
     sections merge key by key; a number given for an estimate written ``{value, range}`` replaces its
     value and keeps its range). A key the base does not have is refused (a typo must not pass silently).
     The base is looked up next to the overlay first, then like any config name."""
-    data = _load_one(name)
+    path, data = _load_one(name)
     base_name = data.pop("extends", None)
     if base_name is None:
         return data
-    path = find_config(name)
     if not isinstance(base_name, str) or not base_name:
         raise UserError(f"config file '{path}': 'extends' must name a YAML file, got {base_name!r}")
     if _depth >= 8:
@@ -76,6 +75,7 @@ def _overlay(base, over, path, prefix):
 
 
 def _load_one(name):
+    """(path, mapping) of one YAML file, errors as one-line UserErrors."""
     import yaml
 
     from mike_ros.fsutil import require_regular_file
@@ -93,8 +93,8 @@ def _load_one(name):
     except OSError as exc:
         raise UserError(f"cannot read config file '{path}': {exc.strerror}") from None
     if data is None:
-        return {}
+        return path, {}
     if not isinstance(data, dict):
         raise UserError(f"config file '{path}' holds a {type(data).__name__}, not a mapping of keys; "
                         f"give a YAML file of 'key: value' lines")
-    return data
+    return path, data

@@ -9,6 +9,7 @@ from mike_ros.analysis import knee_venting as kv
 from mike_ros.analysis import mike_gait as mg
 from mike_ros.config import load_yaml
 from mike_ros.errors import UserError
+from mike_ros.models import mckibben
 from mike_ros.models.mike import MPA, load_params
 
 
@@ -27,7 +28,8 @@ def test_vent_follows_the_closed_form_exponential(default_gait):
     assert flex < 0.01  # the knee stays straight: the volume is the straight knee's
     p0_abs = fp["pressures_pa"][2] + p.p_atm  # swing extensor at the heel strike (section order)
     predicted = (p0_abs * math.exp(-0.15 / tau) - p.p_atm) / MPA
-    assert predicted * MPA + p.p_atm > p.p_atm / 0.547  # still choked at 150 ms
+    r_cr = mckibben.orifice_constants(p.gas_R * p.gas_T, p.gas_gamma)[0]
+    assert predicted * MPA + p.p_atm > p.p_atm / r_cr  # still choked at 150 ms
     assert p150 == pytest.approx(predicted, rel=0.02)
 
 

@@ -22,8 +22,8 @@ import sys
 import time
 
 from mike_ros.errors import CliParser, UserError
+from mike_ros.studies.hip_study import PAPER_THRESHOLD_MPA  # PAPER IV-C; one definition for the demo and the study
 
-PAPER_THRESHOLD_MPA = 0.35     # PAPER IV-C: "lower than 0.35 MPa did not provide stable walking at all"
 PAPER_CO2_G_PER_S = 0.4        # PAPER IV-A: "it uses 0.4 g of compressed CO2 per second"
 CONVERGE_STEPS_LIMIT = 12      # "about ten steps" (paper Fig. 9: ten steps) taken as at most 12
 MARKER_RATE_HZ = 25.0          # sim/markers per simulated second: the animations' frame source

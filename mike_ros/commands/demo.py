@@ -64,6 +64,21 @@ class Graph:
             log.close()
         self.procs = []
 
+    def wait_for_log(self, name, text, guard_s=600.0):
+        """Block until process ``name``'s log holds ``text`` (an observed event: the sim's "ready" line comes
+        after its services exist), or it exits. A sim on a fresh install first compiles its numba core
+        (~30 s on these machines), longer than the experiment's discovery timeout. ``guard_s``: hang guard."""
+        path = os.path.join(self.log_dir, f"{name}.log")
+        t_end = time.monotonic() + guard_s
+        while True:
+            with open(path, encoding="utf-8", errors="replace") as f:
+                if text in f.read():
+                    return
+            self.check_alive()
+            if time.monotonic() > t_end:
+                raise UserError(f"the {name} process printed no {text!r} within {guard_s:.0f} s; see {path}")
+            time.sleep(0.2)
+
     def check_alive(self):
         for name, p, _ in self.procs:
             if p.poll() is not None and name in ("sim", "controller"):
@@ -154,6 +169,7 @@ def main(argv, prog="mike-ros demo"):
         graph.start("controller", cmd + ["controller", "--ros-args", *sim_time])
         graph.start("sim", cmd + ["sim", "--ros-args", "-p", "time_mode:=lockstep", "-p", f"marker_rate_hz:={MARKER_RATE_HZ}",
                                   "-p", "wait_for_subscribers:=[sim/heel_strike]", *sim_time])
+        graph.wait_for_log("sim", "waiting for valve commands")
         progress("sim (lockstep) and controller started; launch protocol at 0.55 MPa")
         launch = run_experiment(graph, cmd, ["--protocol", "launch", "--pressures", "0.55", "--steps", "40"], bags,
                                 "experiment-launch", sim_time)

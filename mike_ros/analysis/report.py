@@ -109,7 +109,7 @@ def plot_step_down(table, path, paper_threshold_mpa=None):
         ax.axvline(paper_threshold_mpa, color="0.4", ls="--", lw=0.9,
                    label=f"paper: no stable walking below {paper_threshold_mpa:.2f} MPa")
     return _finish(fig, ax, path, "regulator pressure [MPa]", "step-down height [mm]",
-                   "Largest survivable step-down vs regulator pressure, hip = knee (cf. paper Fig. 11)", 8)
+                   "Largest survivable step-down vs regulator pressure,\nhip = knee (cf. paper Fig. 11)", 8)
 
 
 def plot_analysis(res, out_dir, paper_threshold_mpa=None):

@@ -168,12 +168,21 @@ def test_demo_starts_every_node_of_its_lockstep_graph_on_sim_time(monkeypatch, t
     class FakePopen:
         def __init__(self, argv, **kw):
             started.append(list(argv))
-            self.pid, self.returncode, self.stderr = 2**22 + 4321, 1, iter(["boom\n"])  # no such process
+            # the sim and controller stay up (the sim prints the ready line the demo waits for); the
+            # experiment fails at once, which ends the demo
+            alive = argv[3] in ("sim", "controller")
+            if argv[3] == "sim":
+                kw["stdout"].write("[INFO] [sim]: waiting for valve commands\n")
+                kw["stdout"].flush()
+            self.pid, self.returncode = 2**22 + 4321, None if alive else 1  # no such process
+            self.stderr = iter(["boom\n"])
 
         def poll(self):
             return self.returncode
 
-        def wait(self, timeout=None):
+        def wait(self, timeout=None):  # the demo's stop: a stand-in ends when it is waited for
+            if self.returncode is None:
+                self.returncode = -2
             return self.returncode
 
     monkeypatch.setattr(subprocess, "Popen", FakePopen)

@@ -8,7 +8,12 @@
   runs on it through the engine's scheduler path; the start-up is reported separately);
 - scaling efficiency 1 -> 2 workers = (rate_2 / rate_1) / 2;
 - engine overhead = in-process engine time / plain loop over the same trials - 1 (the plain loop calls
-  the trial function directly on all ids: no batches, no Parquet, no manifest);
+  the trial function directly on all ids: no batches, no Parquet, no manifest). Both paths are warmed
+  first (one untimed run each), then run `--repeat` times alternately (plain first on even repetitions,
+  engine first on odd ones, so that a drift of the machine's load hits both); the figure is the median
+  over the repetitions, from CPU time (time.process_time: less affected by the other processes on a shared
+  machine) and from wall time. The engine runs with its automatic batch size (a pilot measures the trial
+  cost), and again with `--fixed-batch-size` (32, the size before the automatic one) for comparison;
 - wall time of a Mike basin slice on the LocalCluster of 2 workers: a basin_grid x basin_grid slice,
   extrapolated linearly in the number of cells to 100 x 100 when basin_grid < 100 (stated in the output).
 
@@ -46,9 +51,11 @@ def _cpu(res):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=30, help="cells per axis of the rate study (default 30: 900 trials)")
-    ap.add_argument("--batch-size", type=int, default=32, help="cells per batch (default 32: 29 batches)")
+    ap.add_argument("--fixed-batch-size", type=int, default=32,
+                    help="cells per batch of the comparison run in-process and of the LocalCluster runs (default 32: "
+                         "29 batches); the main in-process figure uses the engine's automatic size")
     ap.add_argument("--basin-grid", type=int, default=40, help="slice measured for the 100 x 100 estimate")
-    ap.add_argument("--repeat", type=int, default=2, help="best of N for the in-process figures")
+    ap.add_argument("--repeat", type=int, default=7, help="repetitions of the in-process figures (median)")
     args = ap.parse_args()
     import numpy as np
     from distributed import Client, LocalCluster
@@ -64,31 +71,55 @@ def main():
         params = load_params()
         _warm()
         fp = [float(v) for v in fixed_point(params, 0.55)["x"]]
-        study = mb.make_study(params, [0.55], args.grid, batch_size=args.batch_size, fixed_points=[fp])[0]
+        study = mb.make_study(params, [0.55], args.grid, batch_size=args.fixed_batch_size, fixed_points=[fp])[0]
+        auto = mb.make_study(params, [0.55], args.grid, batch_size=None, fixed_points=[fp])[0]
         n = study.n_trials
         out = {"trials": n, "batch_size": study.batch_size, "trial": f"Mike basin cell, {args.grid}x{args.grid} slice at 0.55 MPa",
                "machine": {"cpus": os.cpu_count(), "load_average_start": load0}}
 
-        # plain loop: the trial function on every id, nothing else; alternated with the engine in-process,
-        # best of `repeat`. CPU time (process_time) as well as wall time: on a shared machine the wall
-        # time mostly measures the other processes.
+        # plain loop: the trial function on every id, nothing else. Same trials as the engine runs.
         ids = np.arange(n, dtype=np.int64)
-        best = {"plain": (1e9, 1e9), "engine": (1e9, 1e9)}
+        seeds = engine.trial_seeds(study.seed, ids)
+
+        def plain():
+            return mb.trial_batch(study.context, ids, seeds)
+
+        runs = {"plain": plain,
+                "engine": lambda d: engine.run_study(auto, d, executor="inprocess", quiet=True),
+                "engine_fixed": lambda d: engine.run_study(study, d, executor="inprocess", quiet=True)}
+        ref = plain()  # warm-up of the plain loop
+        for name in ("engine", "engine_fixed"):  # warm-up of both engine paths (imports, pyarrow, the store)
+            r = runs[name](os.path.join(tmp, f"warm-{name}"))
+            assert np.array_equal(r.column("outcome"), ref["outcome"])
+        times = {k: {"wall": [], "cpu": []} for k in runs}
+        chosen = []
         for rep in range(args.repeat):
-            w, c = time.perf_counter(), time.process_time()
-            plain = mb.trial_batch(study.context, ids, engine.trial_seeds(study.seed, ids))
-            best["plain"] = tuple(min(a, b) for a, b in zip(best["plain"], (time.perf_counter() - w, time.process_time() - c)))
-            w, c = time.perf_counter(), time.process_time()
-            r_in = engine.run_study(study, os.path.join(tmp, f"in{rep}"), executor="inprocess", quiet=True)
-            best["engine"] = tuple(min(a, b) for a, b in zip(best["engine"], (time.perf_counter() - w, time.process_time() - c)))
-            assert np.array_equal(r_in.column("outcome"), plain["outcome"])
-        out["plain_loop_seconds"], out["plain_loop_cpu_seconds"] = best["plain"]
-        out["inprocess_seconds"], out["inprocess_cpu_seconds"] = best["engine"]
-        out["trials_per_s_inprocess"] = n / best["engine"][0]
-        out["trials_per_cpu_s_inprocess"] = n / best["engine"][1]
-        out["engine_overhead"] = best["engine"][1] / best["plain"][1] - 1.0
-        out["engine_overhead_wall"] = best["engine"][0] / best["plain"][0] - 1.0
-        out["engine_overhead_how"] = "CPU time of the in-process engine run / plain loop - 1 (best of repeat)"
+            order = ["plain", "engine", "engine_fixed"] if rep % 2 == 0 else ["engine_fixed", "engine", "plain"]
+            for name in order:
+                w, c = time.perf_counter(), time.process_time()
+                r = runs[name]() if name == "plain" else runs[name](os.path.join(tmp, f"{name}{rep}"))
+                times[name]["cpu"].append(time.process_time() - c)
+                times[name]["wall"].append(time.perf_counter() - w)
+                got = r["outcome"] if name == "plain" else r.column("outcome")
+                assert np.array_equal(got, ref["outcome"])  # the same trials, the same results
+                if name == "engine":
+                    chosen.append(r.manifest["batch_size"])
+                    r_in = r
+        med = {k: {m: float(np.median(v[m])) for m in v} for k, v in times.items()}
+        out["repetitions"] = args.repeat
+        out["plain_loop_seconds"], out["plain_loop_cpu_seconds"] = med["plain"]["wall"], med["plain"]["cpu"]
+        out["inprocess_seconds"], out["inprocess_cpu_seconds"] = med["engine"]["wall"], med["engine"]["cpu"]
+        out["inprocess_auto_batch_sizes"] = chosen
+        out["trials_per_s_inprocess"] = n / med["engine"]["wall"]
+        out["trials_per_cpu_s_inprocess"] = n / med["engine"]["cpu"]
+        out["engine_overhead"] = med["engine"]["cpu"] / med["plain"]["cpu"] - 1.0
+        out["engine_overhead_wall"] = med["engine"]["wall"] / med["plain"]["wall"] - 1.0
+        out[f"engine_overhead_batch{study.batch_size}"] = med["engine_fixed"]["cpu"] / med["plain"]["cpu"] - 1.0
+        out[f"engine_overhead_wall_batch{study.batch_size}"] = med["engine_fixed"]["wall"] / med["plain"]["wall"] - 1.0
+        out["engine_overhead_how"] = ("median CPU time (process_time) of the in-process engine run with the automatic "
+                                      "batch size / median of the plain loop - 1, both warmed, alternated, "
+                                      f"{args.repeat} repetitions; _wall: the same from wall time")
+        out["inprocess_repetitions"] = {k: {m: [round(x, 4) for x in v[m]] for m in v} for k, v in times.items()}
 
         rates = {}
         for w in (1, 2):

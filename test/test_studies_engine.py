@@ -92,8 +92,99 @@ def test_resume_after_a_crash_recomputes_no_stored_batch(params, mike_fp, tmp_pa
     assert set(runs[~np.isin(ids // 2, seen)].tolist()) == {2}
     ref = engine.run_study(st, str(tmp_path / "ref"), executor="inprocess", quiet=True)
     assert engine.tables_identical(res.table, ref.table)
+    _same_as_on_disk(res)
     m = json.load(open(os.path.join(out, store.MANIFEST)))
     assert m["complete"] and m["runs"][-1]["batches_before"] == 3 and m["runs"][-1]["submitted"] == 5
+
+
+def _same_as_on_disk(res):
+    """The table run_study returns (this run's batches from memory) equals the store read from disk."""
+    disk = store.read_table(res.store)
+    assert res.table.schema.equals(disk.schema, check_metadata=False), (res.table.schema, disk.schema)
+    assert engine.tables_identical(res.table, disk, ignore=())
+
+
+def test_automatic_batch_size_is_measured_and_changes_no_result(params, mike_fp, tmp_path, monkeypatch):
+    """batch_size=None: a pilot grows the first batch until it has cost TARGET_BATCH_CPU_S; the table equals
+    the fixed-split run bit for bit, and the size is in the manifest and in every partition file."""
+    import pyarrow.parquet as pq
+
+    from mike_ros.studies import mike_basin as mb
+
+    fixed = _mike_study(params, mike_fp, batch_size=3)
+    ref = engine.run_study(fixed, str(tmp_path / "ref"), executor="inprocess", quiet=True)
+    window = [mike_fp[0] - 0.06, mike_fp[0] + 0.06, mike_fp[1] - 0.3, mike_fp[1] + 0.3]
+    auto = mb.make_study(params, [0.55], 4, fixed_points=[mike_fp], max_steps=40, window=window)[0]
+    assert auto.batch_size is None and auto.spec_hash != fixed.spec_hash
+    # a target of ~3 trials' CPU time: the pilot runs 1, 2, ... trials and the study gets several batches
+    one = engine.execute_range(fixed, 0, 1)[1]["cpu_seconds"]
+    monkeypatch.setattr(engine, "TARGET_BATCH_CPU_S", 3 * one)
+    seen = []
+    res = engine.run_study(auto, str(tmp_path / "auto"), executor="inprocess", quiet=True,
+                           on_batch=lambda b, info: seen.append(b))
+    assert engine.tables_identical(res.table, ref.table)
+    size = res.manifest["batch_size"]
+    assert 1 <= size <= 16 and res.manifest["runs"][-1]["batch_size_from"] == "pilot"
+    assert seen == list(range(-(-16 // size))) and res.manifest["n_batches"] == len(seen)
+    for f in sorted(os.listdir(res.store)):
+        if f.startswith("part-"):
+            md = pq.read_schema(os.path.join(res.store, f)).metadata
+            assert int(md[store.META_BATCH_SIZE]) == size
+    _same_as_on_disk(res)
+    assert auto.batch_size is None  # the caller's study is not changed: the next run measures again
+
+
+def test_resume_of_an_automatic_batch_size_adopts_the_stored_size(params, mike_fp, tmp_path, monkeypatch):
+    from mike_ros.studies import mike_basin as mb
+
+    window = [mike_fp[0] - 0.06, mike_fp[0] + 0.06, mike_fp[1] - 0.3, mike_fp[1] + 0.3]
+    auto = mb.make_study(params, [0.55], 4, fixed_points=[mike_fp], max_steps=40, window=window)[0]
+    out = str(tmp_path / "s")
+    monkeypatch.setattr(engine, "TARGET_BATCH_CPU_S", 1e-12)  # the pilot stops after one trial: batches of 1
+    seen = []
+
+    def crash_after_five(b, info):
+        seen.append(b)
+        if len(seen) == 5:
+            raise Crash()
+
+    with pytest.raises(Crash):
+        engine.run_study(auto, out, executor="inprocess", quiet=True, on_batch=crash_after_five)
+    os.remove(os.path.join(out, store.MANIFEST))  # the files alone tell the size
+    files_before = {f: open(os.path.join(out, f), "rb").read() for f in os.listdir(out) if f.startswith("part-")}
+    assert len(files_before) == 5
+    monkeypatch.setattr(engine, "TARGET_BATCH_CPU_S", 1e9)  # a new pilot would put all 16 trials in one batch
+    computed = []
+    res = engine.run_study(auto, out, executor="inprocess", quiet=True, resume=True,
+                           on_batch=lambda b, info: computed.append(b))
+    assert res.manifest["batch_size"] == 1 and res.manifest["runs"][-1]["batch_size_from"] == "stored (resume)"
+    assert sorted(computed) == sorted(set(range(16)) - set(seen))
+    for f, data in files_before.items():
+        assert open(os.path.join(out, f), "rb").read() == data
+    runs = res.table.column("_run").to_numpy()
+    assert set(runs[seen].tolist()) == {1} and set(np.delete(runs, seen).tolist()) == {2}
+    _same_as_on_disk(res)  # 5 batches read from disk, 11 from memory
+    ref = engine.run_study(_mike_study(params, mike_fp, batch_size=16), str(tmp_path / "ref"), executor="inprocess",
+                           quiet=True)
+    assert engine.tables_identical(res.table, ref.table, ignore=("_run",))
+
+
+def _toy_batch(ctx, ids, seeds):
+    """A cheap study with every column kind the studies use: strings (the hip study's JSON rows), NaN, ints."""
+    x = np.array([np.random.default_rng(int(s)).random() for s in seeds])
+    return {"label": np.array([f"trial {i}" for i in ids], dtype=object), "x": np.where(ids % 3 == 0, np.nan, x),
+            "k": (ids % 7).astype(np.int16)}
+
+
+@pytest.mark.parametrize("batch_size", [None, 1, 7, 50])
+def test_returned_table_equals_the_store_for_any_batch_size(batch_size, tmp_path):
+    st = engine.Study(name="toy", n_trials=50, batch_size=batch_size, trial_batch=_toy_batch, context=None,
+                      spec={"toy": 1}, seed=5)
+    res = engine.run_study(st, str(tmp_path / "s"), executor="inprocess", quiet=True)
+    _same_as_on_disk(res)
+    assert res.table.column("label").to_pylist()[:2] == ["trial 0", "trial 1"]
+    ref = _toy_batch(None, np.arange(50), engine.trial_seeds(5, np.arange(50)))
+    assert np.ascontiguousarray(res.column("x")).tobytes() == ref["x"].tobytes()
 
 
 def test_resume_refuses_another_study(params, mike_fp, tmp_path):
@@ -226,6 +317,7 @@ def test_uncertainty_study_reports_bands_and_a_ranking(tmp_path):
         assert np.all((X[:, j] >= lo) & (X[:, j] <= hi))
         assert len(set(np.floor((X[:, j] - lo) / (hi - lo) * 3).astype(int).tolist())) == 3  # one per stratum
     res = engine.run_study(st, str(tmp_path / "u"), executor="inprocess", quiet=True)
+    _same_as_on_disk(res)  # float columns with NaN (samples without a gait), an int8 status
     ana = un.analyse(res.table, st, meta)
     assert ana["samples"] == 3
     for k in ("threshold_mpa", "max_step_down_m", "theta", "theta_dot"):

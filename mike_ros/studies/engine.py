@@ -6,6 +6,13 @@ sample: derived from ``i`` inside the batch function, so nothing large is shippe
 ``trial_seeds(seed, i)``. The trials are grouped into batches of ``batch_size`` consecutive ids: a batch
 is the unit of work that goes to an executor and of storage (one Parquet file, :mod:`.store`).
 
+``batch_size=None`` lets the engine choose it (:func:`resolve_batch_size`): in-process, a pilot grows the
+first batch (1, 2, 4, ... trials) until it has cost :data:`TARGET_BATCH_CPU_S` of CPU time and sizes every
+batch from that measured cost, so that the per-batch costs (a Parquet file, an fsync) stay a few per cent
+of the work; on Dask the study's ``batch_hint`` (or ``cost_s``) decides, without a pilot. The chosen size is
+stored in the manifest and in every partition file, and ``--resume`` adopts the stored one. Results do not
+depend on the batch size (every trial is a pure function of its id: tests of batch-split independence).
+
 Executors (:func:`run_study`):
 
 - ``inprocess``: the batches one after another in this process (small studies, tests);
@@ -21,8 +28,10 @@ executor and number of workers: every trial is computed by the same code from th
 store is read back sorted by trial id, and no floating-point reduction runs across trials.
 """
 
+import copy
 import hashlib
 import json
+import math
 import os
 import sys
 import time
@@ -33,6 +42,10 @@ import numpy as np
 from mike_ros.errors import UserError
 
 AUTO_LOCAL_CPU_S = 20.0  # estimated CPU seconds above which "auto" starts a LocalCluster
+# automatic batch size: a batch should cost at least this much CPU time. Per batch the client pays ~1-2 ms of
+# CPU (a Parquet file, the manifest) and an fsync (~5 ms on this VM's disk): 0.25 s keeps that near 1 %
+TARGET_BATCH_CPU_S = 0.25
+MAX_AUTO_BATCH = 1 << 20  # trials: bounds the memory of one batch and what a kill can lose
 EXECUTORS = ("auto", "inprocess", "local", "scheduler")
 
 
@@ -56,33 +69,46 @@ class Study:
     ``trial_batch`` must be a module-level function (workers import it by name) and pure: the same ids
     give the same columns in any process. ``spec`` is a JSON-able description of everything the results
     depend on; its hash identifies the study in the store (``--resume`` refuses another study).
-    ``cost_s`` is a rough CPU time per trial [s], used to choose the executor and for the first ETA."""
+    ``cost_s`` is a rough CPU time per trial [s], used to choose the executor and for the first ETA.
+    ``batch_size=None``: automatic (module docstring); ``batch_hint`` is then the size used on Dask."""
 
     name: str
     n_trials: int
-    batch_size: int
+    batch_size: object  # int, or None: automatic
     trial_batch: object
     context: object
     spec: dict
     seed: int = 0
     cost_s: float = 0.01
     code_version: str = field(default="")
+    batch_hint: object = None
 
     def __post_init__(self):
         if self.n_trials < 1:
             raise UserError(f"study {self.name}: no trials")
-        self.batch_size = int(max(1, min(self.batch_size, self.n_trials)))
+        if self.batch_size is not None:
+            self.batch_size = int(max(1, min(self.batch_size, self.n_trials)))
         if not self.code_version:
             from mike_ros import __version__
 
             self.code_version = __version__
-        blob = json.dumps({"name": self.name, "n_trials": self.n_trials, "batch_size": self.batch_size,
+        # an automatic batch size hashes as "auto": a resumed run then matches whatever size the killed run chose
+        blob = json.dumps({"name": self.name, "n_trials": self.n_trials,
+                           "batch_size": "auto" if self.batch_size is None else self.batch_size,
                            "seed": self.seed, "spec": self.spec, "code": self.code_version},
                           sort_keys=True, default=_json_default)
         self.spec_hash = hashlib.sha256(blob.encode()).hexdigest()
 
+    def with_batch_size(self, batch_size):
+        """A copy with a fixed batch size and the same hash (the automatic choice of one run)."""
+        out = copy.copy(self)
+        out.batch_size = int(max(1, min(int(batch_size), self.n_trials)))
+        return out
+
     @property
     def n_batches(self):
+        if self.batch_size is None:
+            raise ValueError(f"study {self.name}: the automatic batch size is not chosen yet")
         return -(-self.n_trials // self.batch_size)
 
     def batch_range(self, b):
@@ -101,9 +127,9 @@ def _json_default(o):
     raise TypeError(f"not JSON-able: {type(o).__name__}")
 
 
-def execute_batch(study, batch, run=0):
-    """Run one batch (on a worker or in-process) -> (batch, columns, info). Idempotent."""
-    ids = study.batch_ids(batch)
+def execute_range(study, lo, hi):
+    """Run trials lo..hi-1 -> (columns, info). Idempotent."""
+    ids = np.arange(lo, hi, dtype=np.int64)
     seeds = trial_seeds(study.seed, ids)
     t0 = time.perf_counter()
     c0 = time.process_time()
@@ -116,7 +142,51 @@ def execute_batch(study, batch, run=0):
         if a.shape != ids.shape:
             raise ValueError(f"study {study.name}: column {k!r} has shape {a.shape}, expected {ids.shape}")
         out[k] = a
+    return out, info
+
+
+def execute_batch(study, batch, run=0):
+    """Run one batch (on a worker or in-process) -> (batch, columns, info). Idempotent."""
+    out, info = execute_range(study, *study.batch_range(batch))
     return batch, out, info
+
+
+def _concat_parts(parts):
+    """Columns and info of consecutive ranges -> those of their union (per column np.concatenate: the
+    same bytes as one call over the union, the trials being pure functions of their ids)."""
+    cols = {k: np.concatenate([p[0][k] for p in parts]) for k in parts[0][0]}
+    info = dict(parts[-1][1])
+    info["seconds"] = sum(p[1]["seconds"] for p in parts)
+    info["cpu_seconds"] = sum(p[1]["cpu_seconds"] for p in parts)
+    return cols, info
+
+
+def pilot_batch_size(study, target_cpu_s=None):
+    """Measure the trial cost in-process on the first trials (1, 2, 4, ... until ``target_cpu_s`` of CPU
+    time) -> (batch size, parts computed): the parts are trials 0..sum-1, the start of batch 0."""
+    if target_cpu_s is None:
+        target_cpu_s = TARGET_BATCH_CPU_S
+    n = study.n_trials
+    parts, lo, k, cpu = [], 0, 1, 0.0
+    while lo < n and cpu < target_cpu_s:
+        hi = min(n, lo + k)
+        parts.append(execute_range(study, lo, hi))
+        cpu += parts[-1][1]["cpu_seconds"]
+        lo = hi
+        # double the chunk, but do not overshoot the target by more than the estimate's error
+        need = (target_cpu_s - cpu) * lo / cpu if cpu > 0.0 else 2 * k
+        k = int(max(1, min(2 * k, math.ceil(need))))
+    size = n if cpu <= 0.0 else int(math.ceil(target_cpu_s * lo / cpu))
+    return int(min(n, MAX_AUTO_BATCH, max(lo, size))), parts
+
+
+def dask_batch_size(study):
+    """Automatic batch size on Dask, without a pilot: the study's hint, else TARGET_BATCH_CPU_S / cost_s, at
+    most 1/16 of the trials (enough batches to balance the workers)."""
+    if study.batch_hint:
+        return int(study.batch_hint)
+    by_cost = TARGET_BATCH_CPU_S / max(study.cost_s, 1e-9)
+    return int(max(1, min(MAX_AUTO_BATCH, -(-study.n_trials // 16), round(by_cost))))
 
 
 def _probe():
@@ -178,15 +248,28 @@ def run_study(study, out, executor="auto", scheduler=None, workers=None, resume=
 
     ``workers``: LocalCluster worker processes (default: the number of CPUs). ``on_batch(batch, info)`` is
     called after each batch has been written (tests use it to observe progress)."""
-    from mike_ros.studies.store import Store
+    from mike_ros.fsutil import ensure_dir
+    from mike_ros.studies.store import Store, stored_batch_size
 
     t0 = time.perf_counter()
+    pilot, size_from = None, "given"
+    if study.batch_size is None:
+        ensure_dir(out, "--out")  # a bad --out is refused before any trial runs
+        size, size_from = (stored_batch_size(out, study) if resume else None), "stored (resume)"
+        if size is None:  # nothing stored: choose the size now (the pilot's trials start batch 0)
+            kind = choose_executor(study, study.n_trials, executor, scheduler)
+            if kind == "inprocess":
+                (size, pilot), size_from = pilot_batch_size(study), "pilot"
+            else:
+                size, size_from = dask_batch_size(study), "hint"
+        study = study.with_batch_size(size)
     store = Store(out, study)
     done = store.prepare(resume)
     todo = [b for b in range(study.n_batches) if b not in done]
     n_todo = sum(np.diff(study.batch_range(b))[0] for b in todo)
     kind = choose_executor(study, n_todo, executor, scheduler)
     n_workers = 1
+    store.set_run_info(batch_size=study.batch_size, batch_size_from=size_from)
     bar = _progress(study, study.n_trials - n_todo, quiet, desc)
     try:
         if not todo:
@@ -195,7 +278,14 @@ def run_study(study, out, executor="auto", scheduler=None, workers=None, resume=
             kind_used = "inprocess"
             store.set_run_info(executor=kind_used, workers=1, submitted=len(todo))
             for b in todo:
-                _, cols, info = execute_batch(study, b, store.run)
+                lo, hi = study.batch_range(b)
+                if pilot and b == 0:  # the pilot computed the first trials of batch 0
+                    done_to = lo + sum(len(p[0]["trial_id"]) for p in pilot)
+                    rest = [execute_range(study, done_to, hi)] if done_to < hi else []
+                    cols, info = _concat_parts(pilot + rest)
+                    pilot = None
+                else:
+                    cols, info = execute_range(study, lo, hi)
                 store.write_batch(b, cols, info)
                 bar.update(len(cols["trial_id"]))
                 if on_batch:
@@ -206,7 +296,8 @@ def run_study(study, out, executor="auto", scheduler=None, workers=None, resume=
         bar.close()
         store.finish()
     table = store.table()
-    if table.num_rows != study.n_trials:
+    if table.num_rows != study.n_trials or not np.array_equal(table.column("trial_id").to_numpy(),
+                                                              np.arange(study.n_trials)):
         raise UserError(f"study {study.name}: the store {store.path} holds {table.num_rows} of {study.n_trials} trials")
     return StudyResult(table=table, store=store.path, run=store.run, executor=kind_used, workers=n_workers,
                        computed_batches=len(todo), resumed_batches=len(done), seconds=time.perf_counter() - t0,

@@ -208,10 +208,10 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
     if len(window) != 4 or not (window[0] < window[1] and window[2] < window[3]) or not all(map(math.isfinite, window)):
         raise UserError(f"--window {window}: give LO1 HI1 LO2 HI2, increasing and finite")
     n_trials = len(pressures_mpa) * grid * grid
-    if batch_size is None:
-        # 16-64 cells (~0.05-1 CPU-s: ~2-15 ms a cell) per batch: large against the per-batch cost (a Dask task, a Parquet
-        # file: a few ms), and enough batches to balance the workers
-        batch_size = int(min(64, max(16, n_trials // 128)))
+    # batch_size None: automatic (engine: in-process a pilot measures the cell cost, often ~1 ms for cells that
+    # fall at once, up to ~60 ms for walking ones). On Dask 16-64 cells (~0.05-1 CPU-s) per batch: large against
+    # the per-batch cost (a Dask task, a Parquet file: a few ms), and enough batches to balance the workers
+    batch_hint = int(min(64, max(16, n_trials // 128)))
     import hashlib
     import json
 
@@ -222,7 +222,7 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
             "fixed_points": fps, "grid": grid, "slice": names, "window": window, "max_steps": int(max_steps),
             "tol": float(tol)}
     study = Study(name="mike-basin", n_trials=n_trials, batch_size=batch_size, trial_batch=trial_batch,
-                  context=ctx, spec=spec, cost_s=0.05)
+                  context=ctx, spec=spec, cost_s=0.05, batch_hint=batch_hint)
     return study, {"fixed_points": fps, "fixed_point_info": fp_info, "slice": names, "window": window}
 
 

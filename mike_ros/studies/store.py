@@ -10,7 +10,10 @@ Layout of a store directory::
 names start with ``_`` or ``.`` (the manifest, temporaries) are skipped by Arrow's dataset discovery.
 Rows are sorted by ``trial_id`` only in :meth:`Store.table`; the files follow the order of completion.
 
-Crash safety: a partition is written to a temporary file and renamed, so a file that exists is complete.
+Crash safety: a partition is written to a temporary file, fsynced and renamed, so a file that exists is
+complete and its bytes are on disk before its name appears (the rename itself is made durable by the
+directory fsync at the end of the run; before that, an OS crash can at worst lose the name of a batch,
+which a resumed run then recomputes, never a half-written file).
 The partition files are the truth: each carries the study hash, its batch number and the run that wrote
 it in its Parquet key-value metadata, and a resumed run adopts every matching file, even one written
 just before a crash that the manifest had not recorded yet. ``_run`` (per row) and the manifest's
@@ -32,6 +35,7 @@ FORMAT = "mike_ros.study/1"
 META_HASH = b"mike_ros.study_hash"
 META_BATCH = b"mike_ros.batch"
 META_RUN = b"mike_ros.run"
+META_BATCH_SIZE = b"mike_ros.batch_size"
 
 
 def _now():
@@ -51,6 +55,39 @@ def _atomic_write_bytes(path, data):
     os.replace(tmp, path)
 
 
+def _fsync_dir(path):
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory
+    finally:
+        os.close(fd)
+
+
+def _partition_files(path):
+    return sorted(glob.glob(os.path.join(path, "part-*.parquet")))
+
+
+def stored_batch_size(path, study):
+    """The batch size of the partitions of ``study`` already in ``path`` (None if there are none).
+
+    A study with an automatic batch size resumes with the size its first run chose."""
+    import pyarrow.parquet as pq
+
+    for f in _partition_files(path):
+        try:
+            md = pq.read_schema(f).metadata or {}
+        except Exception:  # noqa: BLE001 - unreadable: Store._scan removes it
+            continue
+        if md.get(META_HASH, b"").decode() == study.spec_hash and META_BATCH_SIZE in md:
+            return int(md[META_BATCH_SIZE])
+    return None
+
+
 class Store:
     """The Parquet store of one study in directory ``path``."""
 
@@ -60,6 +97,7 @@ class Store:
         self.manifest = None
         self.run = 0
         self._last_manifest_write = 0.0
+        self._written = {}  # batch -> the table this run wrote (table() reads only the earlier runs' files)
 
     # ------------------------------------------------------------------------------------------
     def prepare(self, resume):
@@ -117,7 +155,7 @@ class Store:
         import pyarrow.parquet as pq
 
         done = {}
-        for f in sorted(glob.glob(os.path.join(self.path, "part-*.parquet"))):
+        for f in _partition_files(self.path):
             try:
                 md = pq.read_schema(f).metadata or {}
             except Exception:  # noqa: BLE001 - an unreadable file is not a completed batch
@@ -127,6 +165,9 @@ class Store:
                 raise UserError(f"--resume: {f} belongs to another study; give the same arguments as the killed "
                                 "run or a new --out")
             b = int(md[META_BATCH])
+            if META_BATCH_SIZE in md and int(md[META_BATCH_SIZE]) != self.study.batch_size:
+                raise UserError(f"--resume: {f} holds batches of {int(md[META_BATCH_SIZE])} trials, this run "
+                                f"{self.study.batch_size}; give the same --batch-size as the killed run")
             if 0 <= b < self.study.n_batches and os.path.basename(f) == part_name(b):
                 done[b] = int(md.get(META_RUN, b"0"))
         return done
@@ -144,12 +185,14 @@ class Store:
         n = len(cols["trial_id"])
         cols["_run"] = np.full(n, self.run, dtype=np.int32)
         table = pa.table(cols)
+        self._written[batch] = table
         table = table.replace_schema_metadata({META_HASH: self.study.spec_hash.encode(),
-                                               META_BATCH: str(batch).encode(), META_RUN: str(self.run).encode()})
+                                               META_BATCH: str(batch).encode(), META_RUN: str(self.run).encode(),
+                                               META_BATCH_SIZE: str(self.study.batch_size).encode()})
         path = os.path.join(self.path, part_name(batch))
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink, compression="zstd")
-        _atomic_write_bytes(path, sink.getvalue().to_pybytes())
+        _atomic_write_bytes(path, memoryview(sink.getvalue()))
         m = self.manifest
         if m["columns"] is None:
             m["columns"] = {f.name: str(f.type) for f in table.schema}
@@ -172,25 +215,40 @@ class Store:
     def finish(self):
         self.manifest["runs"][-1]["finished"] = _now()
         self.write_manifest(force=True)
+        _fsync_dir(self.path)  # the renames of this run's partitions and manifest are durable from here
 
     # ------------------------------------------------------------------------------------------
     def table(self, columns=None):
-        """All rows of the study as one ``pyarrow.Table`` sorted by trial_id."""
-        return read_table(self.path, columns)
+        """All rows of the study as one ``pyarrow.Table`` sorted by trial_id (without schema metadata).
+
+        The batches this run wrote come from memory (the same table that went into their file: a Parquet
+        round trip keeps every value and type, test_studies_engine checks it); only the earlier runs'
+        partitions are read, in one dataset scan."""
+        import pyarrow as pa
+
+        mine = [t.select(columns) if columns else t for t in self._written.values()]
+        others = [f for f in _partition_files(self.path)
+                  if int(os.path.basename(f)[5:-8]) not in self._written]
+        if others:
+            mine.append(_read_files(others, columns))
+        if not mine:
+            raise UserError(f"{self.path}: no study results (part-*.parquet) found")
+        return pa.concat_tables(mine).replace_schema_metadata(None).sort_by("trial_id")
+
+
+def _read_files(files, columns=None):
+    """Parquet files -> one table, in one pyarrow.dataset scan (threaded), without schema metadata."""
+    import pyarrow.dataset as ds
+
+    return ds.dataset(files, format="parquet").to_table(columns=columns).replace_schema_metadata(None)
 
 
 def read_table(path, columns=None):
     """Read a study directory into one ``pyarrow.Table`` sorted by ``trial_id``."""
-    import pyarrow.parquet as pq
-
-    files = sorted(glob.glob(os.path.join(path, "part-*.parquet")))
+    files = _partition_files(path)
     if not files:
         raise UserError(f"{path}: no study results (part-*.parquet) found")
-    tables = [pq.read_table(f, columns=columns) for f in files]
-    import pyarrow as pa
-
-    t = pa.concat_tables(tables)
-    return t.sort_by("trial_id")
+    return _read_files(files, columns).sort_by("trial_id")
 
 
 def read_manifest(path):

@@ -14,6 +14,9 @@
   over the repetitions, from CPU time (time.process_time: less affected by the other processes on a shared
   machine) and from wall time. The engine runs with its automatic batch size (a pilot measures the trial
   cost), and again with `--fixed-batch-size` (32, the size before the automatic one) for comparison;
+  `engine_overhead_paired` is the median of the per-repetition ratios, and `engine_overhead_direct` the
+  median of (engine run CPU time - the CPU time the batches report inside the trial function) / the latter:
+  the engine's own cost, free of the run-to-run noise of the trials' CPU time;
 - wall time of a Mike basin slice on the LocalCluster of 2 workers: a basin_grid x basin_grid slice,
   extrapolated linearly in the number of cells to 100 x 100 when basin_grid < 100 (stated in the output).
 
@@ -92,6 +95,7 @@ def main():
             r = runs[name](os.path.join(tmp, f"warm-{name}"))
             assert np.array_equal(r.column("outcome"), ref["outcome"])
         times = {k: {"wall": [], "cpu": []} for k in runs}
+        own = {"engine": [], "engine_fixed": []}  # CPU time of the run outside the trial function / inside it
         chosen = []
         for rep in range(args.repeat):
             order = ["plain", "engine", "engine_fixed"] if rep % 2 == 0 else ["engine_fixed", "engine", "plain"]
@@ -102,6 +106,9 @@ def main():
                 times[name]["wall"].append(time.perf_counter() - w)
                 got = r["outcome"] if name == "plain" else r.column("outcome")
                 assert np.array_equal(got, ref["outcome"])  # the same trials, the same results
+                if name != "plain":
+                    inside = _cpu(r)
+                    own[name].append((times[name]["cpu"][-1] - inside) / inside)
                 if name == "engine":
                     chosen.append(r.manifest["batch_size"])
                     r_in = r
@@ -116,6 +123,13 @@ def main():
         out["engine_overhead_wall"] = med["engine"]["wall"] / med["plain"]["wall"] - 1.0
         out[f"engine_overhead_batch{study.batch_size}"] = med["engine_fixed"]["cpu"] / med["plain"]["cpu"] - 1.0
         out[f"engine_overhead_wall_batch{study.batch_size}"] = med["engine_fixed"]["wall"] / med["plain"]["wall"] - 1.0
+        paired = [e / p - 1.0 for e, p in zip(times["engine"]["cpu"], times["plain"]["cpu"])]
+        out["engine_overhead_paired"] = float(np.median(paired))
+        out["engine_overhead_direct"] = float(np.median(own["engine"]))
+        out[f"engine_overhead_direct_batch{study.batch_size}"] = float(np.median(own["engine_fixed"]))
+        out["engine_overhead_direct_how"] = ("median of (CPU time of the engine run - CPU time inside the trial "
+                                             "function, summed over its batches) / the latter: what the engine adds, "
+                                             "without the noise of the trials' own CPU time between runs")
         out["engine_overhead_how"] = ("median CPU time (process_time) of the in-process engine run with the automatic "
                                       "batch size / median of the plain loop - 1, both warmed, alternated, "
                                       f"{args.repeat} repetitions; _wall: the same from wall time")

@@ -125,6 +125,8 @@ def main():
         out[f"engine_overhead_wall_batch{study.batch_size}"] = med["engine_fixed"]["wall"] / med["plain"]["wall"] - 1.0
         paired = [e / p - 1.0 for e, p in zip(times["engine"]["cpu"], times["plain"]["cpu"])]
         out["engine_overhead_paired"] = float(np.median(paired))
+        out["engine_overhead_wall_paired"] = float(np.median([e / p - 1.0 for e, p in zip(times["engine"]["wall"],
+                                                                                        times["plain"]["wall"])]))
         out["engine_overhead_direct"] = float(np.median(own["engine"]))
         out[f"engine_overhead_direct_batch{study.batch_size}"] = float(np.median(own["engine_fixed"]))
         out["engine_overhead_direct_how"] = ("median of (CPU time of the engine run - CPU time inside the trial "

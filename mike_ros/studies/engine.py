@@ -6,12 +6,13 @@ sample: derived from ``i`` inside the batch function, so nothing large is shippe
 ``trial_seeds(seed, i)``. The trials are grouped into batches of ``batch_size`` consecutive ids: a batch
 is the unit of work that goes to an executor and of storage (one Parquet file, :mod:`.store`).
 
-``batch_size=None`` lets the engine choose it (:func:`resolve_batch_size`): in-process, a pilot grows the
+``batch_size=None`` lets the engine choose it. In-process (:func:`pilot_batch_size`) a pilot grows the
 first batch (1, 2, 4, ... trials) until it has cost :data:`TARGET_BATCH_CPU_S` of CPU time and sizes every
-batch from that measured cost, so that the per-batch costs (a Parquet file, an fsync) stay a few per cent
-of the work; on Dask the study's ``batch_hint`` (or ``cost_s``) decides, without a pilot. The chosen size is
-stored in the manifest and in every partition file, and ``--resume`` adopts the stored one. Results do not
-depend on the batch size (every trial is a pure function of its id: tests of batch-split independence).
+batch from that measured cost, so that the per-batch costs (a Parquet file, an fsync: ~1.5 ms of CPU) stay
+near 1 % of the work. On Dask the study's ``batch_hint`` (or ``cost_s``) decides, without a pilot
+(:func:`dask_batch_size`). The chosen size is stored in the manifest and in every partition file, and
+``--resume`` adopts the stored one. Results do not depend on the batch size (every trial is a pure
+function of its id: tests of batch-split independence).
 
 Executors (:func:`run_study`):
 
@@ -25,7 +26,7 @@ Dask does the scheduling: one ``client.submit`` per batch, results collected wit
 ``distributed.as_completed``; a killed worker's batches are rescheduled by the scheduler (a batch is
 idempotent: it only returns its columns, the client writes them). Results are bit-identical for every
 executor and number of workers: every trial is computed by the same code from the same inputs, the
-store is read back sorted by trial id, and no floating-point reduction runs across trials.
+result table is sorted by trial id, and no floating-point reduction runs across trials.
 """
 
 import copy
@@ -167,9 +168,10 @@ def pilot_batch_size(study, target_cpu_s=None):
     if target_cpu_s is None:
         target_cpu_s = TARGET_BATCH_CPU_S
     n = study.n_trials
+    top = min(n, MAX_AUTO_BATCH)  # the pilot never computes more than batch 0 can hold
     parts, lo, k, cpu = [], 0, 1, 0.0
-    while lo < n and cpu < target_cpu_s:
-        hi = min(n, lo + k)
+    while lo < top and cpu < target_cpu_s:
+        hi = min(top, lo + k)
         parts.append(execute_range(study, lo, hi))
         cpu += parts[-1][1]["cpu_seconds"]
         lo = hi
@@ -177,7 +179,7 @@ def pilot_batch_size(study, target_cpu_s=None):
         need = (target_cpu_s - cpu) * lo / cpu if cpu > 0.0 else 2 * k
         k = int(max(1, min(2 * k, math.ceil(need))))
     size = n if cpu <= 0.0 else int(math.ceil(target_cpu_s * lo / cpu))
-    return int(min(n, MAX_AUTO_BATCH, max(lo, size))), parts
+    return int(min(top, max(lo, size))), parts
 
 
 def dask_batch_size(study):

@@ -87,6 +87,7 @@ def test_scheduler_and_two_workers_equal_inprocess_bit_for_bit(procs, tmp_path, 
     res = engine.run_study(_study(params, study_parts), str(tmp_path / "s"), scheduler=cl.address, quiet=True)
     assert res.workers == 2 and res.executor.startswith("scheduler")
     assert engine.tables_identical(res.table, reference.table)
+    assert engine.tables_identical(res.table, store.read_table(res.store), ignore=())  # memory == disk
     m = store.read_manifest(res.store)
     assert len({b["pid"] for b in m["batches"].values()}) == 2  # both workers computed batches
     # the tiled cell mapping on the same cluster: labels equal the single-process result

@@ -73,7 +73,10 @@ class MikePlant:
     def t(self):
         return float(self.model.t)
 
-    def reset(self, preset="", section=None, t=None):
+    def reset(self, preset="", section=None, t=None, step_downs=()):
+        """Put the walker down at ``t`` [s] from the hand launch (or ``section``), on a floor with
+        ``step_downs`` [(position [m], height [m]), ...] (level if empty). The floor comes with the launch, in
+        one call, so that a step-down can never arrive after the walker has passed its edge."""
         from dataclasses import replace
 
         from mike_ros.models.mike import SECTION_NAMES, InitialCondition
@@ -99,9 +102,26 @@ class MikePlant:
             raise UserError(f"unknown reset preset {preset!r}; use '' (hand launch) or give a section")
         from mike_ros.models.terrain import Floor
 
-        self._step_downs = []
-        self.model.set_floor(Floor(leg_length=self.params.leg_length))
+        try:
+            steps = [(float(x), float(h)) for x, h in step_downs]
+        except (TypeError, ValueError):
+            raise UserError(f"step-downs {step_downs!r} must be (position m, height m) pairs") from None
+        floor = Floor(step_downs=steps, leg_length=self.params.leg_length)  # validates the heights
+        if steps:  # refused before anything changes: the launch pose on a scratch model
+            from mike_ros.models.mike import MikeModel
+
+            if getattr(self, "_scratch", None) is None:
+                self._scratch = MikeModel(self.params)
+            self._scratch.set_floor(Floor(leg_length=self.params.leg_length))
+            self._scratch.reset(ic)
+            hip_x = self._scratch.points()["hip"][0]
+            for x, _ in steps:
+                if x <= hip_x:
+                    raise UserError(f"step-down position {x:.3f} m is behind the launched walker (hip at "
+                                    f"{hip_x:.3f} m); give a position ahead of it")
+        self.model.set_floor(floor)
         self.model.reset(ic)
+        self._step_downs = steps
         self._last_heel_t = self.t
 
     def set_valves(self, valves):
@@ -238,8 +258,10 @@ class SimplestPlant:
     def t(self):
         return self._t
 
-    def reset(self, preset="", section=None, t=None):
+    def reset(self, preset="", section=None, t=None, step_downs=()):
         t_now = self._t if t is None else t
+        if len(step_downs):
+            self.inject_step_down(0.0, 0.0)  # refused, with the reason
         if section:
             if len(section) != 2:
                 raise UserError(f"simplest walker reset section needs 2 values (theta, theta_dot), got {len(section)}")

@@ -26,14 +26,13 @@ class ScriptedRig:
     def set_pressure(self, hip_mpa, knee_mpa=None):
         self.calls.append(("pressure", hip_mpa, knee_mpa))
 
-    def reset(self):
+    def reset(self, step_downs=()):
         self.calls.append(("reset",))
         self.height = 0.0
+        for position_m, height_m in step_downs:
+            self.calls.append(("step", position_m, height_m))
+            self.height = height_m
         return 1.0
-
-    def inject_step_down(self, position_m, height_m):
-        self.calls.append(("step", position_m, height_m))
-        self.height = height_m
 
     def run(self, n_steps):
         self.calls.append(("run", n_steps))

@@ -7,7 +7,7 @@ one MCAP bag per trial) and the in-process rig (:class:`mike_ros.experiments.rig
 plant and the controller core via :func:`mike_ros.simulation.run_closed_loop`) run the same protocol.
 
 A trial (:func:`run_trial`): ``begin_trial`` (name and description), ``set_pressure``, ``reset`` (the
-hand launch: lifted, held, put down), optionally ``inject_step_down`` ahead of the walker, then ``run``
+hand launch: lifted, held, put down, on a floor with the trial's step-down ahead of the walker), then ``run``
 until ``n_steps`` heel strikes or a fall, then ``end_trial`` with the outcome. SI units: pressures in MPa
 (as the paper gives them), positions and heights in m, times in s.
 
@@ -69,11 +69,12 @@ class Rig(Protocol):
         """Regulator pressure [MPa] of the hip muscles and, if the rig has a second regulator, of the knee
         extensors (``None``: the same regulator as the hips, as on the paper's Mike)."""
 
-    def reset(self) -> float:
-        """Hand launch: lift the walker, hold it, put it down; returns the launch time [s]."""
-
-    def inject_step_down(self, position_m: float, height_m: float) -> None:
-        """Lower the floor by ``height_m`` from ``position_m`` on (ahead of the walker)."""
+    def reset(self, step_downs: tuple = ()) -> float:
+        """Hand launch: lift the walker, hold it, put it down on a floor lowered by ``height`` from
+        ``position`` on for each ``(position [m], height [m])`` of ``step_downs`` (level if empty); returns
+        the launch time [s]. The floor is part of the reset, one call: on a rig that runs while the
+        protocol talks to it (the ROS graph), a separate call could arrive after the walker had passed the
+        edge."""
 
     def run(self, n_steps: int) -> Observation:
         """Walk from the last reset until ``n_steps`` heel strikes or a fall."""
@@ -142,9 +143,7 @@ def run_trial(rig, protocol, pressure_mpa, n_steps, height_m=None, edge_x_m=None
     wall0 = time.monotonic()
     rig.begin_trial(name, meta)
     rig.set_pressure(pressure_mpa, knee_mpa)
-    t_launch = rig.reset()
-    if height_m:
-        rig.inject_step_down(float(edge_x_m), float(height_m))
+    t_launch = rig.reset(((float(edge_x_m), float(height_m)),) if height_m else ())
     obs = rig.run(n_steps)
     heel = obs.heel_strikes[:n_steps]
     fall = None if obs.fall is None else asdict(obs.fall)

@@ -56,19 +56,16 @@ class InProcessRig:
         self.plant.set_pressure(hip_pa=float(hip_mpa) * 1e6,
                                 knee_pa=float(hip_mpa if knee_mpa is None else knee_mpa) * 1e6)
 
-    def reset(self):
+    def reset(self, step_downs=()):
         # lifted at t = 0, put down launch_hold_s later (run_closed_loop sends the lift sample)
         t = self.launch_hold_s
         if self.launch_times is not None:
             if not self.launch_times:
                 raise UserError("InProcessRig: more resets than launch_times")
             t = self.launch_times.pop(0)
-        self.plant.reset(t=t)
+        self.plant.reset(t=t, step_downs=step_downs)
         self._armed = True
         return self.plant.t
-
-    def inject_step_down(self, position_m, height_m):
-        self.plant.inject_step_down(position_m, height_m)
 
     def run(self, n_steps):
         from mike_ros.control.valve_controller import ValveControllerCore

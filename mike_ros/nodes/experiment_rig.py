@@ -3,8 +3,9 @@
 into its own MCAP bag. The protocols (:mod:`mike_ros.experiments.protocols`) are pure; this is the
 translation to the graph.
 
-- ``set_pressure`` -> ``sim/set_pressure``; ``reset`` -> ``sim/reset`` (its answer carries the launch time);
-  ``inject_step_down`` -> ``sim/inject_step_down``; ``run`` spins until ``sim/heel_strike`` has given the
+- ``set_pressure`` -> ``sim/set_pressure``; ``reset`` -> ``sim/reset`` with the trial's step-downs in the
+  same request (its answer carries the launch time; a separate ``sim/inject_step_down`` could reach a
+  lockstep sim after the walker had passed the edge); ``run`` spins until ``sim/heel_strike`` has given the
   heel strikes or ``sim/fall`` the fall. The hip position at a heel strike comes from the ``sim/walker``
   sample stamped at that instant (the sim publishes one at every heel strike; else interpolated).
 - Recording (raw subscriptions, :class:`mike_ros.bag.BagWriter`): ``foot_switches``, ``valve_command``,
@@ -96,7 +97,7 @@ class RosRig:
 
         from mike_ros.bag import BagWriter, QosProfile as BagQos
         from mike_ros.msg import Fall, HeelStrike, WalkerState
-        from mike_ros.srv import InjectStepDown, Reset, SetPressure
+        from mike_ros.srv import Reset, SetPressure
 
         self.node, self.rclpy = node, rclpy
         self.out_dir = out_dir
@@ -105,9 +106,8 @@ class RosRig:
             service_timeout_s, stall_timeout_s, startup_timeout_s
         os.makedirs(out_dir, exist_ok=True)
         self.cli_reset = node.create_client(Reset, "sim/reset")
-        self.cli_step = node.create_client(InjectStepDown, "sim/inject_step_down")
         self.cli_pressure = node.create_client(SetPressure, "sim/set_pressure")
-        self.srv = dict(Reset=Reset, InjectStepDown=InjectStepDown, SetPressure=SetPressure)
+        self.srv = dict(Reset=Reset, SetPressure=SetPressure)
         self.msgcls = dict(HeelStrike=HeelStrike, Fall=Fall, WalkerState=WalkerState)
         self.deser, self.ser, self.String = deserialize_message, serialize_message, String
         self.BagWriter, self.BagQos = BagWriter, BagQos
@@ -201,8 +201,7 @@ class RosRig:
     def wait_for_graph(self):
         """Wait until the sim's services are there and the walker walks (a controller subscribed)."""
         tmo = self.startup_timeout_s
-        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_step, "sim/inject_step_down"),
-                          (self.cli_pressure, "sim/set_pressure")):
+        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_pressure, "sim/set_pressure")):
             self.spin_for(cli.service_is_ready, tmo,
                           f"no {name} service after {tmo:.0f} s: start the sim first "
                           "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
@@ -241,14 +240,16 @@ class RosRig:
         req = self.srv["SetPressure"].Request(hip_pressure=hip_mpa * 1e6, knee_pressure=knee * 1e6)
         self._call(self.cli_pressure, req, "sim/set_pressure")
 
-    def reset(self):
+    def reset(self, step_downs=()):
         """``sim/reset``: the sim lifts the walker, holds it ``launch_hold_s`` and puts it down; the controller
         re-arms on the lift, so every trial's launch is the same whatever the previous trial left."""
         tr = self.opened
         if tr is None:
             raise UserError("RosRig.reset outside a trial (call begin_trial first)")
         self.trial = tr
-        resp = self._call(self.cli_reset, self.srv["Reset"].Request(preset=""), "sim/reset")
+        req = self.srv["Reset"].Request(preset="", step_down_positions=[float(x) for x, _ in step_downs],
+                                        step_down_heights=[float(h) for _, h in step_downs])
+        resp = self._call(self.cli_reset, req, "sim/reset")
         try:
             t_launch = float(resp.message.split("=")[1].split()[0])
         except (IndexError, ValueError):
@@ -261,10 +262,6 @@ class RosRig:
         self._write_trial_msg(tr, tr.t_start_ns + 1000, dict(tr.meta, event="start", reset_time_s=t_launch))
         tr.last_event_wall = time.monotonic()
         return t_launch
-
-    def inject_step_down(self, position_m, height_m):
-        self._call(self.cli_step, self.srv["InjectStepDown"].Request(position=float(position_m), height=float(height_m)),
-                   "sim/inject_step_down")
 
     def run(self, n_steps):
         tr = self.trial

@@ -253,9 +253,15 @@ class SimNode(StoppableNode, Node):
     def on_reset(self, req, resp):
         lift_t = self.plant.t
         try:
+            xs, hs = list(req.step_down_positions), list(req.step_down_heights)
+            if len(xs) != len(hs):
+                raise UserError(f"reset: {len(xs)} step_down_positions but {len(hs)} step_down_heights; give one "
+                                "height per position")
             # lifted now, put down launch_hold_s later: every launch looks the same to the controller,
-            # whatever state the last trial left it in (debounce lockouts expire, the law re-arms)
-            self.plant.reset(req.preset, list(req.section), t=lift_t + self.v["launch_hold_s"])
+            # whatever state the last trial left it in (debounce lockouts expire, the law re-arms). The
+            # step-downs come with the launch: the walker cannot pass an edge before it exists.
+            self.plant.reset(req.preset, list(req.section), t=lift_t + self.v["launch_hold_s"],
+                             step_downs=list(zip(xs, hs)))
         except UserError as exc:
             resp.success, resp.message = False, str(exc)
             return resp
@@ -265,6 +271,8 @@ class SimNode(StoppableNode, Node):
         self.launch_pending = True
         self.lift_t = lift_t
         resp.success, resp.message = True, f"reset: launched at t = {self.plant.t!r} s (lifted at {lift_t!r} s)"
+        if xs:
+            resp.message += "; step-downs " + ", ".join(f"{h * 1000:.4g} mm at x = {x:.3f} m" for x, h in zip(xs, hs))
         self.get_logger().info(resp.message)
         return resp
 

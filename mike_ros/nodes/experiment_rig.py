@@ -120,7 +120,7 @@ class RosRig:
         self.walker_ns = -1  # latest sim/walker stamp received
         self.subs = []
         for topic, type_name, rel in self.topics:
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
                              reliability=ReliabilityPolicy.RELIABLE if rel == "reliable"
                              else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
             self.subs.append(node.create_subscription(_resolve(type_name), topic, self._make_cb(topic), qos, raw=True))
@@ -209,6 +209,23 @@ class RosRig:
         self.spin_for(lambda: self.seen.get(js, 0) > 0, tmo,
                       f"no messages on {js} after {tmo:.0f} s: is the controller running "
                       "(the sim holds the walker until one subscribes)?")
+        # DDS discovers each pair of processes on its own: seeing the sim's messages says nothing of the
+        # controller's writer. Under load the demo's first trial was recorded before that writer was matched,
+        # and its bag held no valve command at all. So every recorded topic with a publisher in the graph
+        # must be matched by this recorder's subscription before the first trial.
+        subs = {self.node.resolve_topic_name(t): sub for (t, _, _), sub in zip(self.topics, self.subs)}
+        vc = self.node.resolve_topic_name("valve_command")
+        self.spin_for(lambda: subs[vc].get_publisher_count() > 0, tmo,
+                      f"no publisher on {vc} matched after {tmo:.0f} s: is the controller running?")
+
+        def unmatched():
+            return sorted(t for t, sub in subs.items() if sub.get_publisher_count() < self.node.count_publishers(t))
+
+        try:
+            self.spin_for(lambda: not unmatched(), tmo, "")
+        except UserError:  # e.g. a publisher with an incompatible QoS: say so, record what can be recorded
+            self.node.get_logger().warning(f"publishers on {unmatched()} are in the graph but not matched after "
+                                           f"{tmo:.0f} s (incompatible QoS?); their messages are not recorded")
 
     # ------------------------------------------------------------ the Rig interface
     def begin_trial(self, name, meta):

@@ -177,10 +177,15 @@ class SimNode(StoppableNode, Node):
         self.pub_js = self.create_publisher(JointState, v["joint_state_topic"], 10)
         self.pub_clock = self.create_publisher(Clock, "/clock", QoSProfile(depth=10,
                                                reliability=ReliabilityPolicy.BEST_EFFORT))
-        self.pub_hs = self.create_publisher(HeelStrike, "sim/heel_strike", rel)
-        self.pub_mus = self.create_publisher(MuscleState, "sim/muscles", 10)
-        self.pub_walker = self.create_publisher(WalkerState, "sim/walker", rel)  # experiments read every one
-        self.pub_fall = self.create_publisher(Fall, "sim/fall", rel)
+        # experiments and recorders read every one of these. A reliable keep-last writer overwrites samples a
+        # slow reader has not acknowledged: at 200x real time sim/walker runs at ~4000 messages/s, so a depth
+        # of 100 was 25 ms of buffering, and under load the experiment lost the sample of a heel strike (a
+        # NaN hip position). 2000 is 0.5 s of wall time at that rate, a few hundred kB.
+        every = reliable_qos(2000)
+        self.pub_hs = self.create_publisher(HeelStrike, "sim/heel_strike", every)
+        self.pub_mus = self.create_publisher(MuscleState, "sim/muscles", every)
+        self.pub_walker = self.create_publisher(WalkerState, "sim/walker", every)
+        self.pub_fall = self.create_publisher(Fall, "sim/fall", every)
         self.pub_markers = self.create_publisher(MarkerArray, "sim/markers", 10)
         self.sub_cmd = self.create_subscription(ValveCommand, v["valve_command_topic"], self.on_command, rel)
         self._cmd_wait_set = None

@@ -171,6 +171,23 @@ def test_same_bag_twice_is_analysed_once(bags, tmp_path):
     assert len(res["bags"]) == 1 and any("same recording" in n for n in res["notes"])
 
 
+def test_recorder_reported_gap_is_damage(tmp_path):
+    """A bag whose recorder says it received nothing on a topic (the experiment's end record, e.g. a
+    controller matched after the trial began) is damaged in analyze's output, though every byte reads."""
+    p = str(tmp_path / "launch_0.550MPa.mcap")
+    write_walk_bag(p, 0.55, steps=12, trial_end=dict(walked=True, steps=12, fall=None,
+                                                     incomplete_topics=["/valve_command"]))
+    res, errors = analyze_bags([p])
+    assert not errors
+    b = res["bags"][0]
+    assert res["damaged"] and b["recording_incomplete"] == ["/valve_command"]
+    assert any("/valve_command" in w for w in b["warnings"])
+    clean = str(tmp_path / "clean.mcap")
+    write_walk_bag(clean, 0.55, steps=12, trial_end=dict(walked=True, steps=12, fall=None, incomplete_topics=[]))
+    res, _ = analyze_bags([clean])
+    assert not res["damaged"] and "recording_incomplete" not in res["bags"][0]
+
+
 def test_bag_without_messages_exits_2(tmp_path):
     p = str(tmp_path / "launch_0.550MPa.mcap")
     with BagWriter(p) as w:

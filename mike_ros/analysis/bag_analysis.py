@@ -257,6 +257,17 @@ def _interpret(out, path, data, names, topics):
         if ends and not ends[-1].get("walked", True):
             out["fall"] = ends[-1].get("fall") or dict(mode="fall")
     ended = [m for m in data["trial"] if '"end"' in m.data]
+    for m in ended:  # the recorder's own account of what it did not receive (experiment_rig)
+        try:
+            missing = json.loads(m.data).get("incomplete_topics") or []
+        except ValueError:
+            missing = []
+        if missing:
+            w = f"the recorder reports messages missing on {', '.join(missing)} (see the experiment's log)"
+            if w not in out["warnings"]:
+                out["warnings"].append(w)
+            out["recording_incomplete"] = sorted(missing)
+            out["damaged"] = True  # what the file lacks is lost data, though every byte of it reads
     out["walked"] = out["fall"] is None if (data["fall"] or data["trial"] or out["source"] == "truth") else None
     # "walks" means no fall was recorded; from a bag that lost messages or its end that is no evidence
     # (the fall may be among the lost messages). A fall that was read, or the experiment's own end

@@ -42,6 +42,9 @@ MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 # one of them stamped at or after a trial's end means all of that topic's messages of the trial have arrived
 # (a reliable topic keeps its order). /clock is best effort by convention: recorded, never waited for.
 RUNNING_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/muscles", "sim/walker", "sim/markers")
+# of those, the ones with messages at every exchange of every trial (the sim's samples and walker states, the
+# controller's answers): a trial without any is a recording loss
+ALWAYS_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/walker")
 TRIAL_TOPIC = "/experiment/trial"
 
 
@@ -316,6 +319,14 @@ class RosRig:
             tr.incomplete = sorted(f for f in running if self.high_ns.get(f, -1) < t_end_walker)
             self.node.get_logger().warning(f"trial {tr.name}: no message after the trial's end on {tr.incomplete} "
                                            f"within {self.stall_timeout_s:.0f} s; their last messages may be missing")
+        # topics that publish at every exchange of a trial: none of their messages in the trial is a loss
+        # (e.g. a writer matched late), said in the bag's end record and the log, never a silent gap
+        silent = [self.node.resolve_topic_name(t) for t in ALWAYS_TOPICS]
+        silent = [f for f in silent if self.high_ns.get(f, -1) < tr.t_start_ns and f not in tr.incomplete]
+        if silent:
+            tr.incomplete = sorted(tr.incomplete + silent)
+            self.node.get_logger().warning(f"trial {tr.name}: no message at all on {silent} during the trial; "
+                                           "the bag lacks them")
         for h in tr.heel:
             h.hip_x = self._hip_x_at(tr, h.time)
         return Observation(launch_time=tr.t_launch, heel_strikes=list(tr.heel), fall=tr.fall)

@@ -5,7 +5,8 @@ sim/heel_strike, sim/fall), with log times = simulation time. For pure tests of 
 from rclpy.serialization import serialize_message
 
 
-def write_walk_bag(path, pressure_mpa=0.55, steps=40, floor_step_down=None):
+def write_walk_bag(path, pressure_mpa=0.55, steps=40, floor_step_down=None, trial_end=None):
+    """``trial_end``: a dict written as the experiment's /experiment/trial end record (event "end")."""
     from builtin_interfaces.msg import Time
     from sensor_msgs.msg import JointState
 
@@ -70,5 +71,13 @@ def write_walk_bag(path, pressure_mpa=0.55, steps=40, floor_step_down=None):
             f.header.stamp = stamp(tf)
             put("/sim/fall", f, tf)
         exchange()
+    if trial_end is not None:
+        import json
+
+        from std_msgs.msg import String
+
+        w.add_topic("/experiment/trial", "std_msgs/msg/String")
+        t_end = plant.t
+        put("/experiment/trial", String(data=json.dumps(dict(trial_end, event="end"))), t_end)
     w.close()
     return core

@@ -250,3 +250,24 @@ def test_tiled_cell_mapping_of_round_feet_equals_the_single_process_result(tmp_p
     s1, s2 = single.summary(), tiled.summary()
     s1.pop("seconds"), s2.pop("seconds")
     assert s1 == s2 and s1["foot_radius"] == 0.2
+
+
+def test_mike_basin_knee_regulator_held_while_the_hip_varies(tmp_path):
+    """--knee-pressure holds the knee regulator (C, D) while --hip-pressure varies (A, B): the fixed point's
+    knee pressures sit at the held value, the hip's at the varied one; a bad value is one line, exit 2."""
+    import json
+
+    from conftest import PYTHON, REPO, run
+
+    cli = [PYTHON, "-m", "mike_ros.cli", "basin", "--model", "mike", "--grid", "3", "--step-downs", "",
+           "--executor", "inprocess", "--quiet", "--json"]
+    r = run(cli + ["--hip-pressure", "0.45", "--knee-pressure", "0.55", "--out", str(tmp_path / "s")],
+            env={"PYTHONPATH": REPO}, cwd=REPO, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout)
+    assert out["knee_pressure_mpa"] == 0.55 and "held at 0.55 MPa" in out["pressure_applies_to"]
+    x = out["pressures"][0]["fixed_point"]
+    assert abs(x[4] - 0.45e6) < 1e3 and abs(x[5] - 0.55e6) < 1e3 and abs(x[6] - 0.55e6) < 1e3
+    r = run(cli + ["--knee-pressure", "nan", "--out", str(tmp_path / "t")], env={"PYTHONPATH": REPO}, cwd=REPO)
+    assert r.returncode == 2 and "--knee-pressure" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -19,8 +19,10 @@ def main(argv, prog="mike-ros basin"):
                         "(other coordinates at the fixed point), one trial per cell, on Dask.")
     p.add_argument("--model", choices=["mike"], default="mike")
     p.add_argument("--hip-pressure", default="0.55", metavar="P[,P...]",
-                   help="pressure(s) in MPa, e.g. 0.35,0.45,0.55. Today's model has one regulator for hip and "
-                        "knee muscles: this sets that regulator pressure (hip and knee extensors alike)")
+                   help="hip regulator pressure(s) in MPa, e.g. 0.35,0.45,0.55 (the hip muscles A, B)")
+    p.add_argument("--knee-pressure", type=float, default=None, metavar="P",
+                   help="knee regulator pressure in MPa (extensors C, D), held while the hip's varies; default: "
+                        "the same as the hip's, as on the paper's Mike (one regulator)")
     p.add_argument("--grid", type=int, default=40, help="cells per axis (default 40)")
     p.add_argument("--slice", default="theta,theta_dot", help="the two section coordinates varied (default theta,theta_dot)")
     p.add_argument("--window", type=float, nargs=4, metavar=("LO1", "HI1", "LO2", "HI2"),
@@ -43,6 +45,9 @@ def main(argv, prog="mike-ros basin"):
 
     params = load_params(args.config)
     pressures = mb.parse_pressures(args.hip_pressure, params)
+    knee = None
+    if args.knee_pressure is not None:
+        knee = mb.parse_pressures(str(args.knee_pressure), params, "--knee-pressure")[0]
     names = mb.parse_slice(args.slice)
     if args.window is not None:
         for v in args.window:
@@ -58,7 +63,7 @@ def main(argv, prog="mike-ros basin"):
     if not args.quiet:
         sa.progress(f"{prog}: fixed points at {', '.join(map(str, pressures))} MPa")
     study, meta = mb.make_study(params, pressures, args.grid, names, args.window, args.max_steps, args.tol,
-                                args.batch_size, config_name=args.config)
+                                args.batch_size, config_name=args.config, knee_pressure_mpa=knee)
     out_dir = args.out or engine.default_out("mike-basin", study)
     res = engine.run_study(study, out_dir, desc="mike basin", **engine_kw)
     per_p = mb.summarise(res.table, study, meta)
@@ -68,9 +73,12 @@ def main(argv, prog="mike-ros basin"):
         if not args.quiet:
             sa.progress(f"{prog}: step-down states for {len(heights)} heights")
         for i, pr in enumerate(pressures):
-            arrows.append(mb.step_down_states(params, pr, meta["fixed_points"][i], heights, (ia, ib)))
+            arrows.append(mb.step_down_states(params, pr, meta["fixed_points"][i], heights, (ia, ib), knee))
     out = {"model": "mike", "slice": names, "window": meta["window"], "grid": args.grid,
-           "pressure_applies_to": "the regulator feeding the hip (A, B) and knee (C, D) muscles: today's model has one",
+           "pressure_applies_to": ("the hip regulator (muscles A, B); the knee regulator (C, D) "
+                                   + ("follows it (one regulator, as on the paper's Mike)" if knee is None
+                                      else f"is held at {knee} MPa")),
+           "knee_pressure_mpa": knee,
            "max_steps": args.max_steps, "tol": args.tol, "outcomes": list(mb.OUTCOMES), "pressures": per_p,
            "step_down_states": [{"hip_pressure_mpa": pr, "states": a} for pr, a in zip(pressures, arrows)],
            "engine": res.summary(), "units": "SI (rad, rad/s, Pa); pressures in MPa"}

@@ -17,8 +17,10 @@ from it, heel strike after heel strike, until
 - ``max_steps`` heel strikes pass without either -> ``walking, not converged`` (slow convergence or
   another attractor).
 
-Pressure: today's model has one regulator that feeds the hip muscles (A, B) and the knee extensors
-(C, D) alike (paper IV-B), so ``hip_pressure_mpa`` sets that regulator pressure, for hip and knees.
+Pressures: the model has two regulators, one for the hip muscles (A, B) and one for the knee extensors
+(C, D). ``hip_pressure_mpa`` sets the hip's; ``knee_pressure_mpa`` the knees' (None: the same as the hip's,
+as on the paper's Mike, whose one regulator fed both, paper IV-B). A fixed knee pressure isolates what the
+hip's stiffness does, the paper's question (Section V).
 Several pressures form one study (trial id = pressure index * cells + cell index, cells row-major with
 the second slice coordinate the slow index).
 """
@@ -87,7 +89,7 @@ def parse_slice(text):
     return names
 
 
-def parse_pressures(text, params):
+def parse_pressures(text, params, option="--hip-pressure"):
     from mike_ros.models.mike import MPA, check_pressure
 
     out = []
@@ -95,15 +97,15 @@ def parse_pressures(text, params):
         try:
             v = float(s)
         except ValueError:
-            raise UserError(f"--hip-pressure {text!r}: give pressures in MPa separated by commas, e.g. 0.35,0.45,0.55") from None
+            raise UserError(f"{option} {text!r}: give pressures in MPa separated by commas, e.g. 0.35,0.45,0.55") from None
         if not math.isfinite(v):
-            raise UserError(f"--hip-pressure {s} is not a finite number")
+            raise UserError(f"{option} {s} is not a finite number")
         check_pressure(v, params)
         if v * MPA > params.muscle_limit + 1:
-            raise UserError(f"--hip-pressure {v} MPa exceeds the muscles' limit {params.muscle_limit / MPA} MPa (paper IV-C)")
+            raise UserError(f"{option} {v} MPa exceeds the muscles' limit {params.muscle_limit / MPA} MPa (paper IV-C)")
         out.append(v)
     if len(set(out)) != len(out):
-        raise UserError(f"--hip-pressure {text!r}: a pressure appears twice")
+        raise UserError(f"{option} {text!r}: a pressure appears twice")
     return out
 
 
@@ -119,12 +121,13 @@ _MODELS = {}  # (model key, pressure index) -> MikeModel: building one costs ~20
 def _model(ctx, pressure_mpa, cls):
     """The process's model for this study and pressure. Reusing it is pure: every trial starts with
     start_closed_loop -> MikeModel.reset, which sets the whole state (tests: batch-split independence)."""
-    key = (ctx["model_key"], float(pressure_mpa))
+    knee = ctx.get("knee_pressure_mpa")
+    key = (ctx["model_key"], float(pressure_mpa), knee)
     m = _MODELS.get(key)
     if m is None:
         if len(_MODELS) > 16:
             _MODELS.clear()
-        m = _MODELS[key] = cls(ctx["params"], pressure_mpa=pressure_mpa)
+        m = _MODELS[key] = cls(ctx["params"], pressure_mpa=pressure_mpa, knee_pressure_mpa=knee)
     return m
 
 
@@ -171,7 +174,7 @@ def trial_batch(ctx, ids, seeds):
 
 
 def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), window=None, max_steps=60,
-               tol=0.2, batch_size=None, fixed_points=None, config_name="mike.yaml"):
+               tol=0.2, batch_size=None, fixed_points=None, config_name="mike.yaml", knee_pressure_mpa=None):
     """Build the study (computes the fixed point per pressure on the client). Returns (study, meta)."""
     from dataclasses import asdict
 
@@ -191,7 +194,7 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
             fp_info.append(None)
             continue
         try:
-            fp = fixed_point_continued(params, pr)
+            fp = fixed_point_continued(params, pr, knee_pressure_mpa=knee_pressure_mpa)
         except Fell as exc:
             raise UserError(f"no level-floor gait at --hip-pressure {pr} MPa (the walker {exc}): no basin to map; "
                             "give pressures above the threshold (mike-ros fixed-point --model mike)") from None
@@ -217,10 +220,13 @@ def make_study(params, pressures_mpa, grid, slice_names=("theta", "theta_dot"), 
 
     model_key = hashlib.sha256(json.dumps(asdict(params), sort_keys=True).encode()).hexdigest()
     ctx = {"model_key": model_key, "params": params, "pressures_mpa": list(pressures_mpa), "fixed_points": fps, "grid": grid,
-           "window": window, "slice_index": idx, "max_steps": int(max_steps), "tol": float(tol)}
+           "window": window, "slice_index": idx, "max_steps": int(max_steps), "tol": float(tol),
+           "knee_pressure_mpa": None if knee_pressure_mpa is None else float(knee_pressure_mpa)}
     spec = {"model": "mike", "config": config_name, "params": asdict(params), "pressures_mpa": list(pressures_mpa),
             "fixed_points": fps, "grid": grid, "slice": names, "window": window, "max_steps": int(max_steps),
             "tol": float(tol)}
+    if knee_pressure_mpa is not None:  # absent when equal to the hip's: earlier stores still resume
+        spec["knee_pressure_mpa"] = float(knee_pressure_mpa)
     study = Study(name="mike-basin", n_trials=n_trials, batch_size=batch_size, trial_batch=trial_batch,
                   context=ctx, spec=spec, cost_s=0.05)
     return study, {"fixed_points": fps, "fixed_point_info": fp_info, "slice": names, "window": window}
@@ -245,7 +251,7 @@ def summarise(table, study, meta):
     return out
 
 
-def step_down_states(params, pressure_mpa, x_fp, heights_m, slice_index):
+def step_down_states(params, pressure_mpa, x_fp, heights_m, slice_index, knee_pressure_mpa=None):
     """States the walker reaches at the first heel strike on the lower floor after a step-down of each
     height (Fig. 7's white arrow), from the fixed-point gait; plus whether it keeps walking.
 
@@ -255,7 +261,8 @@ def step_down_states(params, pressure_mpa, x_fp, heights_m, slice_index):
 
     pts = []
     for h in heights_m:
-        ok, reason, heels = survives_step_down(params, pressure_mpa, float(h), x_fp=np.asarray(x_fp))
+        ok, reason, heels = survives_step_down(params, pressure_mpa, float(h), x_fp=np.asarray(x_fp),
+                                               knee_pressure_mpa=knee_pressure_mpa)
         low = [e for e in heels if e.data["floor"] < -0.5 * h]
         if not low:
             pts.append({"height_m": float(h), "state": None, "survives": bool(ok), "fall_reason": reason})

@@ -63,7 +63,7 @@ def plot_mike_basin(table, study, per_p, arrows, path):
         fp = ctx["fixed_points"][i]
         ax.plot([_unit(names[0], fp[ia])], [_unit(names[1], fp[ib])], "+", color="red", ms=13, mew=2.2, zorder=5)
         _arrow(ax, names, fp, ia, ib, arrows[i] if arrows else None, "white")
-        ax.set_title(f"{pr:g} MPa: walks {100 * per_p[i]['walk_fraction']:.1f} % of the slice", fontsize=10)
+        ax.set_title(f"hip {pr:g} MPa: walks {100 * per_p[i]['walk_fraction']:.1f} % of the slice", fontsize=10)
         ax.set_xlabel(AXIS_LABELS[names[0]])
         ax.set_ylabel(AXIS_LABELS[names[1]])
         ax.set_xlim(ext[0], ext[1])
@@ -84,7 +84,7 @@ def plot_mike_basin(table, study, per_p, arrows, path):
             ax.plot([_unit(names[0], fp[ia])], [_unit(names[1], fp[ib])], "+", color=col, ms=12, mew=2.2, zorder=5)
             _arrow(ax, names, fp, ia, ib, arrows[i] if arrows else None, col)
             handles.append(plt.Line2D([], [], color=col, lw=1.6, ls=LINESTYLES[i % len(LINESTYLES)],
-                                      label=f"{pr:g} MPa ({100 * per_p[i]['walk_fraction']:.1f} %)"))
+                                      label=f"hip {pr:g} MPa ({100 * per_p[i]['walk_fraction']:.1f} %)"))
         ax.legend(handles=handles, fontsize=8, loc="best", title="walks (converges)", title_fontsize=8)
         ax.set_title("overlay of the walking regions (cf. Fig. 7)", fontsize=10)
         ax.set_xlabel(AXIS_LABELS[names[0]])
@@ -101,8 +101,11 @@ def plot_mike_basin(table, study, per_p, arrows, path):
     import textwrap
 
     chars = int(width * 14)  # ~14 characters of 9 pt text per inch
-    title = [f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells; the other section coordinates at "
-             "each pressure's fixed point.",
+    knee = ctx.get("knee_pressure_mpa")
+    title = [f"Mike's basin of attraction, {ctx['grid']}x{ctx['grid']} cells, against the hip regulator's pressure; "
+             + ("the knee regulator follows it (one regulator, as on the paper's Mike)" if knee is None
+                else f"the knee regulator held at {knee:g} MPa")
+             + "; the other section coordinates at each pressure's fixed point.",
              "Arrow: state at the first heel strike after a step-down of "
              + (", ".join(f"{1e3 * s['height_m']:g}" for s in arrows[0]) + " mm" if arrows else "-")
              + " (its other coordinates differ from the slice's)"]

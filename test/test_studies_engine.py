@@ -169,6 +169,42 @@ def test_resume_of_an_automatic_batch_size_adopts_the_stored_size(params, mike_f
     assert engine.tables_identical(res.table, ref.table, ignore=("_run",))
 
 
+@pytest.mark.parametrize("keep_manifest", [True, False])
+def test_automatic_batch_size_resumes_a_store_written_with_a_fixed_size(params, mike_fp, tmp_path, keep_manifest):
+    """A store of the same study with a fixed batch size (an explicit --batch-size, or the engine before the
+    automatic size: stores being written today): --resume without --batch-size continues it, with its size
+    and hash, recomputing no stored batch (the size from the manifest, or from the partitions' row counts)."""
+    from mike_ros.studies import mike_basin as mb
+
+    window = [mike_fp[0] - 0.06, mike_fp[0] + 0.06, mike_fp[1] - 0.3, mike_fp[1] + 0.3]
+
+    def study(batch_size):
+        return mb.make_study(params, [0.55], 4, fixed_points=[mike_fp], max_steps=40, window=window,
+                             batch_size=batch_size)[0]
+
+    out = str(tmp_path / "s")
+    seen = []
+
+    def crash_after_three(b, info):
+        seen.append(b)
+        if len(seen) == 3:
+            raise Crash()
+
+    with pytest.raises(Crash):
+        engine.run_study(study(5), out, executor="inprocess", quiet=True, on_batch=crash_after_three)
+    if not keep_manifest:
+        os.remove(os.path.join(out, store.MANIFEST))
+    computed = []
+    res = engine.run_study(study(None), out, executor="inprocess", quiet=True, resume=True,
+                           on_batch=lambda b, info: computed.append(b))
+    assert res.manifest["batch_size"] == 5 and res.manifest["spec_hash"] == study(5).spec_hash
+    assert res.manifest["runs"][-1]["batch_size_from"] == "stored (resume, fixed-size store)"
+    assert computed == [3] and res.resumed_batches == 3  # 16 cells in batches of 5: batch 3 is the last
+    ref = engine.run_study(study(16), str(tmp_path / "ref"), executor="inprocess", quiet=True)
+    assert engine.tables_identical(res.table, ref.table, ignore=("_run",))
+    _same_as_on_disk(res)
+
+
 def _toy_batch(ctx, ids, seeds):
     """A cheap study with every column kind the studies use: strings (the hip study's JSON rows), NaN, ints."""
     x = np.array([np.random.default_rng(int(s)).random() for s in seeds])

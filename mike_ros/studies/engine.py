@@ -30,6 +30,7 @@ result table is sorted by trial id, and no floating-point reduction runs across 
 """
 
 import copy
+import dataclasses
 import hashlib
 import json
 import math
@@ -93,12 +94,16 @@ class Study:
             from mike_ros import __version__
 
             self.code_version = __version__
-        # an automatic batch size hashes as "auto": a resumed run then matches whatever size the killed run chose
+        self.spec_hash = self.hash_for(self.batch_size)
+
+    def hash_for(self, batch_size):
+        """The study hash with this batch size. An automatic size (None) hashes as "auto": a resumed run
+        then matches whatever size the killed run chose."""
         blob = json.dumps({"name": self.name, "n_trials": self.n_trials,
-                           "batch_size": "auto" if self.batch_size is None else self.batch_size,
+                           "batch_size": "auto" if batch_size is None else int(batch_size),
                            "seed": self.seed, "spec": self.spec, "code": self.code_version},
                           sort_keys=True, default=_json_default)
-        self.spec_hash = hashlib.sha256(blob.encode()).hexdigest()
+        return hashlib.sha256(blob.encode()).hexdigest()
 
     def with_batch_size(self, batch_size):
         """A copy with a fixed batch size and the same hash (the automatic choice of one run)."""
@@ -251,20 +256,25 @@ def run_study(study, out, executor="auto", scheduler=None, workers=None, resume=
     ``workers``: LocalCluster worker processes (default: the number of CPUs). ``on_batch(batch, info)`` is
     called after each batch has been written (tests use it to observe progress)."""
     from mike_ros.fsutil import ensure_dir
-    from mike_ros.studies.store import Store, stored_batch_size
+    from mike_ros.studies.store import Store, stored_batch_size, stored_explicit_batch_size
 
     t0 = time.perf_counter()
     pilot, size_from = None, "given"
     if study.batch_size is None:
         ensure_dir(out, "--out")  # a bad --out is refused before any trial runs
-        size, size_from = (stored_batch_size(out, study) if resume else None), "stored (resume)"
-        if size is None:  # nothing stored: choose the size now (the pilot's trials start batch 0)
+        size = stored_batch_size(out, study) if resume else None
+        fixed = stored_explicit_batch_size(out, study) if (resume and size is None) else None
+        if size is not None:
+            study, size_from = study.with_batch_size(size), "stored (resume)"
+        elif fixed is not None:  # a store of this study written with a fixed size (before the automatic one)
+            study, size_from = dataclasses.replace(study, batch_size=fixed), "stored (resume, fixed-size store)"
+        else:  # nothing stored: choose the size now (the pilot's trials start batch 0)
             kind = choose_executor(study, study.n_trials, executor, scheduler)
             if kind == "inprocess":
                 (size, pilot), size_from = pilot_batch_size(study), "pilot"
             else:
                 size, size_from = dask_batch_size(study), "hint"
-        study = study.with_batch_size(size)
+            study = study.with_batch_size(size)
     store = Store(out, study)
     done = store.prepare(resume)
     todo = [b for b in range(study.n_batches) if b not in done]

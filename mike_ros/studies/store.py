@@ -88,6 +88,34 @@ def stored_batch_size(path, study):
     return None
 
 
+def stored_explicit_batch_size(path, study):
+    """For a study with an automatic batch size: the size of a store of the same study written with a fixed
+    size (a ``--batch-size``, or the engine before the automatic size), i.e. the size B whose hash
+    ``study.hash_for(B)`` the store carries; None if there is no such store. Candidates for B: the
+    manifest's ``batch_size`` and each partition's row count (every batch but the last is full)."""
+    import pyarrow.parquet as pq
+
+    hashes, sizes = set(), set()
+    try:
+        with open(os.path.join(path, MANIFEST)) as f:
+            m = json.load(f)
+        hashes.add(m.get("spec_hash"))
+        sizes.add(int(m["batch_size"]))
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # a missing or damaged manifest: the partition files below
+    for f in _partition_files(path):
+        try:
+            meta = pq.read_metadata(f)
+        except Exception:  # noqa: BLE001 - unreadable: Store._scan removes it
+            continue
+        hashes.add((meta.metadata or {}).get(META_HASH, b"").decode())
+        sizes.add(int(meta.num_rows))
+    for b in sorted(sizes):
+        if b >= 1 and study.hash_for(b) in hashes:
+            return b
+    return None
+
+
 class Store:
     """The Parquet store of one study in directory ``path``."""
 

@@ -399,3 +399,55 @@ def test_mike_basin_knee_regulator_held_while_the_hip_varies(tmp_path):
     r = run(cli + ["--knee-pressure", "nan", "--out", str(tmp_path / "t")], env={"PYTHONPATH": REPO}, cwd=REPO)
     assert r.returncode == 2 and "--knee-pressure" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_sigkill_of_an_inprocess_client_with_the_automatic_batch_size_then_resume(procs, tmp_path, params, mike_fp):
+    """`mike-ros basin --model mike --executor inprocess` (no --batch-size: the pilot sizes the batches) is
+    SIGKILLed once a batch is stored; `--resume` in a new process adopts the stored size from the files,
+    keeps every stored file byte for byte and computes only the rest; the result equals a fresh run."""
+    import hashlib
+    import signal
+
+    from conftest import PYTHON, REPO, wait_for
+    from mike_ros.studies import mike_basin as mb
+
+    grid = 60  # 3600 cells, ~3 CPU-s in batches of ~0.25 CPU-s: the kill lands mid-study
+    out = str(tmp_path / "s")
+    argv = [PYTHON, "-m", "mike_ros.cli", "basin", "--model", "mike", "--hip-pressure", "0.55", "--grid", str(grid),
+            "--step-downs", "", "--executor", "inprocess", "--out", out, "--quiet", "--json"]
+    log = open(tmp_path / "client1.out", "w")
+    client = procs.start(argv, env={"PYTHONPATH": REPO}, stdout=log, stderr=log)
+
+    def parts():
+        return sorted(f for f in os.listdir(out) if f.startswith("part-")) if os.path.isdir(out) else []
+
+    assert wait_for(lambda: len(parts()) >= 1 or client.poll() is not None, timeout=600), "no batch was stored"
+    os.killpg(client.pid, signal.SIGKILL)
+    client.wait(timeout=30)
+    assert client.returncode == -signal.SIGKILL, open(tmp_path / "client1.out").read()[-2000:]
+    sha = {f: hashlib.sha256(open(os.path.join(out, f), "rb").read()).hexdigest() for f in parts()}
+    import pyarrow.parquet as pq
+
+    size = int(pq.read_schema(os.path.join(out, "part-000000.parquet")).metadata[store.META_BATCH_SIZE])
+    n_batches = -(-grid * grid // size)
+    assert 1 <= len(sha) < n_batches, "the client finished before it was killed: make the study longer"
+
+    again = procs.start(argv + ["--resume"], env={"PYTHONPATH": REPO}, stdout=open(tmp_path / "client2.out", "w"),
+                        stderr=open(tmp_path / "c2.err", "w"))
+    again.wait(timeout=900)
+    assert again.returncode == 0, open(tmp_path / "c2.err").read()[-3000:]
+    summary = json.load(open(tmp_path / "client2.out"))
+    assert summary["engine"]["batches_resumed"] == len(sha)
+    assert summary["engine"]["batches_computed"] == n_batches - len(sha)
+    for f, h in sha.items():
+        assert hashlib.sha256(open(os.path.join(out, f), "rb").read()).hexdigest() == h
+    m = store.read_manifest(out)
+    assert m["batch_size"] == size and m["runs"][-1]["batch_size_from"] == "stored (resume)"
+    t = store.read_table(out)
+    assert np.array_equal(t.column("trial_id").to_numpy(), np.arange(grid * grid))  # every trial exactly once
+    runs = t.column("_run").to_numpy()
+    stored = np.isin(t.column("trial_id").to_numpy() // size, [int(f[5:11]) for f in sha])
+    assert set(runs[stored].tolist()) == {1} and set(runs[~stored].tolist()) == {2}
+    st = mb.make_study(params, [0.55], grid, fixed_points=[mike_fp], batch_size=grid * grid)[0]
+    ref = engine.run_study(st, str(tmp_path / "ref"), executor="inprocess", quiet=True)
+    assert engine.tables_identical(t, ref.table, ignore=("_run",))

@@ -77,7 +77,8 @@ def main():
         study = mb.make_study(params, [0.55], args.grid, batch_size=args.fixed_batch_size, fixed_points=[fp])[0]
         auto = mb.make_study(params, [0.55], args.grid, batch_size=None, fixed_points=[fp])[0]
         n = study.n_trials
-        out = {"trials": n, "batch_size": study.batch_size, "trial": f"Mike basin cell, {args.grid}x{args.grid} slice at 0.55 MPa",
+        out = {"trials": n, "batch_size": "automatic in-process (inprocess_auto_batch_sizes)",
+               "fixed_batch_size": study.batch_size, "trial": f"Mike basin cell, {args.grid}x{args.grid} slice at 0.55 MPa",
                "machine": {"cpus": os.cpu_count(), "load_average_start": load0}}
 
         # plain loop: the trial function on every id, nothing else. Same trials as the engine runs.

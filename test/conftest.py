@@ -26,6 +26,9 @@ def pytest_configure(config):
     from mike_ros.rosenv import isolate
 
     _domain_lock = isolate(os.environ)
+    # a SIGTERM to the test session (CI cancelling, make's trap, kill) runs the fixtures' teardown like
+    # Ctrl-C does, so the processes the tests started are stopped too
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     os.environ.setdefault("MPLBACKEND", "Agg")
 
@@ -101,11 +104,31 @@ def fp55(params):
     return fixed_point(params, 0.55)
 
 
-def run(argv, timeout=120, env=None, **kw):
-    """Run a command to completion (text mode, captured); a test helper."""
+def run(argv, timeout=120, env=None, reap_group=True, **kw):
+    """Run a command to completion (text mode, captured); a test helper. The command runs in its own
+    process group, and whatever way this returns (its end, the hang guard ``timeout``, an interrupted
+    test session) nothing it started is left running: subprocess.run would kill only the command itself,
+    not a node that a shell or a launcher started. ``reap_group=False``: after a normal end, leave what
+    the command left in its group (a test of the command's own cleanup looks for it)."""
+    from mike_ros.procgroup import stop
+
     full_env = dict(os.environ)
     full_env.update(env or {})
-    return subprocess.run(argv, env=full_env, capture_output=True, text=True, timeout=timeout, **kw)
+    kw.setdefault("stdin", subprocess.DEVNULL)
+    p = subprocess.Popen(argv, env=full_env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True, **kw)
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        stop(p, timeouts=(5.0, 3.0, 5.0), communicate=True)
+        raise
+    except BaseException:
+        stop(p, timeouts=(5.0, 3.0, 5.0), communicate=True)
+        raise
+    else:
+        if reap_group:
+            stop(p, timeouts=(None, None, 5.0))  # its group: anything the command left behind
+    return subprocess.CompletedProcess(argv, p.returncode, out, err)
 
 
 def wait_for(predicate, timeout=10.0, interval=0.05):

@@ -187,8 +187,55 @@ def test_make_test_stress_kills_its_hogs_even_when_tests_fail(tmp_path):
             assert False, "a failing suite"
     """))
     r = run(["make", "-s", "-C", REPO, "-o", "setup", "test-stress", f"STRESS_TESTS={probe}",
-             "PYTEST_ARGS=-q -p no:cacheprovider"], timeout=300)
+             "PYTEST_ARGS=-q -p no:cacheprovider"], timeout=300, reap_group=False)  # the hogs: make's own job
     assert r.returncode != 0 and "a failing suite" in r.stdout, r.stdout + r.stderr
     hogs = [int(x) for x in out.read_text().split()]
     assert len(hogs) == 2, r.stdout
     assert not any(alive(h) for h in hogs)
+
+
+@pytest.mark.parametrize("how", ["run", "procs"])
+def test_sigterm_to_the_test_session_stops_what_its_tests_started(tmp_path, how):
+    """A test session that gets SIGTERM (a cancelled CI job, make's trap) stops the processes its running
+    test started, the ones a shell started for it included: conftest turns SIGTERM into the teardown
+    Ctrl-C runs, and ``run`` stops the command's whole process group (subprocess.run killed only the
+    shell, and a sim it had started walked on)."""
+    pids = tmp_path / "pids.txt"
+    shell = f"{sys.executable} -c 'import time; time.sleep(600)' & echo $! > {pids}; wait"
+    body = (f"run(['bash', '-c', {shell!r}], timeout=600)" if how == "run" else
+            f"procs.start(['bash', '-c', {shell!r}]); import time; time.sleep(600)")
+    # the project's conftest, as the probe's own (its hooks and fixtures star-imported)
+    (tmp_path / "conftest.py").write_text(textwrap.dedent(f"""
+        import importlib.util
+        import sys
+        sys.path.insert(0, {os.path.join(REPO, 'test')!r})
+        spec = importlib.util.spec_from_file_location("project_conftest", {os.path.join(REPO, 'test', 'conftest.py')!r})
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        globals().update({{k: v for k, v in vars(mod).items() if not k.startswith("__")}})
+    """))
+    probe = tmp_path / "test_probe.py"
+    probe.write_text(textwrap.dedent(f"""
+        from conftest import run
+
+        def test_hangs(procs):
+            {body}
+    """))
+    env = dict(os.environ, PYTHONPATH=REPO)
+    session = subprocess.Popen([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(probe)],
+                               cwd=str(tmp_path), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               start_new_session=True)
+    try:
+        from conftest import wait_for
+
+        assert wait_for(lambda: pids.exists() and pids.read_text().strip(), timeout=120), "the probe never started"
+        sleeper = int(pids.read_text())
+        assert alive(sleeper)
+        session.send_signal(signal.SIGTERM)
+        out, _ = session.communicate(timeout=120)
+        assert wait_for(lambda: not alive(sleeper), timeout=30), out
+    finally:
+        if session.poll() is None:
+            os.killpg(session.pid, signal.SIGKILL)
+        if pids.exists() and pids.read_text().strip() and alive(int(pids.read_text())):
+            os.kill(int(pids.read_text()), signal.SIGKILL)

@@ -228,7 +228,10 @@ def emit_function(name, args_doc, unpack, exprs, shape, doc, corr=None):
     length) are the offset terms, added only when an offset is nonzero."""
     flat = list(exprs)
     repl, red = sp.cse(flat, symbols=sp.numbered_symbols("x"), optimizations="basic")
-    lines = [f"@njit(cache=True)", f"def {name}({args_doc}):", f'    """{doc}"""']
+    # error_model="numpy": a float division by zero gives inf/nan instead of raising ZeroDivisionError; without
+    # the raise paths numba's reference-count pruning removes the atomic incref/decref of every array argument,
+    # which profiling showed to be ~1/3 of the Mike walk's CPU (the arithmetic, and so every bit, is the same)
+    lines = [f'@njit(cache=True, error_model="numpy")', f"def {name}({args_doc}):", f'    """{doc}"""']
     lines += ["    " + s for s in unpack]
     for sym, ex in repl:
         lines.append(f"    {sym} = {sp.pycode(ex, fully_qualified_modules=True)}")

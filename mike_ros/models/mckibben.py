@@ -46,6 +46,9 @@ import math
 
 from numba import njit
 
+# error_model="numpy": no ZeroDivisionError raise paths, so no reference counting in the hot loop (see
+# mike_core's module doc); the same arithmetic
+
 R_CO2 = 188.92  # J/(kg K), specific gas constant of CO2 (8.314462 / 0.04401)
 GAMMA_CO2 = 1.29  # ratio of specific heats of CO2 at ~293 K
 P_ATM = 101325.0  # Pa
@@ -64,7 +67,7 @@ def eps_max(alpha0):
     return 1.0 - 1.0 / (math.sqrt(3.0) * math.cos(alpha0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def static_force(p, eps, area, a, b, p_th):
     """Static tension [N] of one muscle at gauge pressure p [Pa] and contraction eps (pull-only, >= 0)."""
     pe = p - p_th
@@ -74,21 +77,21 @@ def static_force(p, eps, area, a, b, p_th):
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def volume(eps, area, L0, c2, s2):
     """Gas volume [m^3] inside one muscle at contraction eps (braid geometry)."""
     x = 1.0 - eps
     return area * L0 * x * (1.0 - c2 * x * x) / s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dvolume_deps(eps, area, L0, c2, s2):
     """dV/deps [m^3] of one muscle (dV/dL = -dV/deps / L0)."""
     x = 1.0 - eps
     return -area * L0 * (1.0 - 3.0 * c2 * x * x) / s2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def length_weight(eps, eps_hi, eps_lo, beta):
     """Length dependence of the losses: 1 - beta at eps_hi (short end), 1 + beta at eps_lo (long end)."""
     span = eps_hi - eps_lo
@@ -102,7 +105,7 @@ def length_weight(eps, eps_hi, eps_lo, beta):
     return 1.0 - beta + 2.0 * beta * x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tension_parts(p, eps, dL, area, a, b, p_th, c_p, c_v, f_m, v_s, w):
     """(static, viscous, friction) parts [N] of one muscle's tension, already pull-only: all zero when the
     sum would push (a slack braid), else the three parts whose sum is the tension (> 0). dL = dL/dt [m/s]
@@ -118,7 +121,7 @@ def tension_parts(p, eps, dL, area, a, b, p_th, c_p, c_v, f_m, v_s, w):
     return fs, fv, ff
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def orifice_constants(rt, gamma):
     """(r_cr, choked flux factor, subsonic factor k, q_l / (A_e p_u), slope s of the C1 end) of the orifice
     law for a gas with R T = rt [J/kg] and ratio of specific heats gamma (computed once per model)."""
@@ -133,7 +136,7 @@ def orifice_constants(rt, gamma):
     return r_cr, cch, k, ql, s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def orifice_flow_c(p_u_abs, p_d_abs, ae, gamma, r_cr, cch, k, ql, s):
     """:func:`orifice_flow` with the constants of :func:`orifice_constants` (the compiled core's path)."""
     if ae <= 0.0:
@@ -156,7 +159,7 @@ def orifice_flow_c(p_u_abs, p_d_abs, ae, gamma, r_cr, cch, k, ql, s):
     return sign * ae * pu * ql * ((2.0 - s) * x + (s - 1.0) * x * x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def orifice_flow(p_u_abs, p_d_abs, ae, rt, gamma):
     """Mass flow [kg/s] through an orifice of effective area ae [m^2] from p_u_abs to p_d_abs [Pa abs]
     (negative when p_d_abs > p_u_abs: the flow reverses); rt = R T [J/kg]."""

@@ -1,6 +1,10 @@
 """Compiled core of the Mike model: right-hand side, events and an adaptive Dormand-Prince integrator.
 
-Everything here is numba ``@njit(cache=True)``; the object-level API is :mod:`mike_ros.models.mike`.
+Everything here is numba ``@njit(cache=True, error_model="numpy")``; the object-level API is
+:mod:`mike_ros.models.mike`. error_model="numpy" (here, in mckibben, pneumatics and the generated EOM): a
+float division by zero gives inf/nan (a non-finite step error rejects the step) instead of raising; without
+those raise paths numba's reference-count pruning drops the atomic incref/decref of every array argument,
+which profiling (perf) showed to be ~1/3 of a walk's CPU. The arithmetic, and so every result bit, is the same.
 
 State vector y (12 entries, SI units):
     0-2  q = (q1 stance leg, q2 swing thigh, q3 swing shank)  [rad]  absolute angles (see the generator)
@@ -118,13 +122,13 @@ EV_REVERSE, EV_RUNNING, EV_RELOCK = 8, 9, 10
 NEV = 8  # number of event functions
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def floor_height(x, fx, fh):
     k = np.searchsorted(fx, x, side="right")
     return fh[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hip_phi(y, C):
     """Hip angle phi = outer - inner thigh angle [rad] and its rate (+ = outer pair in front)."""
     if C[C_OUTER_STANCE] > 0.5:
@@ -132,7 +136,7 @@ def hip_phi(y, C):
     return y[1] - y[0], y[4] - y[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _geometry_into(y, C, eps, deps):
     """Into eps, deps (4 each): contraction eps and its rate of the four groups' muscles (A, B, C, D).
 
@@ -162,7 +166,7 @@ def _geometry_into(y, C, eps, deps):
             deps[g] = -rk * y[Y_DPSI_ST]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def muscle_geometry(y, C):
     """(eps, deps): contraction and its rate of the four groups' muscles (A, B, C, D); see
     :func:`_geometry_into`."""
@@ -172,7 +176,7 @@ def muscle_geometry(y, C):
     return eps, deps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _muscle(p, eps, deps, C, hip):
     """(static, viscous, friction) tension parts [N] of one muscle of a hip (hip=True) or knee group."""
     o = C_HM_AREA if hip else C_KM_AREA
@@ -184,7 +188,7 @@ def _muscle(p, eps, deps, C, hip):
                          C[C_MFD], C[C_FVS] * C[o + 6], w)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def knee_hold_torque(p, C):
     """Extending torque [N m] of one leg pair's extensor group at gauge pressure p with the knee straight
     and still (static muscle tension x moment arm), minus the passive spring's preload."""
@@ -192,7 +196,7 @@ def knee_hold_torque(p, C):
     return C[C_NMUS] * C[C_KM_R] * f - C[C_KP0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _joint_forces_into(y, C, eps, deps, Q, powers):
     """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the
     separately accounted mechanical powers [W] (NPOW entries, indices POW_*; their sum is the total power of
@@ -254,7 +258,7 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
     powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_forces(y, C):
     """(Q (3), powers (NPOW)): see :func:`_joint_forces_into`."""
     eps, deps = muscle_geometry(y, C)
@@ -264,7 +268,7 @@ def joint_forces(y, C):
     return Q, powers
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _gas_into(y, C, eps, deps, D, r):
     """The gas part of the right-hand side into dy = D[r] (a row index, not a view: views cost reference
     counting in the hot loop): dp/dt of the four groups (dy[6:10]), the regulator inflow (dy[Y_CO2]) and
@@ -307,7 +311,7 @@ def _gas_into(y, C, eps, deps, D, r):
     D[r, Y_VENT] = qout_t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gas_rates(y, C):
     """(dp/dt (4) [Pa/s], total regulator inflow, total vented outflow [kg/s]) of the four valve groups.
 
@@ -321,7 +325,7 @@ def gas_rates(y, C):
     return D[0, Y_P:Y_P + 4].copy(), D[0, Y_CO2], D[0, Y_VENT]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_knee_forces(y, C):
     """Extending torque [N m] at the yielding stance knee, split into (extensor static tension + passive
     spring, viscous (muscle + bearing), dry friction (muscle + bearing)): the stance leg's extensor group
@@ -340,7 +344,7 @@ def stance_knee_forces(y, C):
     return t_ke, t_kd, t_kf
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def q4_of(y):
     """(stance thigh, stance shank, swing thigh, swing shank) and their rates from the state."""
     q = np.empty(4)
@@ -350,7 +354,7 @@ def q4_of(y):
     return q, u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def points(y, C, P):
     """stance_points layout (hip, swing knee, swing foot arc centre, stance arc centre: x, y) in either phase."""
     if C[C_YIELDING] > 0.5:
@@ -359,7 +363,7 @@ def points(y, C, P):
     return stance_points(y[0:3], C[C_X0], C[C_HST], P)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations4(y, locked, P, C, need_free):
     """Yielding stance knee: (a (4): q1'' (stance thigh), q2'', q3'', psi_st''; free-knee a (4); powers)."""
     q, u = q4_of(y)
@@ -405,7 +409,7 @@ def accelerations4(y, locked, P, C, need_free):
     return free.copy(), free, power
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve3t(M, f0, f1, f2):
     """Solution (x0, x1, x2) of the 3x3 system M x = f by cofactors."""
     a, b, c = M[0, 0], M[0, 1], M[0, 2]
@@ -421,7 +425,7 @@ def _solve3t(M, f0, f1, f2):
     return x0, x1, x2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve3(M, f):
     x = np.empty(3)
     x[0], x[1], x[2] = _solve3t(M, f[0], f[1], f[2])
@@ -437,7 +441,7 @@ def solve3(M, f):
 R_K7 = 6
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
     """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
     yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
@@ -498,14 +502,14 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
         K[kr, Y_DPSI_ST] = a[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _scratch():
     """(a, free, eps, deps, Q, power, qb, ub): the scratch arrays of :func:`_rhs_into`."""
     return (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(NPOW), np.zeros(3),
             np.zeros(3))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations(y, locked, P, C, need_free=False):
     """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
     for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
@@ -516,7 +520,7 @@ def accelerations(y, locked, P, C, need_free=False):
     return a, free, power
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(y, locked, P, C):
     a, free, eps, deps, Q, power, qb, ub = _scratch()
     K = np.empty((1, NY))
@@ -524,7 +528,7 @@ def rhs(y, locked, P, C):
     return K[0].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_knee_hold(y, a, C, P):
     """(demand, supply) [N m] of the locked stance knee, given the state y and the accelerations a.
 
@@ -541,7 +545,7 @@ def stance_knee_hold(y, a, C, P):
     return -mk, supply
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _events_into(y, locked, P, C, fx, fh, a, free, ev):
     """Into ev (NEV), given the accelerations a and (for the unlock test) the free-knee accelerations at y
     (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee
@@ -580,7 +584,7 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
         ev[7] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def events(y, locked, P, C, fx, fh):
     """Event function values (NEV) at y: see :func:`_events_into`."""
     need_unlock = locked and C[C_FORCELOCK] < 0.5
@@ -590,7 +594,7 @@ def events(y, locked, P, C, fx, fh):
     return ev
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def swing_foot_ahead(y, C, P):
     """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
     pts = points(y, C, P)
@@ -599,7 +603,7 @@ def swing_foot_ahead(y, C, P):
     return a_sw - a_st
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub):
     """One Dormand-Prince 5(4) step of size h from y, with K[0] = rhs(y) already there (first same as last:
     the previous step's K[R_K7]). Leaves y5 and the error vector in y5, err, rhs(y5) in K[R_K7] and the
@@ -632,7 +636,7 @@ def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, dep
                       + (11.0 / 84.0 - 187.0 / 2100.0) * K[5, i] - 1.0 / 40.0 * K[6, i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
     a, free, eps, deps, Q, power, qb, ub = _scratch()
@@ -645,7 +649,7 @@ def dopri_step(y, h, locked, P, C):
     return y5, err
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _active(k, e0, e1):
     """Does event k cross in its direction between values e0 and e1?"""
     if k == 3:  # unlock: upward crossing
@@ -653,7 +657,7 @@ def _active(k, e0, e1):
     return e0 > 0.0 and e1 <= 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub,
             y1, yb, ev):
     """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
@@ -694,7 +698,7 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
     return b, ntrial
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     """Integrate from (t0, y0) until t_end or the first event.
 

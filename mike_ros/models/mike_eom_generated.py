@@ -12,7 +12,7 @@ from numba import njit
 
 PARAM_NAMES = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma', 'd_k', 'd_f']
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_mass(q, P):
     """Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -106,7 +106,7 @@ def stance_mass(q, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_forces(q, u, P):
     """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -220,7 +220,7 @@ def stance_forces(q, u, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_energy(q, u, x0, h_st, P):
     """(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -320,7 +320,7 @@ def stance_energy(q, u, x0, h_st, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_knee_moment(q, u, a, P):
     """Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -462,7 +462,7 @@ def stance_knee_moment(q, u, a, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_contact_force(q, u, a, P):
     """Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -537,7 +537,7 @@ def stance_contact_force(q, u, a, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_points(q, x0, h_st, P):
     """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -578,7 +578,7 @@ def stance_points(q, x0, h_st, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance4_mass(q, P):
     """Yielding-knee stance mass matrix [kg m^2], q = (stance thigh, stance shank, swing thigh, swing shank)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -763,7 +763,7 @@ def stance4_mass(q, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance4_forces(q, u, P):
     """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (yielding-knee stance)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1091,7 +1091,7 @@ def stance4_forces(q, u, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance4_energy(q, u, x0, h_st, P):
     """(kinetic, potential) energy [J] of the yielding-knee stance."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1344,7 +1344,7 @@ def stance4_energy(q, u, x0, h_st, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance4_points(q, x0, h_st, P):
     """(hip, swing knee, swing foot arc centre, stance arc centre, stance knee) x, y [m]."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1397,7 +1397,7 @@ def stance4_points(q, x0, h_st, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def float_mass(p, P):
     """Floating-base mass matrix, p = (xh, yh, a1, a2, b1, b2)."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1506,7 +1506,7 @@ def float_mass(p, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def float_foot_jac(p, P):
     """Rows 0-1: Jacobian of leg a's foot arc centre; rows 2-3: leg b's."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1551,7 +1551,7 @@ def float_foot_jac(p, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def float_feet(p, P):
     """Foot arc centres (xa, ya, xb, yb) [m] in floating coordinates."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
@@ -1574,7 +1574,7 @@ def float_feet(p, P):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def float_kinematics(p, pd, P):
     """Per body (hip, thigh a, shank a, thigh b, shank b): m, I, x, y, vx, vy, omega."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]

@@ -31,8 +31,11 @@ import math
 
 from numba import njit
 
+# error_model="numpy": no ZeroDivisionError raise paths, so no reference counting in the hot loop (see
+# mike_core's module doc); the same arithmetic
 
-@njit(cache=True)
+
+@njit(cache=True, error_model="numpy")
 def dry_friction(f, rate, v_s):
     """Smooth Coulomb friction torque [N m]: -f tanh(rate / v_s) (f >= 0 the sliding torque, v_s > 0 the
     velocity scale of the smoothing). Always dissipative: its power -f tanh(rate / v_s) rate <= 0."""

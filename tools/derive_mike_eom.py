@@ -220,30 +220,42 @@ def offset_terms(full, base):
     return [sp.expand(a - b) for a, b in zip(full, base)]
 
 
-def emit_function(name, args_doc, unpack, exprs, shape, doc, corr=None):
+def emit_function(name, args_doc, unpack, exprs, shape, doc, corr=None, scalars=None):
     """Code for a numba function computing the entries of a matrix/vector from cse'd expressions.
 
     ``exprs`` are the collinear-leg expressions (d_k = d_f = 0), emitted exactly as before the offsets existed,
     so that with zero offsets the numbers are bit for bit those of the collinear model; ``corr`` (same
-    length) are the offset terms, added only when an offset is nonzero."""
+    length) are the offset terms, added only when an offset is nonzero.
+
+    ``scalars`` = (scalar arguments, their values from the array arguments, unpack lines that remain): also
+    emit ``{name}_t`` taking the coordinates as scalars and returning the entries as a tuple (row-major; a
+    single entry as a float), and make ``{name}`` a wrapper that stores that tuple. The compiled right-hand
+    side calls the ``_t`` form: no array is allocated or reference-counted per call (atomic increments and
+    decrements were the largest single cost of a walk); the arithmetic, and so every bit, is the same."""
     flat = list(exprs)
+    n = len(flat)
     repl, red = sp.cse(flat, symbols=sp.numbered_symbols("x"), optimizations="basic")
+
+    def idx(k):
+        return f"{k}" if len(shape) == 1 else f"{k // shape[1]}, {k % shape[1]}"
+    target = (lambda k: f"o{k}") if scalars else (lambda k: f"out[{idx(k)}]")
     # error_model="numpy": a float division by zero gives inf/nan instead of raising ZeroDivisionError; without
     # the raise paths numba's reference-count pruning removes the atomic incref/decref of every array argument,
     # which profiling showed to be ~1/3 of the Mike walk's CPU (the arithmetic, and so every bit, is the same)
-    lines = [f'@njit(cache=True, error_model="numpy")', f"def {name}({args_doc}):", f'    """{doc}"""']
-    lines += ["    " + s for s in unpack]
+    deco = '@njit(cache=True, error_model="numpy")'
+    if scalars:
+        sargs, svals, sunpack = scalars
+        lines = [deco, f"def {name}_t({sargs}):", f'    """{name} with scalar coordinates, entries as a tuple."""']
+        lines += ["    " + s_ for s_ in sunpack]
+    else:
+        lines = [deco, f"def {name}({args_doc}):", f'    """{doc}"""']
+        lines += ["    " + s_ for s_ in unpack]
     for sym, ex in repl:
         lines.append(f"    {sym} = {sp.pycode(ex, fully_qualified_modules=True)}")
-    if len(shape) == 1:
-        lines.append(f"    out = np.empty({shape[0]})")
-        for i, ex in enumerate(red):
-            lines.append(f"    out[{i}] = {sp.pycode(ex, fully_qualified_modules=True)}")
-    else:
-        lines.append(f"    out = np.empty(({shape[0]}, {shape[1]}))")
-        for i in range(shape[0]):
-            for j in range(shape[1]):
-                lines.append(f"    out[{i}, {j}] = {sp.pycode(red[i * shape[1] + j], fully_qualified_modules=True)}")
+    if not scalars:
+        lines.append(f"    out = np.empty({shape[0]})" if len(shape) == 1 else f"    out = np.empty(({shape[0]}, {shape[1]}))")
+    for k, ex in enumerate(red):
+        lines.append(f"    {target(k)} = {sp.pycode(ex, fully_qualified_modules=True)}")
     if corr is not None and any(c != 0 for c in corr):
         repl2, red2 = sp.cse(list(corr), symbols=sp.numbered_symbols("z"), optimizations="basic")
         lines.append("    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)")
@@ -252,9 +264,17 @@ def emit_function(name, args_doc, unpack, exprs, shape, doc, corr=None):
         for k, ex in enumerate(red2):
             if ex == 0:
                 continue
-            idx = f"{k}" if len(shape) == 1 else f"{k // shape[1]}, {k % shape[1]}"
-            lines.append(f"        out[{idx}] += {sp.pycode(ex, fully_qualified_modules=True)}")
-    lines.append("    return out")
+            lines.append(f"        {target(k)} += {sp.pycode(ex, fully_qualified_modules=True)}")
+    if scalars:
+        outs = ", ".join(f"o{k}" for k in range(n))
+        lines.append(f"    return {outs}" if n > 1 else "    return o0")
+        lines += ["", "", deco, f"def {name}({args_doc}):", f'    """{doc}"""']
+        lines.append(f"    out = np.empty({shape[0]})" if len(shape) == 1 else f"    out = np.empty(({shape[0]}, {shape[1]}))")
+        lhs = ", ".join(f"out[{idx(k)}]" for k in range(n))
+        lines.append(f"    {lhs} = {name}_t({svals})")
+        lines.append("    return out")
+    else:
+        lines.append("    return out")
     return "\n".join(lines) + "\n"
 
 
@@ -274,13 +294,16 @@ def main():
     unpack_u = ["u1, u2, u3 = u[0], u[1], u[2]"]
     unpack_p = ["xh, yh, a1, a2, b1, b2 = p[0], p[1], p[2], p[3], p[4], p[5]"]
     unpack_pd = ["vx, vy, va1, va2, vb1, vb2 = pd[0], pd[1], pd[2], pd[3], pd[4], pd[5]"]
+    QUA = "q1, q2, q3, u1, u2, u3, a1, a2, a3, P"  # scalar arguments of the _t forms (emit_function)
+    QUA_V = "q[0], q[1], q[2], u[0], u[1], u[2], a[0], a[1], a[2], P"
     parts = []
     parts.append(emit_function("stance_mass", "q, P", unpack_P + unpack_q, list(st["M"]), (3, 3),
                                "Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank).",
-                               corr=off(st_u, st_u0, "M")))
+                               corr=off(st_u, st_u0, "M"), scalars=("q1, q2, q3, P", "q[0], q[1], q[2], P", unpack_P)))
     parts.append(emit_function("stance_forces", "q, u, P", unpack_P + unpack_q + unpack_u, list(st["h"]), (3,),
                                "Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates).",
-                               corr=off(st_u, st_u0, "h")))
+                               corr=off(st_u, st_u0, "h"),
+                               scalars=("q1, q2, q3, u1, u2, u3, P", "q[0], q[1], q[2], u[0], u[1], u[2], P", unpack_P)))
     parts.append(emit_function("stance_energy", "q, u, x0, h_st, P", unpack_P + unpack_q + unpack_u,
                                [st["T"], st["V"]], (2,),
                                "(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame.",
@@ -289,15 +312,16 @@ def main():
                                unpack_P + unpack_q + unpack_u + ["a1, a2, a3 = a[0], a[1], a[2]"], [st["Mk"]], (1,),
                                "Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and "
                                "q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must).",
-                               corr=offset_terms([st_u["Mk"]], [st_u0["Mk"]])))
+                               corr=offset_terms([st_u["Mk"]], [st_u0["Mk"]]), scalars=(QUA, QUA_V, unpack_P)))
     parts.append(emit_function("stance_contact_force", "q, u, a, P",
                                unpack_P + unpack_q + unpack_u + ["a1, a2, a3 = a[0], a[1], a[2]"], list(st["F"]), (2,),
                                "Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given "
                                "q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact.",
-                               corr=off(st_u, st_u0, "F")))
+                               corr=off(st_u, st_u0, "F"), scalars=(QUA, QUA_V, unpack_P)))
     parts.append(emit_function("stance_points", "q, x0, h_st, P", unpack_P + unpack_q, list(st["points"]), (8,),
                                "(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m].",
-                               corr=off(st_u, st_u0, "points")))
+                               corr=off(st_u, st_u0, "points"),
+                               scalars=("q1, q2, q3, x0, h_st, P", "q[0], q[1], q[2], x0, h_st, P", unpack_P)))
     s4 = stance4_model(Z, Z)
     s4_u = stance4_model()
     unpack_q4 = ["qa, qb, q2, q3 = q[0], q[1], q[2], q[3]"]

@@ -36,8 +36,9 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force,
-                                                stance_forces, stance_knee_moment, stance_mass, stance_points)
+from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force_t,
+                                                stance_forces_t, stance_knee_moment_t, stance_mass_t, stance_points,
+                                                stance_points_t)
 from mike_ros.models.mckibben import dvolume_deps, length_weight, orifice_flow_c, static_force, tension_parts, volume
 from mike_ros.models.pneumatics import dry_friction
 
@@ -412,9 +413,12 @@ def accelerations4(y, locked, P, C, need_free):
 @njit(cache=True, error_model="numpy")
 def _solve3t(M, f0, f1, f2):
     """Solution (x0, x1, x2) of the 3x3 system M x = f by cofactors."""
-    a, b, c = M[0, 0], M[0, 1], M[0, 2]
-    d, e, ff = M[1, 0], M[1, 1], M[1, 2]
-    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    return _solve3s(M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2], f0, f1, f2)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve3s(a, b, c, d, e, ff, g, h, i, f0, f1, f2):
+    """:func:`_solve3t` with the matrix entries (row-major) as scalars."""
     A = e * i - ff * h
     B = -(d * i - ff * g)
     Cc = d * h - e * g
@@ -456,24 +460,22 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
             power[i] = pw[i]
         _geometry_into(y, C, eps, deps)
     else:
-        for i in range(3):
-            qb[i] = y[i]
-            ub[i] = y[3 + i]
-        M = stance_mass(qb, P)
-        h = stance_forces(qb, ub, P)
+        # the generated scalar (_t) forms: no array allocated or reference-counted per call (qb, ub unused)
+        M00, M01, M02, M10, M11, M12, M20, M21, M22 = stance_mass_t(y[0], y[1], y[2], P)
+        h0, h1, h2 = stance_forces_t(y[0], y[1], y[2], y[3], y[4], y[5], P)
         _geometry_into(y, C, eps, deps)
         _joint_forces_into(y, C, eps, deps, Q, power)
-        f0 = h[0] + Q[0]
-        f1 = h[1] + Q[1]
-        f2 = h[2] + Q[2]
+        f0 = h0 + Q[0]
+        f1 = h1 + Q[1]
+        f2 = h2 + Q[2]
         for i in range(4):
             free[i] = 0.0
         if not (locked and not need_free):
-            free[0], free[1], free[2] = _solve3t(M, f0, f1, f2)
+            free[0], free[1], free[2] = _solve3s(M00, M01, M02, M10, M11, M12, M20, M21, M22, f0, f1, f2)
         if locked:
-            m00 = M[0, 0]
-            m01 = M[0, 1] + M[0, 2]
-            m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
+            m00 = M00
+            m01 = M01 + M02
+            m11 = M11 + 2.0 * M12 + M22
             g1 = f1 + f2
             det = m00 * m11 - m01 * m01
             a[0] = (m11 * f0 - m01 * g1) / det
@@ -539,7 +541,7 @@ def stance_knee_hold(y, a, C, P):
     tension x moment arm, ``knee_hold_torque``), minus
     the passive flexion spring's preload kp0, plus the knee's dry (static) friction f_knee. The stop
     holds the knee for demand <= supply; beyond it the knee flexes (buckles)."""
-    mk = stance_knee_moment(y[0:3], y[3:6], a, P)[0]
+    mk = stance_knee_moment_t(y[0], y[1], y[2], y[3], y[4], y[5], a[0], a[1], a[2], P)
     p_st = y[8] if C[C_OUTER_STANCE] > 0.5 else y[9]
     supply = knee_hold_torque(p_st, C) + C[C_FKNEE]
     return -mk, supply
@@ -552,10 +554,15 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
     (flexion), unlock (free knee acceleration), fall (margin), stance-knee holding margin (supply - demand;
     1.0 when buckling is off), stance-leg forward rate (-u1; crosses zero at the apex of a backward roll),
     normal force at the stance foot [N] (1.0 when the running check is off)."""
-    pts = points(y, C, P)
-    R = P[9]
-    gap = pts[5] - R - floor_height(pts[4], fx, fh)
     yielding = C[C_YIELDING] > 0.5
+    if yielding:
+        pts = points(y, C, P)
+        hip_y, foot_x, foot_y = pts[1], pts[4], pts[5]
+    else:  # the generated scalar form: no array per call
+        pt = stance_points_t(y[0], y[1], y[2], C[C_X0], C[C_HST], P)
+        hip_y, foot_x, foot_y = pt[1], pt[4], pt[5]
+    R = P[9]
+    gap = foot_y - R - floor_height(foot_x, fx, fh)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
@@ -568,7 +575,7 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
         ev[3] = -1.0
     ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
     if yielding:
-        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], pts[1] - C[C_HST] - C[C_HIPMIN])
+        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], hip_y - C[C_HST] - C[C_HIPMIN])
         ev[4] = min(ev[4], C[C_FALL] - abs(y[0] - y[Y_PSI_ST]))
     if yielding:
         ev[5] = y[Y_PSI_ST]  # back on the stop when it returns to zero
@@ -579,7 +586,7 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
         ev[5] = 1.0
     ev[6] = -(y[3] - y[Y_DPSI_ST])  # the stance SHANK's rate: it carries the rolling foot
     if running:
-        ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
+        ev[7] = stance_contact_force_t(y[0], y[1], y[2], y[3], y[4], y[5], a[0], a[1], a[2], P)[1]
     else:
         ev[7] = 1.0
 

@@ -13,10 +13,9 @@ from numba import njit
 PARAM_NAMES = ['M_h', 'm_t', 'm_s', 'l_t', 'l_s', 'c_t', 'c_s', 'I_t', 'I_s', 'R', 'g', 'gamma', 'd_k', 'd_f']
 
 @njit(cache=True, error_model="numpy")
-def stance_mass(q, P):
-    """Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank)."""
+def stance_mass_t(q1, q2, q3, P):
+    """stance_mass with scalar coordinates, entries as a tuple."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
-    q1, q2, q3 = q[0], q[1], q[2]
     x0 = l_s**2
     x1 = l_t**2
     x2 = R**2
@@ -52,16 +51,15 @@ def stance_mass(q, P):
     x32 = math.cos(q1 + x31)
     x33 = -x22*(-R*x32 + R*math.cos(q3) + l_s*x32 + l_t*x32)
     x34 = c_s*x19*math.cos(q2 + x31)
-    out = np.empty((3, 3))
-    out[0, 0] = M_h*x0 + M_h*x1 + l_s*l_t*x3 + 4*l_s*x13 - 2*l_t*x24 + m_s*x5 + 2*m_t*x1 + m_t*x5 + x11*x15 - x11 + x12*x15 - x12 + x14*x15 - x14 + x15*x17 + x15*x18 + x15*x21 - x15*x25 - x15*x26 - x15*x4 - x15*x7 - x15*x8 - x17 - x18 + x19*x23 - x21 - x22*x23 - x23*x24 + x25 + x26 + x27 + x28 + x4 + x7 + x8
-    out[0, 1] = x30
-    out[0, 2] = x33
-    out[1, 0] = x30
-    out[1, 1] = x28
-    out[1, 2] = x34
-    out[2, 0] = x33
-    out[2, 1] = x34
-    out[2, 2] = x27
+    o0 = M_h*x0 + M_h*x1 + l_s*l_t*x3 + 4*l_s*x13 - 2*l_t*x24 + m_s*x5 + 2*m_t*x1 + m_t*x5 + x11*x15 - x11 + x12*x15 - x12 + x14*x15 - x14 + x15*x17 + x15*x18 + x15*x21 - x15*x25 - x15*x26 - x15*x4 - x15*x7 - x15*x8 - x17 - x18 + x19*x23 - x21 - x22*x23 - x23*x24 + x25 + x26 + x27 + x28 + x4 + x7 + x8
+    o1 = x30
+    o2 = x33
+    o3 = x30
+    o4 = x28
+    o5 = x34
+    o6 = x33
+    o7 = x34
+    o8 = x27
     if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
         z0 = math.sin(q1)
         z1 = R*z0
@@ -94,24 +92,30 @@ def stance_mass(q, P):
         z28 = d_k**2*m_s
         z29 = z10*z23
         z30 = z11*(c_s*z16*z20 - c_s*z29 + l_t*z16*z20 - l_t*z29 - z10*z21 - z16*z24)
-        out[0, 0] += d_f*(-2*M_h*z1 - m_s*z2 - m_t*z2 + z3*z4 + z3*z8 + z3*z9 + z4*z6 + z6*z8 + z6*z9)
-        out[0, 1] += z19
-        out[0, 2] += z27
-        out[1, 0] += z19
-        out[1, 1] += z28*(z10**2 + z16**2)
-        out[1, 2] += z30
-        out[2, 0] += z27
-        out[2, 1] += z30
-        out[2, 2] += z28*(z20**2 + z23**2)
+        o0 += d_f*(-2*M_h*z1 - m_s*z2 - m_t*z2 + z3*z4 + z3*z8 + z3*z9 + z4*z6 + z6*z8 + z6*z9)
+        o1 += z19
+        o2 += z27
+        o3 += z19
+        o4 += z28*(z10**2 + z16**2)
+        o5 += z30
+        o6 += z27
+        o7 += z30
+        o8 += z28*(z20**2 + z23**2)
+    return o0, o1, o2, o3, o4, o5, o6, o7, o8
+
+
+@njit(cache=True, error_model="numpy")
+def stance_mass(q, P):
+    """Stance-phase mass matrix M(q) [kg m^2], q = (stance leg, swing thigh, swing shank)."""
+    out = np.empty((3, 3))
+    out[0, 0], out[0, 1], out[0, 2], out[1, 0], out[1, 1], out[1, 2], out[2, 0], out[2, 1], out[2, 2] = stance_mass_t(q[0], q[1], q[2], P)
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def stance_forces(q, u, P):
-    """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates)."""
+def stance_forces_t(q1, q2, q3, u1, u2, u3, P):
+    """stance_forces with scalar coordinates, entries as a tuple."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
-    q1, q2, q3 = q[0], q[1], q[2]
-    u1, u2, u3 = u[0], u[1], u[2]
     x0 = g*math.sin(gamma)
     x1 = 2*m_s
     x2 = R*x0
@@ -142,10 +146,9 @@ def stance_forces(q, u, P):
     x27 = math.sin(q2 + x21)
     x28 = x24*x5
     x29 = x11*x28
-    out = np.empty(3)
-    out[0] = M_h*R*g*x16 + M_h*R*l_s*x5*x6 + M_h*R*l_t*x5*x6 - M_h*R*x0 - M_h*x15 + 2*R*g*m_s*x16 + 2*R*g*m_t*x16 + 2*R*l_s*m_s*x5*x6 + 2*R*l_s*m_t*x5*x6 + R*l_t*m_s*x5*x6 + 2*R*l_t*m_t*x5*x6 - R*m_s*x14*x24 - R*x10*x22 - R*x10*math.sin(q3) - R*x11*x12*x24 + c_s*g*m_s*x16 + c_s*l_s*m_s*x22*x9 + c_s*l_t*m_s*x22*x9 + c_t*g*m_t*x16 + c_t*l_s*m_t*x12*x24 + c_t*l_t*m_t*x12*x24 + l_s*l_t*m_s*x12*x24 - l_s*x18 - l_t*x17*x3 - l_t*x18 + m_s*x12*x24*x25 - m_s*x13*x14 - x1*x15 - x1*x2 - x1*x20 - x11*x12*x13 - x11*x8 - x15*x3 - x17*x19 - x2*x3 - x20*x3 - x4*x8
-    out[1] = R*c_t*m_t*x24*x5 + R*l_t*m_s*x24*x5 + c_t*g*m_t*x26 + g*l_t*m_s*x26 - l_s*x19*x28 - l_s*x29 - l_t*x10*x27 - l_t*x29 - m_s*x25*x28
-    out[2] = x4*(g*math.sin(gamma + x21) + x14*x27 - x22*x5*(-R + l_s + l_t))
+    o0 = M_h*R*g*x16 + M_h*R*l_s*x5*x6 + M_h*R*l_t*x5*x6 - M_h*R*x0 - M_h*x15 + 2*R*g*m_s*x16 + 2*R*g*m_t*x16 + 2*R*l_s*m_s*x5*x6 + 2*R*l_s*m_t*x5*x6 + R*l_t*m_s*x5*x6 + 2*R*l_t*m_t*x5*x6 - R*m_s*x14*x24 - R*x10*x22 - R*x10*math.sin(q3) - R*x11*x12*x24 + c_s*g*m_s*x16 + c_s*l_s*m_s*x22*x9 + c_s*l_t*m_s*x22*x9 + c_t*g*m_t*x16 + c_t*l_s*m_t*x12*x24 + c_t*l_t*m_t*x12*x24 + l_s*l_t*m_s*x12*x24 - l_s*x18 - l_t*x17*x3 - l_t*x18 + m_s*x12*x24*x25 - m_s*x13*x14 - x1*x15 - x1*x2 - x1*x20 - x11*x12*x13 - x11*x8 - x15*x3 - x17*x19 - x2*x3 - x20*x3 - x4*x8
+    o1 = R*c_t*m_t*x24*x5 + R*l_t*m_s*x24*x5 + c_t*g*m_t*x26 + g*l_t*m_s*x26 - l_s*x19*x28 - l_s*x29 - l_t*x10*x27 - l_t*x29 - m_s*x25*x28
+    o2 = x4*(g*math.sin(gamma + x21) + x14*x27 - x22*x5*(-R + l_s + l_t))
     if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
         z0 = M_h*d_f
         z1 = math.sin(gamma)
@@ -214,9 +217,17 @@ def stance_forces(q, u, P):
         z64 = c_s*z56
         z65 = l_s*z8
         z66 = l_t*z8
-        out[0] += -R*z44 + d_f*z29*z42 + l_s*z44 + l_s*z45 - l_s*z46 - l_s*z47 + l_t*z44 + l_t*z45 - l_t*z46 - l_t*z47 + z0*z3 - z14*z35 - z15*z4 + z15 + z17*z18 + z17*z20 + z17*z3 + z18*z19 + z19*z20 + z19*z3 + z22*z39*z42 + z23*z35*z37 - z24*z28*z39 + z25*z29 + z26*z4 - z26 + z31*z33 + z32*z41 + z33*z34 + z35*z40 + z36*z38*z39 + z5*z7 + z5*z9
-        out[1] += -c_s*z54 - c_s*z55 + d_f*d_k*m_s*z27*z4*z8 + d_k*l_s*m_s*z2*z27*z8 + d_k*l_s*m_s*z21*z4*z8 + d_k*l_t*m_s*z2*z27*z8 + d_k*l_t*m_s*z21*z4*z8 - d_k*z22*z57 - l_t*z28*z57 - l_t*z52*z56 - l_t*z54 - l_t*z55 + m_s*z10*z12*z27*z59 - z11*z58*z59 - z21*z36*z4*z56 - z22*z50 - z28*z49 - z29*z51 - z37*z57 - z51*z52
-        out[2] += m_s*(c_s*z61 + c_s*z62 + l_t*z61 + l_t*z62 - z12*z27*z63 + z12*z50 + z13*z57 + z30*z49 + z31*z51 - z31*z64 - z34*z64 - z41*z56 - z43*z65 - z43*z66 + z58*z63 - z60*z65 - z60*z66 + z60*z9)
+        o0 += -R*z44 + d_f*z29*z42 + l_s*z44 + l_s*z45 - l_s*z46 - l_s*z47 + l_t*z44 + l_t*z45 - l_t*z46 - l_t*z47 + z0*z3 - z14*z35 - z15*z4 + z15 + z17*z18 + z17*z20 + z17*z3 + z18*z19 + z19*z20 + z19*z3 + z22*z39*z42 + z23*z35*z37 - z24*z28*z39 + z25*z29 + z26*z4 - z26 + z31*z33 + z32*z41 + z33*z34 + z35*z40 + z36*z38*z39 + z5*z7 + z5*z9
+        o1 += -c_s*z54 - c_s*z55 + d_f*d_k*m_s*z27*z4*z8 + d_k*l_s*m_s*z2*z27*z8 + d_k*l_s*m_s*z21*z4*z8 + d_k*l_t*m_s*z2*z27*z8 + d_k*l_t*m_s*z21*z4*z8 - d_k*z22*z57 - l_t*z28*z57 - l_t*z52*z56 - l_t*z54 - l_t*z55 + m_s*z10*z12*z27*z59 - z11*z58*z59 - z21*z36*z4*z56 - z22*z50 - z28*z49 - z29*z51 - z37*z57 - z51*z52
+        o2 += m_s*(c_s*z61 + c_s*z62 + l_t*z61 + l_t*z62 - z12*z27*z63 + z12*z50 + z13*z57 + z30*z49 + z31*z51 - z31*z64 - z34*z64 - z41*z56 - z43*z65 - z43*z66 + z58*z63 - z60*z65 - z60*z66 + z60*z9)
+    return o0, o1, o2
+
+
+@njit(cache=True, error_model="numpy")
+def stance_forces(q, u, P):
+    """Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates)."""
+    out = np.empty(3)
+    out[0], out[1], out[2] = stance_forces_t(q[0], q[1], q[2], u[0], u[1], u[2], P)
     return out
 
 
@@ -321,12 +332,9 @@ def stance_energy(q, u, x0, h_st, P):
 
 
 @njit(cache=True, error_model="numpy")
-def stance_knee_moment(q, u, a, P):
-    """Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."""
+def stance_knee_moment_t(q1, q2, q3, u1, u2, u3, a1, a2, a3, P):
+    """stance_knee_moment with scalar coordinates, entries as a tuple."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
-    q1, q2, q3 = q[0], q[1], q[2]
-    u1, u2, u3 = u[0], u[1], u[2]
-    a1, a2, a3 = a[0], a[1], a[2]
     x0 = M_h*l_t
     x1 = a1*l_s
     x2 = R*a1
@@ -377,8 +385,7 @@ def stance_knee_moment(q, u, a, P):
     x47 = x45*x5
     x48 = x11*x44
     x49 = u2**2
-    out = np.empty(1)
-    out[0] = I_s*a3 + I_t*a1 + I_t*a2 + M_h*x8 - R*x41 - R*x46 - R*x47 - a1*c_t*x17 - a1*x29*x35 - a1*x37 + a1*x9 + a2*x33*x5 - a2*x37 + a2*x9 + c_s**2*x13 - c_s*x29*x34 - g*x21*math.sin(gamma + x25) + l_s*x41 + l_s*x46 + l_s*x47 + l_t*x46 + x0*x1 + x0*x24 + x1*x17 - x1*x21*x29 - x10*x31 + x10 - x12*x31 + x12 + x14*x20 - x14 + x15*x20 - x15*x23 + x15*x31 - x15 + x16*x8 + x17*x24 + x18*x20 - x18 - x19*x31 - x19 - x20*x4 + x22*x29 - x22*math.cos(q3) - x23*x4 - x24*x3 + x24*x5 - x27*x3 - x27*x5 + x31*x4 - x31*x6 + x33*x34 - x35*x39*x42 + x35*x40 - x36*x44*x49 + x38*x48 + x4 + x42*x43 - x43*x49 - x48*x49 + x6
+    o0 = I_s*a3 + I_t*a1 + I_t*a2 + M_h*x8 - R*x41 - R*x46 - R*x47 - a1*c_t*x17 - a1*x29*x35 - a1*x37 + a1*x9 + a2*x33*x5 - a2*x37 + a2*x9 + c_s**2*x13 - c_s*x29*x34 - g*x21*math.sin(gamma + x25) + l_s*x41 + l_s*x46 + l_s*x47 + l_t*x46 + x0*x1 + x0*x24 + x1*x17 - x1*x21*x29 - x10*x31 + x10 - x12*x31 + x12 + x14*x20 - x14 + x15*x20 - x15*x23 + x15*x31 - x15 + x16*x8 + x17*x24 + x18*x20 - x18 - x19*x31 - x19 - x20*x4 + x22*x29 - x22*math.cos(q3) - x23*x4 - x24*x3 + x24*x5 - x27*x3 - x27*x5 + x31*x4 - x31*x6 + x33*x34 - x35*x39*x42 + x35*x40 - x36*x44*x49 + x38*x48 + x4 + x42*x43 - x43*x49 - x48*x49 + x6
     if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
         z0 = M_h*d_k
         z1 = math.sin(q1)
@@ -458,17 +465,22 @@ def stance_knee_moment(q, u, a, P):
         z75 = l_t*z14
         z76 = z44*z60
         z77 = z44*z64
-        out[0] += M_h*a1*d_f*d_k*z41 + M_h*a1*d_f*d_k*z42 + M_h*d_k*l_s*z41*z49 + M_h*d_k*l_s*z42*z49 + M_h*d_k*l_t*z41*z49 + M_h*d_k*l_t*z42*z49 + R*a1*d_k*m_s*z1*z20 + R*a1*d_k*m_s*z10*z6 + R*a1*d_k*m_s*z13 + R*d_k*m_s*z1*z13*z49 + R*d_k*m_s*z10*z20*z49 + a1*c_s*d_f*m_s*z1*z19 + a1*c_t*d_f*m_t*z1*z20 + a1*d_f*d_k*m_s*z1*z6 + a1*d_f*d_k*m_s*z10*z19 + a1*d_f*d_k*m_s*z41 + a1*d_f*d_k*m_s*z42 + 2*a1*d_f*d_k*m_t*z41 + 2*a1*d_f*d_k*m_t*z42 + a1*d_f*l_t*m_s*z1*z20 - a1*d_f*m_s*z25 + a1*d_k*l_s*m_s*z1*z19 + a1*d_k*l_s*m_s*z10*z13 + a1*d_k*l_t*m_s*z1*z19 + a1*d_k*l_t*m_s*z10*z13 - a1*z0*z2 - a1*z15*z2 + a2*c_s*d_k*m_s*z20*z6 + a2*c_t*d_k*m_t*z1*z20 + a2*d_k*l_t*m_s*z20*z6 + a2*m_s*z13**2*z43 + a2*m_s*z20**2*z43 - a2*z37*z38 + a3*c_s*d_k*m_s*z1*z19 + a3*c_s*d_k*m_s*z20*z6 + a3*d_k*l_t*m_s*z1*z19 + a3*d_k*l_t*m_s*z20*z6 + a3*m_s*z1*z43*z6 + a3*m_s*z10*z19*z43 + a3*m_s*z19**2*z43 + a3*m_s*z43*z6**2 + c_s*d_f*m_s*z1*z49*z6 + c_s*d_f*m_s*z10*z19*z49 + c_s*d_k*m_s*z13*z6*z64 + c_s*d_k*m_s*z19*z20*z64 - c_s*z57*z65 - c_s*z58*z65 + c_t*d_f*m_t*z1*z13*z49 + c_t*d_f*m_t*z10*z20*z49 + c_t*d_f*m_t*z41*z49 + c_t*d_f*m_t*z42*z49 + d_f*d_k*m_s*z1*z20*z49 + d_f*d_k*m_s*z10*z49*z6 + d_f*l_t*m_s*z1*z13*z49 + d_f*l_t*m_s*z10*z20*z49 - d_f*z1*z23*z3 - d_f*z28*z29 + d_k*g*m_s*z11*z20 + d_k*g*m_s*z13*z8 + d_k*l_s*m_s*z1*z49*z6 + d_k*l_s*m_s*z10*z19*z49 + d_k*l_s*m_s*z41*z49 + d_k*l_s*m_s*z42*z49 + 2*d_k*l_s*m_t*z41*z49 + 2*d_k*l_s*m_t*z42*z49 + d_k*l_t*m_s*z1*z49*z6 + d_k*l_t*m_s*z10*z19*z49 + d_k*l_t*m_s*z13*z6*z64 + d_k*l_t*m_s*z19*z20*z64 + d_k*l_t*m_s*z41*z49 + d_k*l_t*m_s*z42*z49 + 2*d_k*l_t*m_t*z41*z49 + 2*d_k*l_t*m_t*z42*z49 - l_t*z34*z36 + m_s*z1*z19*z43*z64 + m_s*z10*z13*z43*z60 + m_s*z13*z19*z43*z60 + m_s*z20*z43*z6*z64 - z1*z17 - z1*z46 - z1*z5 - z10*z18 - z10*z23*z4 - z10*z47 - z12*z21 - z12*z7 - z13*z48*z6 - z17*z6 - z18*z19 - z19*z20*z48 - z19*z47 - z20*z6*z76 - z21*z9 - z22*z5 - z22*z69 - z24*z32 - z24*z33 - z24*z40 - z24*z77 - z25*z39 - z26*z27 - z27*z30 - z28*z67 - z28*z70 - z28*z71 - z30*z51 - z30*z53 - z31*z32 - z31*z33 - z31*z76 - z34*z40 - z34*z77 - z35*z36 - z35*z39 - z37*z69 - z41*z50 - z41*z54 - z41*z56 - z41*z74 - z42*z50 - z42*z54 - z42*z56 - z42*z74 - z46*z6 - z5*z6 - z51*z52 - z51*z75 - z52*z53 - z53*z75 - z54*z57 - z54*z58 - z57*z73 - z58*z73 - z59*z62 - z59*z72 - z62*z63 - z63*z72 - z66*z67 - z66*z70 - z66*z71 - z7*z9
+        o0 += M_h*a1*d_f*d_k*z41 + M_h*a1*d_f*d_k*z42 + M_h*d_k*l_s*z41*z49 + M_h*d_k*l_s*z42*z49 + M_h*d_k*l_t*z41*z49 + M_h*d_k*l_t*z42*z49 + R*a1*d_k*m_s*z1*z20 + R*a1*d_k*m_s*z10*z6 + R*a1*d_k*m_s*z13 + R*d_k*m_s*z1*z13*z49 + R*d_k*m_s*z10*z20*z49 + a1*c_s*d_f*m_s*z1*z19 + a1*c_t*d_f*m_t*z1*z20 + a1*d_f*d_k*m_s*z1*z6 + a1*d_f*d_k*m_s*z10*z19 + a1*d_f*d_k*m_s*z41 + a1*d_f*d_k*m_s*z42 + 2*a1*d_f*d_k*m_t*z41 + 2*a1*d_f*d_k*m_t*z42 + a1*d_f*l_t*m_s*z1*z20 - a1*d_f*m_s*z25 + a1*d_k*l_s*m_s*z1*z19 + a1*d_k*l_s*m_s*z10*z13 + a1*d_k*l_t*m_s*z1*z19 + a1*d_k*l_t*m_s*z10*z13 - a1*z0*z2 - a1*z15*z2 + a2*c_s*d_k*m_s*z20*z6 + a2*c_t*d_k*m_t*z1*z20 + a2*d_k*l_t*m_s*z20*z6 + a2*m_s*z13**2*z43 + a2*m_s*z20**2*z43 - a2*z37*z38 + a3*c_s*d_k*m_s*z1*z19 + a3*c_s*d_k*m_s*z20*z6 + a3*d_k*l_t*m_s*z1*z19 + a3*d_k*l_t*m_s*z20*z6 + a3*m_s*z1*z43*z6 + a3*m_s*z10*z19*z43 + a3*m_s*z19**2*z43 + a3*m_s*z43*z6**2 + c_s*d_f*m_s*z1*z49*z6 + c_s*d_f*m_s*z10*z19*z49 + c_s*d_k*m_s*z13*z6*z64 + c_s*d_k*m_s*z19*z20*z64 - c_s*z57*z65 - c_s*z58*z65 + c_t*d_f*m_t*z1*z13*z49 + c_t*d_f*m_t*z10*z20*z49 + c_t*d_f*m_t*z41*z49 + c_t*d_f*m_t*z42*z49 + d_f*d_k*m_s*z1*z20*z49 + d_f*d_k*m_s*z10*z49*z6 + d_f*l_t*m_s*z1*z13*z49 + d_f*l_t*m_s*z10*z20*z49 - d_f*z1*z23*z3 - d_f*z28*z29 + d_k*g*m_s*z11*z20 + d_k*g*m_s*z13*z8 + d_k*l_s*m_s*z1*z49*z6 + d_k*l_s*m_s*z10*z19*z49 + d_k*l_s*m_s*z41*z49 + d_k*l_s*m_s*z42*z49 + 2*d_k*l_s*m_t*z41*z49 + 2*d_k*l_s*m_t*z42*z49 + d_k*l_t*m_s*z1*z49*z6 + d_k*l_t*m_s*z10*z19*z49 + d_k*l_t*m_s*z13*z6*z64 + d_k*l_t*m_s*z19*z20*z64 + d_k*l_t*m_s*z41*z49 + d_k*l_t*m_s*z42*z49 + 2*d_k*l_t*m_t*z41*z49 + 2*d_k*l_t*m_t*z42*z49 - l_t*z34*z36 + m_s*z1*z19*z43*z64 + m_s*z10*z13*z43*z60 + m_s*z13*z19*z43*z60 + m_s*z20*z43*z6*z64 - z1*z17 - z1*z46 - z1*z5 - z10*z18 - z10*z23*z4 - z10*z47 - z12*z21 - z12*z7 - z13*z48*z6 - z17*z6 - z18*z19 - z19*z20*z48 - z19*z47 - z20*z6*z76 - z21*z9 - z22*z5 - z22*z69 - z24*z32 - z24*z33 - z24*z40 - z24*z77 - z25*z39 - z26*z27 - z27*z30 - z28*z67 - z28*z70 - z28*z71 - z30*z51 - z30*z53 - z31*z32 - z31*z33 - z31*z76 - z34*z40 - z34*z77 - z35*z36 - z35*z39 - z37*z69 - z41*z50 - z41*z54 - z41*z56 - z41*z74 - z42*z50 - z42*z54 - z42*z56 - z42*z74 - z46*z6 - z5*z6 - z51*z52 - z51*z75 - z52*z53 - z53*z75 - z54*z57 - z54*z58 - z57*z73 - z58*z73 - z59*z62 - z59*z72 - z62*z63 - z63*z72 - z66*z67 - z66*z70 - z66*z71 - z7*z9
+    return o0
+
+
+@njit(cache=True, error_model="numpy")
+def stance_knee_moment(q, u, a, P):
+    """Moment [N m, CCW] of the stance shank on the parts above the stance knee, given q, u and q'' = a (> 0 flexes the knee: the stop holds it; < 0 extends it: the extensor must)."""
+    out = np.empty(1)
+    out[0] = stance_knee_moment_t(q[0], q[1], q[2], u[0], u[1], u[2], a[0], a[1], a[2], P)
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def stance_contact_force(q, u, a, P):
-    """Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."""
+def stance_contact_force_t(q1, q2, q3, u1, u2, u3, a1, a2, a3, P):
+    """stance_contact_force with scalar coordinates, entries as a tuple."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
-    q1, q2, q3 = q[0], q[1], q[2]
-    u1, u2, u3 = u[0], u[1], u[2]
-    a1, a2, a3 = a[0], a[1], a[2]
     x0 = R*a1
     x1 = M_h*x0
     x2 = math.sin(gamma)
@@ -510,9 +522,8 @@ def stance_contact_force(q, u, a, P):
     x38 = x18*x28
     x39 = R*x37
     x40 = l_s*x37
-    out = np.empty(2)
-    out[0] = M_h*R*a1*x10 + M_h*l_s*x20*x21 + M_h*l_t*x20*x21 + 2*R*a1*m_s*x10 + 2*R*a1*m_t*x10 + a1*c_s*m_s*x10 + a1*c_t*m_t*x10 + a2*c_t*m_t*x18 + a2*l_t*m_s*x18 + a3*c_s*m_s*x19 + 2*l_s*m_s*x20*x21 + 2*l_s*m_t*x20*x21 + l_t*m_s*x20*x21 + 2*l_t*m_t*x20*x21 - m_s*x8 - m_t*x8 - x1 - x11*x12 - x11*x13 - x11*x17 - x11*x9 - x13*x30 - x14*x15 - x14*x31 - x15*x16 - x16*x31 - x2*x3 - x22*x23 - x22*x24 - x22*x27 - x25*x26 - x27*x30 - x5 - x6
-    out[1] = a3*x24*x25 + m_s*x33 + m_t*x33 + x1*x21 - x12*x34 - x12*x37 - x13*x34 + x13*x35 - x13*x37 + x13*x38 - x14*x36 + x14*x39 - x14*x40 - x16*x36 + x16*x39 - x16*x40 - x17*x34 - x17*x37 + x19*x26 + x21*x5 + x21*x6 + x23*x37 + x24*x34 + x24*x37 + x27*x34 + x27*x35 + x27*x37 + x27*x38 + x3*x32 - x34*x9 - x37*x9
+    o0 = M_h*R*a1*x10 + M_h*l_s*x20*x21 + M_h*l_t*x20*x21 + 2*R*a1*m_s*x10 + 2*R*a1*m_t*x10 + a1*c_s*m_s*x10 + a1*c_t*m_t*x10 + a2*c_t*m_t*x18 + a2*l_t*m_s*x18 + a3*c_s*m_s*x19 + 2*l_s*m_s*x20*x21 + 2*l_s*m_t*x20*x21 + l_t*m_s*x20*x21 + 2*l_t*m_t*x20*x21 - m_s*x8 - m_t*x8 - x1 - x11*x12 - x11*x13 - x11*x17 - x11*x9 - x13*x30 - x14*x15 - x14*x31 - x15*x16 - x16*x31 - x2*x3 - x22*x23 - x22*x24 - x22*x27 - x25*x26 - x27*x30 - x5 - x6
+    o1 = a3*x24*x25 + m_s*x33 + m_t*x33 + x1*x21 - x12*x34 - x12*x37 - x13*x34 + x13*x35 - x13*x37 + x13*x38 - x14*x36 + x14*x39 - x14*x40 - x16*x36 + x16*x39 - x16*x40 - x17*x34 - x17*x37 + x19*x26 + x21*x5 + x21*x6 + x23*x37 + x24*x34 + x24*x37 + x27*x34 + x27*x35 + x27*x37 + x27*x38 + x3*x32 - x34*x9 - x37*x9
     if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
         z0 = math.sin(q1)
         z1 = M_h*d_f
@@ -532,16 +543,23 @@ def stance_contact_force(q, u, a, P):
         z15 = math.cos(q2)
         z16 = u2**2*z3
         z17 = a1*z10
-        out[0] += a1*z0*z1 - a2*z3*z8 + a3*z2*z3 + z11*z9 + z12*z13 + z14*z5 + z14*z7 - z15*z16 + z5*z6 + z6*z7
-        out[1] += M_h*d_f*z0*z9 - a1*z11 + a2*d_k*m_s*z15 - a3*z13 + 2*d_f*m_s*z0*z9 + 2*d_f*m_t*z0*z9 + d_k*m_s*z12*z2 - z16*z8 - z17*z5 - z17*z7
+        o0 += a1*z0*z1 - a2*z3*z8 + a3*z2*z3 + z11*z9 + z12*z13 + z14*z5 + z14*z7 - z15*z16 + z5*z6 + z6*z7
+        o1 += M_h*d_f*z0*z9 - a1*z11 + a2*d_k*m_s*z15 - a3*z13 + 2*d_f*m_s*z0*z9 + 2*d_f*m_t*z0*z9 + d_k*m_s*z12*z2 - z16*z8 - z17*z5 - z17*z7
+    return o0, o1
+
+
+@njit(cache=True, error_model="numpy")
+def stance_contact_force(q, u, a, P):
+    """Ground reaction (F_x tangential, F_y normal) [N] on the walker at the stance foot, given q, u and q'' = a (total linear-momentum balance). F_y <= 0 = no compressive contact."""
+    out = np.empty(2)
+    out[0], out[1] = stance_contact_force_t(q[0], q[1], q[2], u[0], u[1], u[2], a[0], a[1], a[2], P)
     return out
 
 
 @njit(cache=True, error_model="numpy")
-def stance_points(q, x0, h_st, P):
-    """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
+def stance_points_t(q1, q2, q3, x0, h_st, P):
+    """stance_points with scalar coordinates, entries as a tuple."""
     M_h, m_t, m_s, l_t, l_s, c_t, c_s, I_t, I_s, R, g, gamma, d_k, d_f = P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13]
-    q1, q2, q3 = q[0], q[1], q[2]
     x1 = math.sin(q1)
     x2 = l_t*x1
     x3 = R - l_s
@@ -553,15 +571,14 @@ def stance_points(q, x0, h_st, P):
     x9 = l_t*x7 - x3*x7 + x8
     x10 = math.sin(q2)
     x11 = -l_t*math.cos(q2) + x9
-    out = np.empty(8)
-    out[0] = -x6
-    out[1] = x9
-    out[2] = l_t*x10 + x0 + x1*x3 - x2 - x4
-    out[3] = x11
-    out[4] = l_t*x10 - x3*math.sin(q3) - x6
-    out[5] = x11 + x3*math.cos(q3)
-    out[6] = -x5
-    out[7] = x8
+    o0 = -x6
+    o1 = x9
+    o2 = l_t*x10 + x0 + x1*x3 - x2 - x4
+    o3 = x11
+    o4 = l_t*x10 - x3*math.sin(q3) - x6
+    o5 = x11 + x3*math.cos(q3)
+    o6 = -x5
+    o7 = x8
     if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)
         z0 = d_f*math.cos(q1)
         z1 = d_f*math.sin(q1)
@@ -569,12 +586,20 @@ def stance_points(q, x0, h_st, P):
         z3 = -d_k*math.sin(q2) + z1
         z4 = math.cos(q3)
         z5 = math.sin(q3)
-        out[0] += -z0
-        out[1] += -z1
-        out[2] += -z2
-        out[3] += -z3
-        out[4] += d_f*z4 - d_k*z4 - z2
-        out[5] += d_f*z5 - d_k*z5 - z3
+        o0 += -z0
+        o1 += -z1
+        o2 += -z2
+        o3 += -z3
+        o4 += d_f*z4 - d_k*z4 - z2
+        o5 += d_f*z5 - d_k*z5 - z3
+    return o0, o1, o2, o3, o4, o5, o6, o7
+
+
+@njit(cache=True, error_model="numpy")
+def stance_points(q, x0, h_st, P):
+    """(hip x, y, swing knee x, y, swing foot arc centre x, y, stance arc centre x, y) [m]."""
+    out = np.empty(8)
+    out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = stance_points_t(q[0], q[1], q[2], x0, h_st, P)
     return out
 
 

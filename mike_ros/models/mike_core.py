@@ -145,26 +145,34 @@ def _geometry_into(y, C, eps, deps):
     phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
     extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (the swing knee, and the
     stance knee while it yields: psi_st = y[Y_PSI_ST], zero while it is locked)."""
+    e, d = _geometry_t(y, C)
+    for g in range(4):
+        eps[g] = e[g]
+        deps[g] = d[g]
+
+
+@njit(cache=True, error_model="numpy")
+def _geometry_t(y, C):
+    """(eps, deps) of the four groups (A, B, C, D) as two 4-tuples: :func:`_geometry_into` without arrays (the
+    right-hand side's form: an array argument costs an atomic reference-count increment and decrement)."""
     phi, dphi = hip_phi(y, C)
     rl = C[C_HM_R] / C[C_HM_L0] if C[C_HM_L0] > 0.0 else 0.0
     sp = C[C_PHISP]
-    eps[0] = C[C_HM_EPS0] - rl * (phi + sp)
-    deps[0] = -rl * dphi
-    eps[1] = C[C_HM_EPS0] - rl * (sp - phi)
-    deps[1] = rl * dphi
+    e0 = C[C_HM_EPS0] - rl * (phi + sp)
+    d0 = -rl * dphi
+    e1 = C[C_HM_EPS0] - rl * (sp - phi)
+    d1 = rl * dphi
     rk = C[C_KM_R] / C[C_KM_L0] if C[C_KM_L0] > 0.0 else 0.0
     psi = y[1] - y[2]
     dpsi = y[4] - y[5]
-    outer_stance = C[C_OUTER_STANCE] > 0.5
-    for g in range(2, 4):
-        swing = (g == 3) if outer_stance else (g == 2)  # C = outer leg's extensors, D = inner's
-        if swing:
-            eps[g] = C[C_KM_EPS0] - rk * psi
-            deps[g] = -rk * dpsi
-        else:
-            # the stance knee: straight (psi_st = 0) unless it yields
-            eps[g] = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
-            deps[g] = -rk * y[Y_DPSI_ST]
+    e_sw = C[C_KM_EPS0] - rk * psi
+    d_sw = -rk * dpsi
+    # the stance knee: straight (psi_st = 0) unless it yields
+    e_st = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
+    d_st = -rk * y[Y_DPSI_ST]
+    if C[C_OUTER_STANCE] > 0.5:  # C = outer leg's extensors (stance), D = inner's (swing)
+        return (e0, e1, e_st, e_sw), (d0, d1, d_st, d_sw)
+    return (e0, e1, e_sw, e_st), (d0, d1, d_sw, d_st)
 
 
 @njit(cache=True, error_model="numpy")
@@ -208,11 +216,24 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
     (hip A, hip B, knee extensors), and the viscous and friction parts. The hip bearing adds -c0 dphi and
     the smooth dry friction; the knee the passive flexion spring (booked with the extensors), the bearing
     damper and the dry friction."""
+    q, pw = _joint_forces_t(y, C, eps, deps)
+    for i in range(3):
+        Q[i] = q[i]
+    for i in range(NPOW):
+        powers[i] = pw[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _joint_forces_t(y, C, eps, deps):
+    """(Q (3-tuple), powers (NPOW-tuple)): :func:`_joint_forces_into` without output arrays, the same
+    arithmetic in the same order (the right-hand side's form)."""
     n = C[C_NMUS]
     phi, dphi = hip_phi(y, C)
     outer_stance = C[C_OUTER_STANCE] > 0.5
-    for i in range(NPOW):
-        powers[i] = 0.0
+    p_hip_a = 0.0
+    p_hip_b = 0.0
+    p_damp = 0.0
+    p_fric = 0.0
     rh = C[C_HM_R]
     L0h = C[C_HM_L0]
     # hip: B (index 1) pulls phi positive, A (0) negative; dL/dt = -L0 deps/dt
@@ -222,23 +243,26 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
         sgn = 1.0 if g == 1 else -1.0
         th += sgn * n * rh * (fs + fv + ff)
         dL = -L0h * deps[g]
-        powers[POW_HIP_A + g] = -n * fs * dL
-        powers[POW_DAMP] += -n * fv * dL
-        powers[POW_FRICTION] += -n * ff * dL
+        if g == 0:
+            p_hip_a = -n * fs * dL
+        else:
+            p_hip_b = -n * fs * dL
+        p_damp += -n * fv * dL
+        p_fric += -n * ff * dL
     tb = -C[C_CHIP0] * dphi
     tf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
     th += tb + tf
-    powers[POW_DAMP] += tb * dphi
-    powers[POW_FRICTION] += tf * dphi
-    Q[0] = 0.0
-    Q[1] = 0.0
-    Q[2] = 0.0
+    p_damp += tb * dphi
+    p_fric += tf * dphi
+    q0 = 0.0
+    q1 = 0.0
+    q2 = 0.0
     if outer_stance:
-        Q[0] += th
-        Q[1] -= th
+        q0 += th
+        q1 -= th
     else:
-        Q[1] += th
-        Q[0] -= th
+        q1 += th
+        q0 -= th
     # swing knee: extensors of the swing leg (D when the outer pair stands, C when the inner)
     g = 3 if outer_stance else 2
     psi = y[1] - y[2]
@@ -251,12 +275,13 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
     tkd = C[C_KC] * dpsi
     tkf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
     tk = t_mus_s + t_mus_l + t_pass + tkd + tkf  # extending torque on the shank
-    Q[2] += tk
-    Q[1] -= tk
+    q2 += tk
+    q1 -= tk
     dL = -C[C_KM_L0] * deps[g]
-    powers[POW_KNEE_EXT] = -n * fs * dL - t_pass * dpsi
-    powers[POW_DAMP] += -n * fv * dL - tkd * dpsi
-    powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
+    p_knee = -n * fs * dL - t_pass * dpsi
+    p_damp += -n * fv * dL - tkd * dpsi
+    p_fric += -n * ff * dL - tkf * dpsi
+    return (q0, q1, q2), (p_hip_a, p_hip_b, p_knee, p_damp, p_fric)
 
 
 @njit(cache=True, error_model="numpy")
@@ -449,25 +474,26 @@ R_K7 = 6
 def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
     """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
     yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
-    the knee-unlock test), into power the powers (POW_*), into eps, deps the muscle geometry at y. With the
-    knee locked q3'' = q2''."""
+    the knee-unlock test); the powers (POW_*) are in K[kr, Y_W:Y_W + NPOW]. eps, deps, Q, power, qb, ub are
+    no longer written (kept in the signature for its callers). With the knee locked q3'' = q2''."""
     if C[C_YIELDING] > 0.5:
-        a4, f4, pw = accelerations4(y, locked, P, C, need_free)
+        a4, f4, pwa = accelerations4(y, locked, P, C, need_free)
         for i in range(4):
             a[i] = a4[i]
             free[i] = f4[i]
-        for i in range(NPOW):
-            power[i] = pw[i]
-        _geometry_into(y, C, eps, deps)
+        pw = (pwa[0], pwa[1], pwa[2], pwa[3], pwa[4])
+        eg, dg = _geometry_t(y, C)
     else:
-        # the generated scalar (_t) forms: no array allocated or reference-counted per call (qb, ub unused)
+        # scalar/tuple forms (the generated _t functions, _geometry_t, _joint_forces_t): every array argument
+        # costs an atomic reference-count increment and decrement per call, which profiling showed to be the
+        # largest single cost of a walk; eps, deps, Q, power, qb, ub are therefore unused (the powers are in K)
         M00, M01, M02, M10, M11, M12, M20, M21, M22 = stance_mass_t(y[0], y[1], y[2], P)
         h0, h1, h2 = stance_forces_t(y[0], y[1], y[2], y[3], y[4], y[5], P)
-        _geometry_into(y, C, eps, deps)
-        _joint_forces_into(y, C, eps, deps, Q, power)
-        f0 = h0 + Q[0]
-        f1 = h1 + Q[1]
-        f2 = h2 + Q[2]
+        eg, dg = _geometry_t(y, C)
+        Qt, pw = _joint_forces_t(y, C, eg, dg)
+        f0 = h0 + Qt[0]
+        f1 = h1 + Qt[1]
+        f2 = h2 + Qt[2]
         for i in range(4):
             free[i] = 0.0
         if not (locked and not need_free):
@@ -493,11 +519,11 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
     K[kr, 3] = a[0]
     K[kr, 4] = a[1]
     K[kr, 5] = a[2]
-    _gas_into(y, C, eps, deps, K, kr)
+    _gas_into(y, C, eg, dg, K, kr)
     tot = 0.0
     for i in range(NPOW):
-        K[kr, Y_W + i] = power[i]
-        tot += power[i]
+        K[kr, Y_W + i] = pw[i]
+        tot += pw[i]
     K[kr, Y_WORK] = tot
     if C[C_YIELDING] > 0.5:
         K[kr, Y_PSI_ST] = y[Y_DPSI_ST]
@@ -519,6 +545,8 @@ def accelerations(y, locked, P, C, need_free=False):
     a, free, eps, deps, Q, power, qb, ub = _scratch()
     K = np.empty((1, NY))
     _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    for i in range(NPOW):
+        power[i] = K[0, Y_W + i]
     return a, free, power
 
 

@@ -278,6 +278,34 @@ def emit_function(name, args_doc, unpack, exprs, shape, doc, corr=None, scalars=
     return "\n".join(lines) + "\n"
 
 
+def emit_combined(name, sargs, unpack, blocks, doc):
+    """One ``_t`` function computing several blocks (each (exprs, corr) as for :func:`emit_function`, cse'd on
+    its own exactly as there, symbols prefixed per block) and returning all their entries as one tuple. The
+    arithmetic of each entry is that of the block's own function, bit for bit; what is shared is only the
+    call and the sin/cos of the same angles, which LLVM computes once (and as one sincos) for both blocks."""
+    lines = ['@njit(cache=True, error_model="numpy")', f"def {name}({sargs}):", f'    """{doc}"""']
+    lines += ["    " + s_ for s_ in unpack]
+    outs = []
+    for b, (exprs, corr) in enumerate(blocks):
+        repl, red = sp.cse(list(exprs), symbols=sp.numbered_symbols(f"x{b}_"), optimizations="basic")
+        for sym, ex in repl:
+            lines.append(f"    {sym} = {sp.pycode(ex, fully_qualified_modules=True)}")
+        names = [f"o{b}_{k}" for k in range(len(red))]
+        for nm, ex in zip(names, red):
+            lines.append(f"    {nm} = {sp.pycode(ex, fully_qualified_modules=True)}")
+        if corr is not None and any(c != 0 for c in corr):
+            repl2, red2 = sp.cse(list(corr), symbols=sp.numbered_symbols(f"z{b}_"), optimizations="basic")
+            lines.append("    if d_k != 0.0 or d_f != 0.0:  # knee-hinge / foot-centre offsets (zero: collinear leg)")
+            for sym, ex in repl2:
+                lines.append(f"        {sym} = {sp.pycode(ex, fully_qualified_modules=True)}")
+            for k, ex in enumerate(red2):
+                if ex != 0:
+                    lines.append(f"        {names[k]} += {sp.pycode(ex, fully_qualified_modules=True)}")
+        outs += names
+    lines.append(f"    return {', '.join(outs)}")
+    return "\n".join(lines) + "\n"
+
+
 def main():
     t0 = time.time()
     Z = sp.Integer(0)
@@ -304,6 +332,10 @@ def main():
                                "Gravity + velocity terms h(q, u) [N m] of M q'' = h + Q (stance coordinates).",
                                corr=off(st_u, st_u0, "h"),
                                scalars=("q1, q2, q3, u1, u2, u3, P", "q[0], q[1], q[2], u[0], u[1], u[2], P", unpack_P)))
+    parts.append(emit_combined("stance_mass_forces_t", "q1, q2, q3, u1, u2, u3, P", unpack_P,
+                               [(list(st["M"]), off(st_u, st_u0, "M")), (list(st["h"]), off(st_u, st_u0, "h"))],
+                               "(M (9, row-major), h (3)): stance_mass_t and stance_forces_t in one call (the "
+                               "right-hand side's form; the same arithmetic, the angles' sin/cos computed once)."))
     parts.append(emit_function("stance_energy", "q, u, x0, h_st, P", unpack_P + unpack_q + unpack_u,
                                [st["T"], st["V"]], (2,),
                                "(kinetic, potential) energy [J]; potential zero at y = 0, x = 0 of the floor frame.",

@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force_t,
-                                                stance_forces_t, stance_knee_moment_t, stance_mass_t, stance_points,
+                                                stance_knee_moment_t, stance_mass_forces_t, stance_points,
                                                 stance_points_t)
 from mike_ros.models.mckibben import dvolume_deps, length_weight, orifice_flow_c, static_force, tension_parts, volume
 from mike_ros.models.pneumatics import dry_friction
@@ -487,8 +487,8 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
         # scalar/tuple forms (the generated _t functions, _geometry_t, _joint_forces_t): every array argument
         # costs an atomic reference-count increment and decrement per call, which profiling showed to be the
         # largest single cost of a walk; eps, deps, Q, power, qb, ub are therefore unused (the powers are in K)
-        M00, M01, M02, M10, M11, M12, M20, M21, M22 = stance_mass_t(y[0], y[1], y[2], P)
-        h0, h1, h2 = stance_forces_t(y[0], y[1], y[2], y[3], y[4], y[5], P)
+        M00, M01, M02, M10, M11, M12, M20, M21, M22, h0, h1, h2 = stance_mass_forces_t(y[0], y[1], y[2], y[3], y[4],
+                                                                                       y[5], P)
         eg, dg = _geometry_t(y, C)
         Qt, pw = _joint_forces_t(y, C, eg, dg)
         f0 = h0 + Qt[0]

@@ -308,8 +308,10 @@ def _gas_into(y, C, eps, deps, D, r):
     qout_t = 0.0
     for g in range(4):
         o = C_HM_AREA if g < 2 else C_KM_AREA
-        e = eps[g]
-        de = deps[g]
+        # constant indices only: a tuple indexed by the loop variable gets a bounds check whose raise path
+        # keeps numba from pruning the atomic reference counts of the array arguments
+        e = eps[0] if g == 0 else (eps[1] if g == 1 else (eps[2] if g == 2 else eps[3]))
+        de = deps[0] if g == 0 else (deps[1] if g == 1 else (deps[2] if g == 2 else deps[3]))
         # maximum contraction (largest volume); the knee extensor's lies beyond eps0 (pre-stretched)
         emax = 1.0 - math.sqrt(C[o + 3] / C[o + 2]) if C[o + 2] > 0.0 else 0.0
         if e > emax:

@@ -742,10 +742,13 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     Returns (t, y, code, h_last, nsteps, nrejected, nlocate): accepted and rejected steps and the trial
     steps of the event location (each a full Dormand-Prince step: 6 right-hand sides, first same as last).
     At an event, (t, y) is the state exactly at the event, before any impact map."""
+    # the parameters as a tuple: passed by value, where an array argument costs an atomic reference-count
+    # increment and decrement per call (the generated functions index P with constants only)
+    Pt = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13])
     t = t0
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
-    e0 = events(y, locked, P, C, fx, fh)
+    e0 = events(y, locked, Pt, C, fx, fh)
     if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
         return t, y, EV_BUCKLE, h, 0, 0, 0
@@ -767,7 +770,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     ev = np.empty(NEV)
     yb = np.empty(NY)
     ys = np.empty(NY)
-    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, Pt, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
     nsteps = 0
     nrej = 0
     nloc = 0
@@ -778,7 +781,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        _dopri_into(y, h, locked, P, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
+        _dopri_into(y, h, locked, Pt, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -797,7 +800,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             nrej += 1
             continue  # K[0] = rhs(y) still holds
         nsteps += 1
-        _events_into(y1, locked, P, C, fx, fh, a, free, e1)
+        _events_into(y1, locked, Pt, C, fx, fh, a, free, e1)
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
@@ -820,12 +823,12 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     for i in range(NY):
                         K2[0, i] = K[0, i]
                     k1_copied = True
-                s, ntr = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
+                s, ntr = _locate(y, h, k, e0k, e1k, locked, Pt, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
                             Q2, power2, qb2, ub2, y1, yb, ev)
                 nloc += ntr
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
-                    ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
+                    ahead = swing_foot_ahead(yb, C, Pt) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a

@@ -17,6 +17,13 @@ error against rtol 1e-12 is ~7e-8 s in the heel-strike times, so the tolerances 
 rad/s, 1e-4 Pa) catch any change of the step sequence, while leaving room for a libm that rounds a last bit
 differently on another machine. If a deliberate change of the model or its parameters moves these values,
 re-record them the same way and say why in the commit.
+
+A second reference, test/data/mike_walk40_98b26a1.json: 40-step walks at 0.55 and 0.35 MPa and the fall at
+0.25 MPa (same frozen parameters), recorded on main at 98b26a1, before the second round of speed-ups (numba
+error_model="numpy", scalar/tuple forms of the generated EOM and of the muscle terms, the parameters as a
+tuple: fewer atomic reference counts per right-hand side). On this machine those walks were bit for bit the
+same (heel-strike times, sections, pre-impact states, final state and the integrator's step counts); the
+test allows 1e-9 relative (1e-12 absolute) for a libm that rounds a last bit differently elsewhere.
 """
 
 import dataclasses
@@ -149,3 +156,31 @@ def test_ten_step_walk_equals_pre_optimisation_reference(ref_params, pressure, r
         np.testing.assert_allclose(s[3:], sec[3:], rtol=0, atol=1e-4)
         np.testing.assert_allclose(h.data["pre"]["q"], q, rtol=0, atol=1e-10)
         np.testing.assert_allclose(h.data["pre"]["u"], u, rtol=0, atol=1e-10)
+
+
+WALK40 = os.path.join(os.path.dirname(__file__), "data", "mike_walk40_98b26a1.json")
+
+
+def record_walk40(params, pressure, n_steps=40):
+    """(fallen, fall reason, t, y, heels) of an n_steps closed-loop walk; heels: per heel strike
+    [t, section (7), pre-impact q (3), u (3)] (the layout of test/data/mike_walk40_98b26a1.json)."""
+    L = params.launch
+    m = MikeModel(params, pressure_mpa=pressure)
+    ctl = start_closed_loop(m, InitialCondition(theta=L["theta_rad"], theta_dot=L["theta_dot_rad_s"],
+                                                swing_rate=L["swing_rate_rad_s"]))
+    heels = run_closed_loop(m, ctl, n_steps=n_steps)
+    rows = [[float(h.t)] + [float(v) for v in h.data["section"]] + [float(v) for v in h.data["pre"]["q"]]
+            + [float(v) for v in h.data["pre"]["u"]] for h in heels]
+    return bool(m.fallen), str(getattr(m, "fall_reason", "")), float(m.t), np.array(m.y, dtype=float), rows
+
+
+@pytest.mark.parametrize("pressure", ["0.55", "0.35", "0.25"])
+def test_forty_step_walks_equal_the_reference(ref_params, pressure):
+    with open(WALK40) as f:
+        ref = json.load(f)["walks"][pressure]
+    fallen, reason, t, y, heels = record_walk40(ref_params, float(pressure))
+    assert (fallen, reason) == (ref["fallen"], ref["reason"])
+    assert len(heels) == len(ref["heels"])
+    np.testing.assert_allclose(np.array(heels), np.array(ref["heels"]), rtol=1e-9, atol=1e-12)
+    assert abs(t - ref["t_end"]) <= 1e-9 * abs(ref["t_end"])
+    np.testing.assert_allclose(y, ref["y_end"], rtol=1e-9, atol=1e-12)

@@ -113,25 +113,24 @@ def _make_loop(name):
 
     @njit
     def loop(y, locked, P, C, fx, fh, n):
-        a, free, eps, deps, Q, power, qb, ub = core._scratch()
+        a, free = np.zeros(4), np.zeros(4)
         K = np.empty((7, core.NY))
         yt = np.empty(core.NY)
         y5 = np.empty(core.NY)
         err = np.empty(core.NY)
         ev = np.empty(core.NEV)
-        core._rhs_into(y, locked, P, C, True, K, 0, a, free, eps, deps, Q, power, qb, ub)
+        core._rhs_into(y, locked, P, C, True, K, 0, a, free)
         acc = 0.0
         for i in range(n):
             y[0] += 1e-15  # a new state each call (nothing can be hoisted out of the loop)
             if name == "rhs":
-                core._rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+                core._rhs_into(y, locked, P, C, False, K, 0, a, free)
                 acc += K[0, 3]
             elif name == "events":
                 core._events_into(y, locked, P, C, fx, fh, a, free, ev)
                 acc += ev[0]
             else:
-                core._dopri_into(y, 1e-3, locked, P, C, True, K, yt, y5, err, a, free, eps, deps, Q, power, qb,
-                                 ub)
+                core._dopri_into(y, 1e-3, locked, P, C, True, K, yt, y5, err, a, free)
                 acc += y5[3]
         return acc
 

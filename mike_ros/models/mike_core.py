@@ -467,17 +467,19 @@ def solve3(M, f):
 # and passed as separate arrays and row indices, not as views: a view costs an atomic reference-count
 # increment and decrement, which profiling showed to be the largest single cost of a stage):
 #   K (7 x NY): the seven Dormand-Prince stages; yt, y5, err (NY): the stage argument, the step's result
-#   and its error; S = (a, free, eps, deps, Q, power, qb, ub): the right-hand side's scratch (accelerations,
-#   free-knee accelerations, muscle geometry, joint torques, powers, q and u of the stance coordinates)
+#   and its error; a, free (4, _scratch()): the accelerations and free-knee accelerations (the event functions
+#   read them). No other scratch arrays: inside the right-hand side the muscle geometry, joint torques and
+#   powers are tuples, and P is a tuple in integrate, because every array argument of a compiled call that can
+#   fail costs an atomic incref and decref (perf: ~1/3 of a walk's CPU before error_model="numpy" and these)
 R_K7 = 6
 
 
 @njit(cache=True, error_model="numpy")
-def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
+def _rhs_into(y, locked, P, C, need_free, K, kr, a, free):
     """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
     yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
-    the knee-unlock test); the powers (POW_*) are in K[kr, Y_W:Y_W + NPOW]. eps, deps, Q, power, qb, ub are
-    no longer written (kept in the signature for its callers). With the knee locked q3'' = q2''."""
+    the knee-unlock test); the powers (POW_*) are in K[kr, Y_W:Y_W + NPOW]. With the knee locked q3'' = q2''.
+    The muscle geometry, joint torques and powers are tuples inside (see the workspace note above)."""
     if C[C_YIELDING] > 0.5:
         a4, f4, pwa = accelerations4(y, locked, P, C, need_free)
         for i in range(4):
@@ -488,7 +490,7 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
     else:
         # scalar/tuple forms (the generated _t functions, _geometry_t, _joint_forces_t): every array argument
         # costs an atomic reference-count increment and decrement per call, which profiling showed to be the
-        # largest single cost of a walk; eps, deps, Q, power, qb, ub are therefore unused (the powers are in K)
+        # largest single cost of a walk (the powers go to K)
         M00, M01, M02, M10, M11, M12, M20, M21, M22, h0, h1, h2 = stance_mass_forces_t(y[0], y[1], y[2], y[3], y[4],
                                                                                        y[5], P)
         eg, dg = _geometry_t(y, C)
@@ -534,9 +536,8 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
 
 @njit(cache=True, error_model="numpy")
 def _scratch():
-    """(a, free, eps, deps, Q, power, qb, ub): the scratch arrays of :func:`_rhs_into`."""
-    return (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(NPOW), np.zeros(3),
-            np.zeros(3))
+    """(a, free): the accelerations and free-knee accelerations that :func:`_rhs_into` fills."""
+    return np.zeros(4), np.zeros(4)
 
 
 @njit(cache=True, error_model="numpy")
@@ -544,9 +545,10 @@ def accelerations(y, locked, P, C, need_free=False):
     """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
     for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
     stance knee yields (else 0)."""
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
+    power = np.empty(NPOW)
     K = np.empty((1, NY))
-    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free)
     for i in range(NPOW):
         power[i] = K[0, Y_W + i]
     return a, free, power
@@ -554,9 +556,9 @@ def accelerations(y, locked, P, C, need_free=False):
 
 @njit(cache=True, error_model="numpy")
 def rhs(y, locked, P, C):
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K = np.empty((1, NY))
-    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free)
     return K[0].copy()
 
 
@@ -641,32 +643,32 @@ def swing_foot_ahead(y, C, P):
 
 
 @njit(cache=True, error_model="numpy")
-def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub):
+def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free):
     """One Dormand-Prince 5(4) step of size h from y, with K[0] = rhs(y) already there (first same as last:
     the previous step's K[R_K7]). Leaves y5 and the error vector in y5, err, rhs(y5) in K[R_K7] and the
     accelerations at y5 (free-knee ones too with need_free) in a, free for the event functions. The same
     arithmetic, term by term, as the array form this replaced (y + h * (0.2 * k1), ...)."""
     for i in range(NY):
         yt[i] = y[i] + h * (0.2 * K[0, i])
-    _rhs_into(yt, locked, P, C, False, K, 1, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 1, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (3.0 / 40.0 * K[0, i] + 9.0 / 40.0 * K[1, i])
-    _rhs_into(yt, locked, P, C, False, K, 2, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 2, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (44.0 / 45.0 * K[0, i] - 56.0 / 15.0 * K[1, i] + 32.0 / 9.0 * K[2, i])
-    _rhs_into(yt, locked, P, C, False, K, 3, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 3, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (19372.0 / 6561.0 * K[0, i] - 25360.0 / 2187.0 * K[1, i] + 64448.0 / 6561.0 * K[2, i]
                             - 212.0 / 729.0 * K[3, i])
-    _rhs_into(yt, locked, P, C, False, K, 4, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 4, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (9017.0 / 3168.0 * K[0, i] - 355.0 / 33.0 * K[1, i] + 46732.0 / 5247.0 * K[2, i]
                             + 49.0 / 176.0 * K[3, i] - 5103.0 / 18656.0 * K[4, i])
-    _rhs_into(yt, locked, P, C, False, K, 5, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 5, a, free)
     for i in range(NY):
         y5[i] = y[i] + h * (35.0 / 384.0 * K[0, i] + 500.0 / 1113.0 * K[2, i] + 125.0 / 192.0 * K[3, i]
                             - 2187.0 / 6784.0 * K[4, i] + 11.0 / 84.0 * K[5, i])
-    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free)
     for i in range(NY):
         err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * K[0, i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * K[2, i]
                       + (125.0 / 192.0 - 393.0 / 640.0) * K[3, i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * K[4, i]
@@ -676,13 +678,13 @@ def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, dep
 @njit(cache=True, error_model="numpy")
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K = np.empty((7, NY))
     yt = np.empty(NY)
     y5 = np.empty(NY)
     err = np.empty(NY)
-    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
-    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free)
+    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free)
     return y5, err
 
 
@@ -695,8 +697,7 @@ def _active(k, e0, e1):
 
 
 @njit(cache=True, error_model="numpy")
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub,
-            y1, yb, ev):
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, y1, yb, ev):
     """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
     of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold
     rhs(y); K, yt, ys, err and the scratch (s*) are the trial steps' workspace."""
@@ -713,7 +714,7 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
-        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub)
+        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree)
         _events_into(ys, locked, P, C, fx, fh, sa, sfree, ev)
         fs = ev[k]
         if k == 3:
@@ -761,16 +762,16 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     yt = np.empty(NY)
     y1 = np.empty(NY)
     err = np.empty(NY)
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K2 = np.empty((7, NY))
     ys2 = np.empty(NY)
     err2 = np.empty(NY)
-    a2, free2, eps2, deps2, Q2, power2, qb2, ub2 = _scratch()
+    a2, free2 = np.zeros(4), np.zeros(4)
     e1 = np.empty(NEV)
     ev = np.empty(NEV)
     yb = np.empty(NY)
     ys = np.empty(NY)
-    _rhs_into(y, locked, Pt, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, Pt, C, need_free, K, 0, a, free)
     nsteps = 0
     nrej = 0
     nloc = 0
@@ -781,7 +782,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        _dopri_into(y, h, locked, Pt, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
+        _dopri_into(y, h, locked, Pt, C, need_free, K, yt, y1, err, a, free)
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -823,8 +824,8 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     for i in range(NY):
                         K2[0, i] = K[0, i]
                     k1_copied = True
-                s, ntr = _locate(y, h, k, e0k, e1k, locked, Pt, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
-                            Q2, power2, qb2, ub2, y1, yb, ev)
+                s, ntr = _locate(y, h, k, e0k, e1k, locked, Pt, C, fx, fh, K2, yt, ys2, err2, a2, free2, y1, yb,
+                                 ev)
                 nloc += ntr
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)

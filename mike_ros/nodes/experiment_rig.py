@@ -3,8 +3,9 @@
 into its own MCAP bag. The protocols (:mod:`mike_ros.experiments.protocols`) are pure; this is the
 translation to the graph.
 
-- ``set_pressure`` -> ``sim/set_pressure``; ``reset`` -> ``sim/reset`` (its answer carries the launch time);
-  ``inject_step_down`` -> ``sim/inject_step_down``; ``run`` spins until ``sim/heel_strike`` has given the
+- ``set_pressure`` -> ``sim/set_pressure``; ``reset`` -> ``sim/reset`` with the trial's step-downs in the
+  same request (its answer carries the launch time; a separate ``sim/inject_step_down`` could reach a
+  lockstep sim after the walker had passed the edge); ``run`` spins until ``sim/heel_strike`` has given the
   heel strikes or ``sim/fall`` the fall. The hip position at a heel strike comes from the ``sim/walker``
   sample stamped at that instant (the sim publishes one at every heel strike; else interpolated).
 - Recording (raw subscriptions, :class:`mike_ros.bag.BagWriter`): ``foot_switches``, ``valve_command``,
@@ -41,6 +42,9 @@ MARKERS = ("sim/markers", "visualization_msgs/msg/MarkerArray", "reliable")
 # one of them stamped at or after a trial's end means all of that topic's messages of the trial have arrived
 # (a reliable topic keeps its order). /clock is best effort by convention: recorded, never waited for.
 RUNNING_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/muscles", "sim/walker", "sim/markers")
+# of those, the ones with messages at every exchange of every trial (the sim's samples and walker states, the
+# controller's answers): a trial without any is a recording loss
+ALWAYS_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/walker")
 TRIAL_TOPIC = "/experiment/trial"
 
 
@@ -96,7 +100,7 @@ class RosRig:
 
         from mike_ros.bag import BagWriter, QosProfile as BagQos
         from mike_ros.msg import Fall, HeelStrike, WalkerState
-        from mike_ros.srv import InjectStepDown, Reset, SetPressure
+        from mike_ros.srv import Reset, SetPressure
 
         self.node, self.rclpy = node, rclpy
         self.out_dir = out_dir
@@ -105,9 +109,8 @@ class RosRig:
             service_timeout_s, stall_timeout_s, startup_timeout_s
         os.makedirs(out_dir, exist_ok=True)
         self.cli_reset = node.create_client(Reset, "sim/reset")
-        self.cli_step = node.create_client(InjectStepDown, "sim/inject_step_down")
         self.cli_pressure = node.create_client(SetPressure, "sim/set_pressure")
-        self.srv = dict(Reset=Reset, InjectStepDown=InjectStepDown, SetPressure=SetPressure)
+        self.srv = dict(Reset=Reset, SetPressure=SetPressure)
         self.msgcls = dict(HeelStrike=HeelStrike, Fall=Fall, WalkerState=WalkerState)
         self.deser, self.ser, self.String = deserialize_message, serialize_message, String
         self.BagWriter, self.BagQos = BagWriter, BagQos
@@ -120,7 +123,7 @@ class RosRig:
         self.walker_ns = -1  # latest sim/walker stamp received
         self.subs = []
         for topic, type_name, rel in self.topics:
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2000,
                              reliability=ReliabilityPolicy.RELIABLE if rel == "reliable"
                              else ReliabilityPolicy.BEST_EFFORT, durability=DurabilityPolicy.VOLATILE)
             self.subs.append(node.create_subscription(_resolve(type_name), topic, self._make_cb(topic), qos, raw=True))
@@ -201,8 +204,7 @@ class RosRig:
     def wait_for_graph(self):
         """Wait until the sim's services are there and the walker walks (a controller subscribed)."""
         tmo = self.startup_timeout_s
-        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_step, "sim/inject_step_down"),
-                          (self.cli_pressure, "sim/set_pressure")):
+        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_pressure, "sim/set_pressure")):
             self.spin_for(cli.service_is_ready, tmo,
                           f"no {name} service after {tmo:.0f} s: start the sim first "
                           "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
@@ -210,6 +212,23 @@ class RosRig:
         self.spin_for(lambda: self.seen.get(js, 0) > 0, tmo,
                       f"no messages on {js} after {tmo:.0f} s: is the controller running "
                       "(the sim holds the walker until one subscribes)?")
+        # DDS discovers each pair of processes on its own: seeing the sim's messages says nothing of the
+        # controller's writer. Under load the demo's first trial was recorded before that writer was matched,
+        # and its bag held no valve command at all. So every recorded topic with a publisher in the graph
+        # must be matched by this recorder's subscription before the first trial.
+        subs = {self.node.resolve_topic_name(t): sub for (t, _, _), sub in zip(self.topics, self.subs)}
+        vc = self.node.resolve_topic_name("valve_command")
+        self.spin_for(lambda: subs[vc].get_publisher_count() > 0, tmo,
+                      f"no publisher on {vc} matched after {tmo:.0f} s: is the controller running?")
+
+        def unmatched():
+            return sorted(t for t, sub in subs.items() if sub.get_publisher_count() < self.node.count_publishers(t))
+
+        try:
+            self.spin_for(lambda: not unmatched(), tmo, "")
+        except UserError:  # e.g. a publisher with an incompatible QoS: say so, record what can be recorded
+            self.node.get_logger().warning(f"publishers on {unmatched()} are in the graph but not matched after "
+                                           f"{tmo:.0f} s (incompatible QoS?); their messages are not recorded")
 
     # ------------------------------------------------------------ the Rig interface
     def begin_trial(self, name, meta):
@@ -241,14 +260,16 @@ class RosRig:
         req = self.srv["SetPressure"].Request(hip_pressure=hip_mpa * 1e6, knee_pressure=knee * 1e6)
         self._call(self.cli_pressure, req, "sim/set_pressure")
 
-    def reset(self):
+    def reset(self, step_downs=()):
         """``sim/reset``: the sim lifts the walker, holds it ``launch_hold_s`` and puts it down; the controller
         re-arms on the lift, so every trial's launch is the same whatever the previous trial left."""
         tr = self.opened
         if tr is None:
             raise UserError("RosRig.reset outside a trial (call begin_trial first)")
         self.trial = tr
-        resp = self._call(self.cli_reset, self.srv["Reset"].Request(preset=""), "sim/reset")
+        req = self.srv["Reset"].Request(preset="", step_down_positions=[float(x) for x, _ in step_downs],
+                                        step_down_heights=[float(h) for _, h in step_downs])
+        resp = self._call(self.cli_reset, req, "sim/reset")
         try:
             t_launch = float(resp.message.split("=")[1].split()[0])
         except (IndexError, ValueError):
@@ -261,10 +282,6 @@ class RosRig:
         self._write_trial_msg(tr, tr.t_start_ns + 1000, dict(tr.meta, event="start", reset_time_s=t_launch))
         tr.last_event_wall = time.monotonic()
         return t_launch
-
-    def inject_step_down(self, position_m, height_m):
-        self._call(self.cli_step, self.srv["InjectStepDown"].Request(position=float(position_m), height=float(height_m)),
-                   "sim/inject_step_down")
 
     def run(self, n_steps):
         tr = self.trial
@@ -302,6 +319,14 @@ class RosRig:
             tr.incomplete = sorted(f for f in running if self.high_ns.get(f, -1) < t_end_walker)
             self.node.get_logger().warning(f"trial {tr.name}: no message after the trial's end on {tr.incomplete} "
                                            f"within {self.stall_timeout_s:.0f} s; their last messages may be missing")
+        # topics that publish at every exchange of a trial: none of their messages in the trial is a loss
+        # (e.g. a writer matched late), said in the bag's end record and the log, never a silent gap
+        silent = [self.node.resolve_topic_name(t) for t in ALWAYS_TOPICS]
+        silent = [f for f in silent if self.high_ns.get(f, -1) < tr.t_start_ns and f not in tr.incomplete]
+        if silent:
+            tr.incomplete = sorted(tr.incomplete + silent)
+            self.node.get_logger().warning(f"trial {tr.name}: no message at all on {silent} during the trial; "
+                                           "the bag lacks them")
         for h in tr.heel:
             h.hip_x = self._hip_x_at(tr, h.time)
         return Observation(launch_time=tr.t_launch, heel_strikes=list(tr.heel), fall=tr.fall)

@@ -1,6 +1,10 @@
 """Compiled core of the Mike model: right-hand side, events and an adaptive Dormand-Prince integrator.
 
-Everything here is numba ``@njit(cache=True)``; the object-level API is :mod:`mike_ros.models.mike`.
+Everything here is numba ``@njit(cache=True, error_model="numpy")``; the object-level API is
+:mod:`mike_ros.models.mike`. error_model="numpy" (here, in mckibben, pneumatics and the generated EOM): a
+float division by zero gives inf/nan (a non-finite step error rejects the step) instead of raising; without
+those raise paths numba's reference-count pruning drops the atomic incref/decref of every array argument,
+which profiling (perf) showed to be ~1/3 of a walk's CPU. The arithmetic, and so every result bit, is the same.
 
 State vector y (12 entries, SI units):
     0-2  q = (q1 stance leg, q2 swing thigh, q3 swing shank)  [rad]  absolute angles (see the generator)
@@ -32,8 +36,9 @@ import math
 import numpy as np
 from numba import njit
 
-from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force,
-                                                stance_forces, stance_knee_moment, stance_mass, stance_points)
+from mike_ros.models.mike_eom_generated import (stance4_forces, stance4_mass, stance4_points, stance_contact_force_t,
+                                                stance_knee_moment_t, stance_mass_forces_t, stance_points,
+                                                stance_points_t)
 from mike_ros.models.mckibben import dvolume_deps, length_weight, orifice_flow_c, static_force, tension_parts, volume
 from mike_ros.models.pneumatics import dry_friction
 
@@ -118,13 +123,13 @@ EV_REVERSE, EV_RUNNING, EV_RELOCK = 8, 9, 10
 NEV = 8  # number of event functions
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def floor_height(x, fx, fh):
     k = np.searchsorted(fx, x, side="right")
     return fh[k]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hip_phi(y, C):
     """Hip angle phi = outer - inner thigh angle [rad] and its rate (+ = outer pair in front)."""
     if C[C_OUTER_STANCE] > 0.5:
@@ -132,7 +137,7 @@ def hip_phi(y, C):
     return y[1] - y[0], y[4] - y[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _geometry_into(y, C, eps, deps):
     """Into eps, deps (4 each): contraction eps and its rate of the four groups' muscles (A, B, C, D).
 
@@ -140,29 +145,37 @@ def _geometry_into(y, C, eps, deps):
     phi = +phi_sp and lengthens by r (phi_sp - phi); A at -phi_sp, lengthening by r (phi + phi_sp). Knee
     extensors: eps0 with the knee straight, lengthening by r_k psi with flexion psi (the swing knee, and the
     stance knee while it yields: psi_st = y[Y_PSI_ST], zero while it is locked)."""
+    e, d = _geometry_t(y, C)
+    for g in range(4):
+        eps[g] = e[g]
+        deps[g] = d[g]
+
+
+@njit(cache=True, error_model="numpy")
+def _geometry_t(y, C):
+    """(eps, deps) of the four groups (A, B, C, D) as two 4-tuples: :func:`_geometry_into` without arrays (the
+    right-hand side's form: an array argument costs an atomic reference-count increment and decrement)."""
     phi, dphi = hip_phi(y, C)
     rl = C[C_HM_R] / C[C_HM_L0] if C[C_HM_L0] > 0.0 else 0.0
     sp = C[C_PHISP]
-    eps[0] = C[C_HM_EPS0] - rl * (phi + sp)
-    deps[0] = -rl * dphi
-    eps[1] = C[C_HM_EPS0] - rl * (sp - phi)
-    deps[1] = rl * dphi
+    e0 = C[C_HM_EPS0] - rl * (phi + sp)
+    d0 = -rl * dphi
+    e1 = C[C_HM_EPS0] - rl * (sp - phi)
+    d1 = rl * dphi
     rk = C[C_KM_R] / C[C_KM_L0] if C[C_KM_L0] > 0.0 else 0.0
     psi = y[1] - y[2]
     dpsi = y[4] - y[5]
-    outer_stance = C[C_OUTER_STANCE] > 0.5
-    for g in range(2, 4):
-        swing = (g == 3) if outer_stance else (g == 2)  # C = outer leg's extensors, D = inner's
-        if swing:
-            eps[g] = C[C_KM_EPS0] - rk * psi
-            deps[g] = -rk * dpsi
-        else:
-            # the stance knee: straight (psi_st = 0) unless it yields
-            eps[g] = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
-            deps[g] = -rk * y[Y_DPSI_ST]
+    e_sw = C[C_KM_EPS0] - rk * psi
+    d_sw = -rk * dpsi
+    # the stance knee: straight (psi_st = 0) unless it yields
+    e_st = C[C_KM_EPS0] - rk * y[Y_PSI_ST]
+    d_st = -rk * y[Y_DPSI_ST]
+    if C[C_OUTER_STANCE] > 0.5:  # C = outer leg's extensors (stance), D = inner's (swing)
+        return (e0, e1, e_st, e_sw), (d0, d1, d_st, d_sw)
+    return (e0, e1, e_sw, e_st), (d0, d1, d_sw, d_st)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def muscle_geometry(y, C):
     """(eps, deps): contraction and its rate of the four groups' muscles (A, B, C, D); see
     :func:`_geometry_into`."""
@@ -172,7 +185,7 @@ def muscle_geometry(y, C):
     return eps, deps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _muscle(p, eps, deps, C, hip):
     """(static, viscous, friction) tension parts [N] of one muscle of a hip (hip=True) or knee group."""
     o = C_HM_AREA if hip else C_KM_AREA
@@ -184,7 +197,7 @@ def _muscle(p, eps, deps, C, hip):
                          C[C_MFD], C[C_FVS] * C[o + 6], w)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def knee_hold_torque(p, C):
     """Extending torque [N m] of one leg pair's extensor group at gauge pressure p with the knee straight
     and still (static muscle tension x moment arm), minus the passive spring's preload."""
@@ -192,7 +205,7 @@ def knee_hold_torque(p, C):
     return C[C_NMUS] * C[C_KM_R] * f - C[C_KP0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _joint_forces_into(y, C, eps, deps, Q, powers):
     """Into Q and powers (eps, deps from :func:`_geometry_into`): generalized joint torques Q (3) and the
     separately accounted mechanical powers [W] (NPOW entries, indices POW_*; their sum is the total power of
@@ -203,11 +216,24 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
     (hip A, hip B, knee extensors), and the viscous and friction parts. The hip bearing adds -c0 dphi and
     the smooth dry friction; the knee the passive flexion spring (booked with the extensors), the bearing
     damper and the dry friction."""
+    q, pw = _joint_forces_t(y, C, eps, deps)
+    for i in range(3):
+        Q[i] = q[i]
+    for i in range(NPOW):
+        powers[i] = pw[i]
+
+
+@njit(cache=True, error_model="numpy")
+def _joint_forces_t(y, C, eps, deps):
+    """(Q (3-tuple), powers (NPOW-tuple)): :func:`_joint_forces_into` without output arrays, the same
+    arithmetic in the same order (the right-hand side's form)."""
     n = C[C_NMUS]
     phi, dphi = hip_phi(y, C)
     outer_stance = C[C_OUTER_STANCE] > 0.5
-    for i in range(NPOW):
-        powers[i] = 0.0
+    p_hip_a = 0.0
+    p_hip_b = 0.0
+    p_damp = 0.0
+    p_fric = 0.0
     rh = C[C_HM_R]
     L0h = C[C_HM_L0]
     # hip: B (index 1) pulls phi positive, A (0) negative; dL/dt = -L0 deps/dt
@@ -217,23 +243,26 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
         sgn = 1.0 if g == 1 else -1.0
         th += sgn * n * rh * (fs + fv + ff)
         dL = -L0h * deps[g]
-        powers[POW_HIP_A + g] = -n * fs * dL
-        powers[POW_DAMP] += -n * fv * dL
-        powers[POW_FRICTION] += -n * ff * dL
+        if g == 0:
+            p_hip_a = -n * fs * dL
+        else:
+            p_hip_b = -n * fs * dL
+        p_damp += -n * fv * dL
+        p_fric += -n * ff * dL
     tb = -C[C_CHIP0] * dphi
     tf = dry_friction(C[C_FHIP], dphi, C[C_FVS])
     th += tb + tf
-    powers[POW_DAMP] += tb * dphi
-    powers[POW_FRICTION] += tf * dphi
-    Q[0] = 0.0
-    Q[1] = 0.0
-    Q[2] = 0.0
+    p_damp += tb * dphi
+    p_fric += tf * dphi
+    q0 = 0.0
+    q1 = 0.0
+    q2 = 0.0
     if outer_stance:
-        Q[0] += th
-        Q[1] -= th
+        q0 += th
+        q1 -= th
     else:
-        Q[1] += th
-        Q[0] -= th
+        q1 += th
+        q0 -= th
     # swing knee: extensors of the swing leg (D when the outer pair stands, C when the inner)
     g = 3 if outer_stance else 2
     psi = y[1] - y[2]
@@ -246,15 +275,16 @@ def _joint_forces_into(y, C, eps, deps, Q, powers):
     tkd = C[C_KC] * dpsi
     tkf = -dry_friction(C[C_FKNEE], dpsi, C[C_FVS])
     tk = t_mus_s + t_mus_l + t_pass + tkd + tkf  # extending torque on the shank
-    Q[2] += tk
-    Q[1] -= tk
+    q2 += tk
+    q1 -= tk
     dL = -C[C_KM_L0] * deps[g]
-    powers[POW_KNEE_EXT] = -n * fs * dL - t_pass * dpsi
-    powers[POW_DAMP] += -n * fv * dL - tkd * dpsi
-    powers[POW_FRICTION] += -n * ff * dL - tkf * dpsi
+    p_knee = -n * fs * dL - t_pass * dpsi
+    p_damp += -n * fv * dL - tkd * dpsi
+    p_fric += -n * ff * dL - tkf * dpsi
+    return (q0, q1, q2), (p_hip_a, p_hip_b, p_knee, p_damp, p_fric)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_forces(y, C):
     """(Q (3), powers (NPOW)): see :func:`_joint_forces_into`."""
     eps, deps = muscle_geometry(y, C)
@@ -264,7 +294,7 @@ def joint_forces(y, C):
     return Q, powers
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _gas_into(y, C, eps, deps, D, r):
     """The gas part of the right-hand side into dy = D[r] (a row index, not a view: views cost reference
     counting in the hot loop): dp/dt of the four groups (dy[6:10]), the regulator inflow (dy[Y_CO2]) and
@@ -278,8 +308,10 @@ def _gas_into(y, C, eps, deps, D, r):
     qout_t = 0.0
     for g in range(4):
         o = C_HM_AREA if g < 2 else C_KM_AREA
-        e = eps[g]
-        de = deps[g]
+        # constant indices only: a tuple indexed by the loop variable gets a bounds check whose raise path
+        # keeps numba from pruning the atomic reference counts of the array arguments
+        e = eps[0] if g == 0 else (eps[1] if g == 1 else (eps[2] if g == 2 else eps[3]))
+        de = deps[0] if g == 0 else (deps[1] if g == 1 else (deps[2] if g == 2 else deps[3]))
         # maximum contraction (largest volume); the knee extensor's lies beyond eps0 (pre-stretched)
         emax = 1.0 - math.sqrt(C[o + 3] / C[o + 2]) if C[o + 2] > 0.0 else 0.0
         if e > emax:
@@ -307,7 +339,7 @@ def _gas_into(y, C, eps, deps, D, r):
     D[r, Y_VENT] = qout_t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gas_rates(y, C):
     """(dp/dt (4) [Pa/s], total regulator inflow, total vented outflow [kg/s]) of the four valve groups.
 
@@ -321,7 +353,7 @@ def gas_rates(y, C):
     return D[0, Y_P:Y_P + 4].copy(), D[0, Y_CO2], D[0, Y_VENT]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_knee_forces(y, C):
     """Extending torque [N m] at the yielding stance knee, split into (extensor static tension + passive
     spring, viscous (muscle + bearing), dry friction (muscle + bearing)): the stance leg's extensor group
@@ -340,7 +372,7 @@ def stance_knee_forces(y, C):
     return t_ke, t_kd, t_kf
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def q4_of(y):
     """(stance thigh, stance shank, swing thigh, swing shank) and their rates from the state."""
     q = np.empty(4)
@@ -350,7 +382,7 @@ def q4_of(y):
     return q, u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def points(y, C, P):
     """stance_points layout (hip, swing knee, swing foot arc centre, stance arc centre: x, y) in either phase."""
     if C[C_YIELDING] > 0.5:
@@ -359,7 +391,7 @@ def points(y, C, P):
     return stance_points(y[0:3], C[C_X0], C[C_HST], P)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations4(y, locked, P, C, need_free):
     """Yielding stance knee: (a (4): q1'' (stance thigh), q2'', q3'', psi_st''; free-knee a (4); powers)."""
     q, u = q4_of(y)
@@ -405,12 +437,15 @@ def accelerations4(y, locked, P, C, need_free):
     return free.copy(), free, power
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve3t(M, f0, f1, f2):
     """Solution (x0, x1, x2) of the 3x3 system M x = f by cofactors."""
-    a, b, c = M[0, 0], M[0, 1], M[0, 2]
-    d, e, ff = M[1, 0], M[1, 1], M[1, 2]
-    g, h, i = M[2, 0], M[2, 1], M[2, 2]
+    return _solve3s(M[0, 0], M[0, 1], M[0, 2], M[1, 0], M[1, 1], M[1, 2], M[2, 0], M[2, 1], M[2, 2], f0, f1, f2)
+
+
+@njit(cache=True, error_model="numpy")
+def _solve3s(a, b, c, d, e, ff, g, h, i, f0, f1, f2):
+    """:func:`_solve3t` with the matrix entries (row-major) as scalars."""
     A = e * i - ff * h
     B = -(d * i - ff * g)
     Cc = d * h - e * g
@@ -421,7 +456,7 @@ def _solve3t(M, f0, f1, f2):
     return x0, x1, x2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def solve3(M, f):
     x = np.empty(3)
     x[0], x[1], x[2] = _solve3t(M, f[0], f[1], f[2])
@@ -432,44 +467,45 @@ def solve3(M, f):
 # and passed as separate arrays and row indices, not as views: a view costs an atomic reference-count
 # increment and decrement, which profiling showed to be the largest single cost of a stage):
 #   K (7 x NY): the seven Dormand-Prince stages; yt, y5, err (NY): the stage argument, the step's result
-#   and its error; S = (a, free, eps, deps, Q, power, qb, ub): the right-hand side's scratch (accelerations,
-#   free-knee accelerations, muscle geometry, joint torques, powers, q and u of the stance coordinates)
+#   and its error; a, free (4, _scratch()): the accelerations and free-knee accelerations (the event functions
+#   read them). No other scratch arrays: inside the right-hand side the muscle geometry, joint torques and
+#   powers are tuples, and P is a tuple in integrate, because every array argument of a compiled call that can
+#   fail costs an atomic incref and decref (perf: ~1/3 of a walk's CPU before error_model="numpy" and these)
 R_K7 = 6
 
 
-@njit(cache=True)
-def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, qb, ub):
+@njit(cache=True, error_model="numpy")
+def _rhs_into(y, locked, P, C, need_free, K, kr, a, free):
     """dy/dt at y into K[kr], and into a the accelerations (q1'', q2'', q3'' and, while the stance knee
     yields, psi_st''), into free the free-knee accelerations (computed when the knee is free or need_free:
-    the knee-unlock test), into power the powers (POW_*), into eps, deps the muscle geometry at y. With the
-    knee locked q3'' = q2''."""
+    the knee-unlock test); the powers (POW_*) are in K[kr, Y_W:Y_W + NPOW]. With the knee locked q3'' = q2''.
+    The muscle geometry, joint torques and powers are tuples inside (see the workspace note above)."""
     if C[C_YIELDING] > 0.5:
-        a4, f4, pw = accelerations4(y, locked, P, C, need_free)
+        a4, f4, pwa = accelerations4(y, locked, P, C, need_free)
         for i in range(4):
             a[i] = a4[i]
             free[i] = f4[i]
-        for i in range(NPOW):
-            power[i] = pw[i]
-        _geometry_into(y, C, eps, deps)
+        pw = (pwa[0], pwa[1], pwa[2], pwa[3], pwa[4])
+        eg, dg = _geometry_t(y, C)
     else:
-        for i in range(3):
-            qb[i] = y[i]
-            ub[i] = y[3 + i]
-        M = stance_mass(qb, P)
-        h = stance_forces(qb, ub, P)
-        _geometry_into(y, C, eps, deps)
-        _joint_forces_into(y, C, eps, deps, Q, power)
-        f0 = h[0] + Q[0]
-        f1 = h[1] + Q[1]
-        f2 = h[2] + Q[2]
+        # scalar/tuple forms (the generated _t functions, _geometry_t, _joint_forces_t): every array argument
+        # costs an atomic reference-count increment and decrement per call, which profiling showed to be the
+        # largest single cost of a walk (the powers go to K)
+        M00, M01, M02, M10, M11, M12, M20, M21, M22, h0, h1, h2 = stance_mass_forces_t(y[0], y[1], y[2], y[3], y[4],
+                                                                                       y[5], P)
+        eg, dg = _geometry_t(y, C)
+        Qt, pw = _joint_forces_t(y, C, eg, dg)
+        f0 = h0 + Qt[0]
+        f1 = h1 + Qt[1]
+        f2 = h2 + Qt[2]
         for i in range(4):
             free[i] = 0.0
         if not (locked and not need_free):
-            free[0], free[1], free[2] = _solve3t(M, f0, f1, f2)
+            free[0], free[1], free[2] = _solve3s(M00, M01, M02, M10, M11, M12, M20, M21, M22, f0, f1, f2)
         if locked:
-            m00 = M[0, 0]
-            m01 = M[0, 1] + M[0, 2]
-            m11 = M[1, 1] + 2.0 * M[1, 2] + M[2, 2]
+            m00 = M00
+            m01 = M01 + M02
+            m11 = M11 + 2.0 * M12 + M22
             g1 = f1 + f2
             det = m00 * m11 - m01 * m01
             a[0] = (m11 * f0 - m01 * g1) / det
@@ -487,44 +523,46 @@ def _rhs_into(y, locked, P, C, need_free, K, kr, a, free, eps, deps, Q, power, q
     K[kr, 3] = a[0]
     K[kr, 4] = a[1]
     K[kr, 5] = a[2]
-    _gas_into(y, C, eps, deps, K, kr)
+    _gas_into(y, C, eg, dg, K, kr)
     tot = 0.0
     for i in range(NPOW):
-        K[kr, Y_W + i] = power[i]
-        tot += power[i]
+        K[kr, Y_W + i] = pw[i]
+        tot += pw[i]
     K[kr, Y_WORK] = tot
     if C[C_YIELDING] > 0.5:
         K[kr, Y_PSI_ST] = y[Y_DPSI_ST]
         K[kr, Y_DPSI_ST] = a[3]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _scratch():
-    """(a, free, eps, deps, Q, power, qb, ub): the scratch arrays of :func:`_rhs_into`."""
-    return (np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(4), np.zeros(3), np.zeros(NPOW), np.zeros(3),
-            np.zeros(3))
+    """(a, free): the accelerations and free-knee accelerations that :func:`_rhs_into` fills."""
+    return np.zeros(4), np.zeros(4)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def accelerations(y, locked, P, C, need_free=False):
     """(q'' (4), free-knee q'' (4), powers (NPOW)). With the knee locked q3'' = q2''; the free solution is
     for the knee-unlock test (zeros unless the knee is free or need_free); entry 3 is psi_st'' while the
     stance knee yields (else 0)."""
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
+    power = np.empty(NPOW)
     K = np.empty((1, NY))
-    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, need_free, K, 0, a, free)
+    for i in range(NPOW):
+        power[i] = K[0, Y_W + i]
     return a, free, power
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs(y, locked, P, C):
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K = np.empty((1, NY))
-    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free)
     return K[0].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def stance_knee_hold(y, a, C, P):
     """(demand, supply) [N m] of the locked stance knee, given the state y and the accelerations a.
 
@@ -535,23 +573,28 @@ def stance_knee_hold(y, a, C, P):
     tension x moment arm, ``knee_hold_torque``), minus
     the passive flexion spring's preload kp0, plus the knee's dry (static) friction f_knee. The stop
     holds the knee for demand <= supply; beyond it the knee flexes (buckles)."""
-    mk = stance_knee_moment(y[0:3], y[3:6], a, P)[0]
+    mk = stance_knee_moment_t(y[0], y[1], y[2], y[3], y[4], y[5], a[0], a[1], a[2], P)
     p_st = y[8] if C[C_OUTER_STANCE] > 0.5 else y[9]
     supply = knee_hold_torque(p_st, C) + C[C_FKNEE]
     return -mk, supply
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _events_into(y, locked, P, C, fx, fh, a, free, ev):
     """Into ev (NEV), given the accelerations a and (for the unlock test) the free-knee accelerations at y
     (the last stage of a step computes both): event function values: heel (gap), scuff (gap + tol), knee
     (flexion), unlock (free knee acceleration), fall (margin), stance-knee holding margin (supply - demand;
     1.0 when buckling is off), stance-leg forward rate (-u1; crosses zero at the apex of a backward roll),
     normal force at the stance foot [N] (1.0 when the running check is off)."""
-    pts = points(y, C, P)
-    R = P[9]
-    gap = pts[5] - R - floor_height(pts[4], fx, fh)
     yielding = C[C_YIELDING] > 0.5
+    if yielding:
+        pts = points(y, C, P)
+        hip_y, foot_x, foot_y = pts[1], pts[4], pts[5]
+    else:  # the generated scalar form: no array per call
+        pt = stance_points_t(y[0], y[1], y[2], C[C_X0], C[C_HST], P)
+        hip_y, foot_x, foot_y = pt[1], pt[4], pt[5]
+    R = P[9]
+    gap = foot_y - R - floor_height(foot_x, fx, fh)
     ev[0] = gap
     ev[1] = gap + C[C_SCUFF]
     ev[2] = y[1] - y[2]
@@ -564,7 +607,7 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
         ev[3] = -1.0
     ev[4] = min(C[C_FALL] - abs(y[0]), C[C_PSIMAX] - (y[1] - y[2]))
     if yielding:
-        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], pts[1] - C[C_HST] - C[C_HIPMIN])
+        ev[4] = min(ev[4], C[C_COLLAPSE] - y[Y_PSI_ST], hip_y - C[C_HST] - C[C_HIPMIN])
         ev[4] = min(ev[4], C[C_FALL] - abs(y[0] - y[Y_PSI_ST]))
     if yielding:
         ev[5] = y[Y_PSI_ST]  # back on the stop when it returns to zero
@@ -575,12 +618,12 @@ def _events_into(y, locked, P, C, fx, fh, a, free, ev):
         ev[5] = 1.0
     ev[6] = -(y[3] - y[Y_DPSI_ST])  # the stance SHANK's rate: it carries the rolling foot
     if running:
-        ev[7] = stance_contact_force(y[0:3], y[3:6], a, P)[1]
+        ev[7] = stance_contact_force_t(y[0], y[1], y[2], y[3], y[4], y[5], a[0], a[1], a[2], P)[1]
     else:
         ev[7] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def events(y, locked, P, C, fx, fh):
     """Event function values (NEV) at y: see :func:`_events_into`."""
     need_unlock = locked and C[C_FORCELOCK] < 0.5
@@ -590,7 +633,7 @@ def events(y, locked, P, C, fx, fh):
     return ev
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def swing_foot_ahead(y, C, P):
     """Angle [rad] of the swing foot's arc centre in front of the stance foot's, seen from the hip."""
     pts = points(y, C, P)
@@ -599,53 +642,53 @@ def swing_foot_ahead(y, C, P):
     return a_sw - a_st
 
 
-@njit(cache=True)
-def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub):
+@njit(cache=True, error_model="numpy")
+def _dopri_into(y, h, locked, P, C, need_free, K, yt, y5, err, a, free):
     """One Dormand-Prince 5(4) step of size h from y, with K[0] = rhs(y) already there (first same as last:
     the previous step's K[R_K7]). Leaves y5 and the error vector in y5, err, rhs(y5) in K[R_K7] and the
     accelerations at y5 (free-knee ones too with need_free) in a, free for the event functions. The same
     arithmetic, term by term, as the array form this replaced (y + h * (0.2 * k1), ...)."""
     for i in range(NY):
         yt[i] = y[i] + h * (0.2 * K[0, i])
-    _rhs_into(yt, locked, P, C, False, K, 1, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 1, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (3.0 / 40.0 * K[0, i] + 9.0 / 40.0 * K[1, i])
-    _rhs_into(yt, locked, P, C, False, K, 2, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 2, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (44.0 / 45.0 * K[0, i] - 56.0 / 15.0 * K[1, i] + 32.0 / 9.0 * K[2, i])
-    _rhs_into(yt, locked, P, C, False, K, 3, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 3, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (19372.0 / 6561.0 * K[0, i] - 25360.0 / 2187.0 * K[1, i] + 64448.0 / 6561.0 * K[2, i]
                             - 212.0 / 729.0 * K[3, i])
-    _rhs_into(yt, locked, P, C, False, K, 4, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 4, a, free)
     for i in range(NY):
         yt[i] = y[i] + h * (9017.0 / 3168.0 * K[0, i] - 355.0 / 33.0 * K[1, i] + 46732.0 / 5247.0 * K[2, i]
                             + 49.0 / 176.0 * K[3, i] - 5103.0 / 18656.0 * K[4, i])
-    _rhs_into(yt, locked, P, C, False, K, 5, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(yt, locked, P, C, False, K, 5, a, free)
     for i in range(NY):
         y5[i] = y[i] + h * (35.0 / 384.0 * K[0, i] + 500.0 / 1113.0 * K[2, i] + 125.0 / 192.0 * K[3, i]
                             - 2187.0 / 6784.0 * K[4, i] + 11.0 / 84.0 * K[5, i])
-    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y5, locked, P, C, need_free, K, 6, a, free)
     for i in range(NY):
         err[i] = h * ((35.0 / 384.0 - 5179.0 / 57600.0) * K[0, i] + (500.0 / 1113.0 - 7571.0 / 16695.0) * K[2, i]
                       + (125.0 / 192.0 - 393.0 / 640.0) * K[3, i] + (-2187.0 / 6784.0 + 92097.0 / 339200.0) * K[4, i]
                       + (11.0 / 84.0 - 187.0 / 2100.0) * K[5, i] - 1.0 / 40.0 * K[6, i])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def dopri_step(y, h, locked, P, C):
     """One Dormand-Prince 5(4) step; returns (y5, err_vector)."""
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K = np.empty((7, NY))
     yt = np.empty(NY)
     y5 = np.empty(NY)
     err = np.empty(NY)
-    _rhs_into(y, locked, P, C, False, K, 0, a, free, eps, deps, Q, power, qb, ub)
-    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, P, C, False, K, 0, a, free)
+    _dopri_into(y, h, locked, P, C, False, K, yt, y5, err, a, free)
     return y5, err
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _active(k, e0, e1):
     """Does event k cross in its direction between values e0 and e1?"""
     if k == 3:  # unlock: upward crossing
@@ -653,9 +696,8 @@ def _active(k, e0, e1):
     return e0 > 0.0 and e1 <= 0.0
 
 
-@njit(cache=True)
-def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub,
-            y1, yb, ev):
+@njit(cache=True, error_model="numpy")
+def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, y1, yb, ev):
     """Illinois root finding of event k on [0, h] from state y; returns (the step s to the event, the number
     of trial steps taken) and leaves the state at s (the step from y, y1 for s = h) in yb. K[0] must hold
     rhs(y); K, yt, ys, err and the scratch (s*) are the trial steps' workspace."""
@@ -672,7 +714,7 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
         s = (a * fb - b * fa) / (fb - fa)
         if not (s > a and s < b):
             s = 0.5 * (a + b)
-        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree, seps, sdeps, sQ, spower, sqb, sub)
+        _dopri_into(y, s, locked, P, C, need_free, K, yt, ys, err, sa, sfree)
         _events_into(ys, locked, P, C, fx, fh, sa, sfree, ev)
         fs = ev[k]
         if k == 3:
@@ -694,17 +736,20 @@ def _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K, yt, ys, err, sa, sfree, 
     return b, ntrial
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     """Integrate from (t0, y0) until t_end or the first event.
 
     Returns (t, y, code, h_last, nsteps, nrejected, nlocate): accepted and rejected steps and the trial
     steps of the event location (each a full Dormand-Prince step: 6 right-hand sides, first same as last).
     At an event, (t, y) is the state exactly at the event, before any impact map."""
+    # the parameters as a tuple: passed by value, where an array argument costs an atomic reference-count
+    # increment and decrement per call (the generated functions index P with constants only)
+    Pt = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12], P[13])
     t = t0
     y = y0.copy()
     h = h0 if h0 > 0.0 else 1e-3
-    e0 = events(y, locked, P, C, fx, fh)
+    e0 = events(y, locked, Pt, C, fx, fh)
     if e0[5] < 0.0 and C[C_YIELDING] < 0.5:
         # already beyond what the stance extensor holds (just after an impact or a valve switch)
         return t, y, EV_BUCKLE, h, 0, 0, 0
@@ -717,16 +762,16 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
     yt = np.empty(NY)
     y1 = np.empty(NY)
     err = np.empty(NY)
-    a, free, eps, deps, Q, power, qb, ub = _scratch()
+    a, free = _scratch()
     K2 = np.empty((7, NY))
     ys2 = np.empty(NY)
     err2 = np.empty(NY)
-    a2, free2, eps2, deps2, Q2, power2, qb2, ub2 = _scratch()
+    a2, free2 = np.zeros(4), np.zeros(4)
     e1 = np.empty(NEV)
     ev = np.empty(NEV)
     yb = np.empty(NY)
     ys = np.empty(NY)
-    _rhs_into(y, locked, P, C, need_free, K, 0, a, free, eps, deps, Q, power, qb, ub)
+    _rhs_into(y, locked, Pt, C, need_free, K, 0, a, free)
     nsteps = 0
     nrej = 0
     nloc = 0
@@ -737,7 +782,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
         if t + h >= t_end:
             h = t_end - t
             last = True
-        _dopri_into(y, h, locked, P, C, need_free, K, yt, y1, err, a, free, eps, deps, Q, power, qb, ub)
+        _dopri_into(y, h, locked, Pt, C, need_free, K, yt, y1, err, a, free)
         en = 0.0
         for i in range(NY):
             if i == Y_CO2 or i == Y_VENT or (i >= Y_W and i < Y_W + NPOW):
@@ -756,7 +801,7 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
             nrej += 1
             continue  # K[0] = rhs(y) still holds
         nsteps += 1
-        _events_into(y1, locked, P, C, fx, fh, a, free, e1)
+        _events_into(y1, locked, Pt, C, fx, fh, a, free, e1)
         # find the earliest valid event in this step
         best_s = 2.0 * h
         best_k = -1
@@ -779,12 +824,12 @@ def integrate(t0, y0, t_end, locked, P, C, fx, fh, rtol, atol, h_max, h0):
                     for i in range(NY):
                         K2[0, i] = K[0, i]
                     k1_copied = True
-                s, ntr = _locate(y, h, k, e0k, e1k, locked, P, C, fx, fh, K2, yt, ys2, err2, a2, free2, eps2, deps2,
-                            Q2, power2, qb2, ub2, y1, yb, ev)
+                s, ntr = _locate(y, h, k, e0k, e1k, locked, Pt, C, fx, fh, K2, yt, ys2, err2, a2, free2, y1, yb,
+                                 ev)
                 nloc += ntr
                 if s < best_s:
                     # validity of floor contacts: heel strike needs the swing thigh in front (yb: the state at s)
-                    ahead = swing_foot_ahead(yb, C, P) >= C[C_PHIMIN]
+                    ahead = swing_foot_ahead(yb, C, Pt) >= C[C_PHIMIN]
                     if k == 0 and not ahead:
                         # touching the floor behind/beside the stance foot (mid-swing): tolerated as a brush
                         # up to the scuff tolerance (event 1); in front it is a landing (heel strike, or a

@@ -46,9 +46,9 @@ from mike_ros.models.simplest import (_A21, _A31, _A32, _A41, _A42, _A43, _A51, 
 
 LANES = 8  # cells advanced together (a multiple of the SIMD width; more lanes: more overlap, longer tails)
 # rows of the work array (each LANES long): state, f(state), step size, trial state, f(trial), error norm,
-# cos(theta_trial - gamma)
-_Y, _F, _H, _YN, _FN, _ERR, _CG = 0, 4, 8, 9, 13, 17, 18
-_ROWS = 19
+# cos(theta_trial - gamma), time in the step, "f_v < 0 seen" (0/1), "needs the per-lane control" (0/1)
+_Y, _F, _H, _YN, _FN, _ERR, _CG, _T, _RAN, _SP = 0, 4, 8, 9, 13, 17, 18, 19, 20, 21
+_ROWS = 22
 MAX_PERIOD = 16  # as mike_ros.analysis.direct
 UNRESOLVED = -1
 
@@ -173,6 +173,55 @@ def _trial_steps(wk, gamma, k, c, phsp, rtol, atol):
         wk[_CG * W + j] = cg
 
 
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _commit_steps(wk, t_max):
+    """The common outcomes of a trial step, in every lane without a branch per lane: a rejected step (its
+    smaller h) and an accepted one with no heel strike near, no failure and no end of the time span (the
+    state, f, t, the running flag and the next h). Every other lane (a heel-strike bracket to test, a
+    failure, NaN, t_max) is left untouched with wk[_SP] = 1 for the per-lane control in ``_run_lanes``,
+    which then runs the whole step logic as before. The same floating-point operations as that control
+    (fastmath off: no fused multiply-add), so the results are bit for bit those of the per-lane path."""
+    W = LANES
+    for j in range(W):
+        err = wk[_ERR * W + j]
+        h = wk[_H * W + j]
+        tj = wk[_T * W + j]
+        y0 = wk[(_Y + 0) * W + j]
+        y1 = wk[(_Y + 1) * W + j]
+        y2 = wk[(_Y + 2) * W + j]
+        y3 = wk[(_Y + 3) * W + j]
+        n0 = wk[(_YN + 0) * W + j]
+        n1 = wk[(_YN + 1) * W + j]
+        n2 = wk[(_YN + 2) * W + j]
+        n3 = wk[(_YN + 3) * W + j]
+        pw = 0.9 * err ** -0.2  # err = 0: inf (error_model "numpy"), not used then
+        acc = err <= 1.0
+        # rejected: as the control's "not (err <= 1.0)" branch; NaN and h < 1e-12 go to the control
+        h_rej = h * max(0.1, pw)
+        sp_rej = (err != err) | (h_rej < 1e-12) | (tj + h_rej > t_max)
+        # accepted: heel-strike bracket candidates (the control's test before the bracketing) go to the control
+        g0 = y2 - 2.0 * y0
+        g1 = n2 - 2.0 * n0
+        d0 = h * (y3 - 2.0 * y1)
+        d1 = h * (n3 - 2.0 * n1)
+        cand = ((n2 < 0.0) | (y2 < 0.0)) & (((g0 < 0.0) & (g1 >= 0.0)) | (abs(g0) + abs(g1) < abs(d0) + abs(d1)))
+        fac = 5.0 if err == 0.0 else min(5.0, max(0.2, pw))
+        h_acc = h * fac
+        t_acc = tj + h
+        sp_acc = cand | (abs(n0) >= 1.5) | (n1 >= 0.0) | (not (t_acc < t_max)) | (t_acc + h_acc > t_max)
+        ran = 1.0 if n1 * n1 - wk[_CG * W + j] > 0.0 else 0.0
+        sp = sp_acc if acc else sp_rej
+        wk[_SP * W + j] = 1.0 if sp else 0.0
+        if not sp:
+            wk[_H * W + j] = h_acc if acc else h_rej
+            if acc:
+                wk[_T * W + j] = t_acc
+                wk[_RAN * W + j] = max(wk[_RAN * W + j], ran)
+                for q in range(4):
+                    wk[(_Y + q) * W + j] = wk[(_YN + q) * W + j]
+                    wk[(_F + q) * W + j] = wk[(_FN + q) * W + j]
+
+
 @njit(cache=True, fastmath=False)
 def _start_lane(wk, j, theta, theta_dot, gamma, k, c, phsp):
     """Put a cell's start (eq. (2): phi = 2 theta, phi_dot = (1 - cos 2 theta) theta_dot) into lane j, with
@@ -191,6 +240,8 @@ def _start_lane(wk, j, theta, theta_dot, gamma, k, c, phsp):
     wk[(_F + 2) * W + j] = y3
     wk[(_F + 3) * W + j] = pdd
     wk[_H * W + j] = 0.05
+    wk[_T * W + j] = 0.0
+    wk[_RAN * W + j] = 0.0
 
 
 @njit(cache=True, fastmath=False)
@@ -226,8 +277,6 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
     P = MAX_PERIOD + 1
     iterate = n_max >= 1
     wk = np.zeros(_ROWS * W)
-    t = np.zeros(W)
-    ran = np.zeros(W, dtype=np.bool_)
     cell = np.full(W, -1, dtype=np.int64)
     m_it = np.zeros(W, dtype=np.int64)  # steps done by the lane's cell (iterate mode)
     hth = np.empty((W, P))
@@ -260,17 +309,16 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                     continue
                 _start_lane(wk, j, theta[i], theta_dot[i], gamma, k, c, phsp)
                 cell[j] = i
-                t[j] = 0.0
-                ran[j] = False
                 m_it[j] = 0
                 active += 1
                 break
         if active == 0:
             break
         _trial_steps(wk, gamma, k, c, phsp, rtol, atol)
+        _commit_steps(wk, t_max)
         for j in range(W):
             i = cell[j]
-            if i < 0:
+            if i < 0 or wk[_SP * W + j] == 0.0:  # idle, or the step's outcome committed in _commit_steps
                 continue
             h = wk[_H * W + j]
             err = wk[_ERR * W + j]
@@ -315,10 +363,10 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                     # swing foot in front (phi < 0), coming down (g increasing): heel strike
                     if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9 and yev[3] - 2.0 * yev[1] >= 0.0:
                         heel = True
-                        t[j] += s
+                        wk[_T * W + j] += s
                         if sm.contact_force(yev[0], yev[1], gamma) < 0.0:
-                            ran[j] = True
-                        if ran[j]:
+                            wk[_RAN * W + j] = 1.0
+                        if wk[_RAN * W + j] != 0.0:
                             code = RUNNING
                             rth = yev[0]
                             rthd = yev[1]
@@ -327,15 +375,15 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                             rth = -yev[0]
                             rthd = math.cos(2.0 * yev[0]) * yev[1]
                 if not heel:
-                    t[j] += h
+                    wk[_T * W + j] += h
                     for q in range(4):
                         wk[(_Y + q) * W + j] = wk[(_YN + q) * W + j]
                         wk[(_F + q) * W + j] = wk[(_FN + q) * W + j]  # = f(y) also after a rejected candidate
                     if abs(n0) < 1.5:  # cos(theta) > 0: f_v < 0 iff theta_dot^2 - cos(theta - gamma) > 0
                         if n1 * n1 - wk[_CG * W + j] > 0.0:
-                            ran[j] = True
+                            wk[_RAN * W + j] = 1.0
                     elif sm.contact_force(n0, n1, gamma) < 0.0:
-                        ran[j] = True
+                        wk[_RAN * W + j] = 1.0
                     if n1 >= 0.0:
                         code = BACKWARD
                     elif n0 <= -HALF_PI:
@@ -345,7 +393,7 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                         h *= fac
                         wk[_H * W + j] = h
             if code < 0:  # the top of the reference's loop: stop at t_max, or shorten the last step
-                tj = t[j]
+                tj = wk[_T * W + j]
                 if not (tj < t_max):
                     code = BACKWARD
                 elif tj + h > t_max:
@@ -363,11 +411,11 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                 out_code[i] = code
                 out_theta[i] = rth
                 out_theta_dot[i] = rthd
-                out_time[i] = t[j]
+                out_time[i] = wk[_T * W + j]
             else:
                 m = m_it[j]
                 out_steps[i] = m + 1
-                out_time[i] = t[j]
+                out_time[i] = wk[_T * W + j]
                 if code != WALK:
                     out_code[i] = code
                 else:
@@ -405,8 +453,6 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                         else:
                             done = False
                             _start_lane(wk, j, rth, rthd, gamma, k, c, phsp)
-                            t[j] = 0.0
-                            ran[j] = False
             if done:
                 cell[j] = -1
                 active -= 1

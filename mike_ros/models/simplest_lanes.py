@@ -79,6 +79,60 @@ def _sincos(x):
     return sv, cv
 
 
+_R2 = (2.0 ** -0.2, 4.0 ** -0.2, 16.0 ** -0.2, 256.0 ** -0.2, 65536.0 ** -0.2)
+_R2I = (2.0 ** 0.2, 4.0 ** 0.2, 16.0 ** 0.2, 256.0 ** 0.2, 65536.0 ** 0.2)
+_R2_0, _R2_1, _R2_2, _R2_3, _R2_4 = _R2
+_R2I_0, _R2I_1, _R2I_2, _R2I_3, _R2I_4 = _R2I
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _inv_fifth_root(x):
+    """x ** -0.2 without a library call (so that the loop over lanes vectorises), for the step-size factor
+    0.9 err ** -0.2: a guess from scaling x into [1, 2) by powers of two, then Newton's iteration for
+    inverse roots, y <- y (1.2 - 0.2 x y^5), to round-off (a few ulp of pow). Outside [1e-4, 1e5] (where
+    the factor is clamped to 5 or 0.1 anyway) it returns 6.3 or 0.09, beyond those clamps."""
+    xs = x
+    g = 1.0
+    big = xs >= 65536.0
+    xs = xs * (1.0 / 65536.0) if big else xs
+    g = g * _R2_4 if big else g
+    big = xs >= 256.0
+    xs = xs * (1.0 / 256.0) if big else xs
+    g = g * _R2_3 if big else g
+    big = xs >= 16.0
+    xs = xs * (1.0 / 16.0) if big else xs
+    g = g * _R2_2 if big else g
+    big = xs >= 4.0
+    xs = xs * 0.25 if big else xs
+    g = g * _R2_1 if big else g
+    big = xs >= 2.0
+    xs = xs * 0.5 if big else xs
+    g = g * _R2_0 if big else g
+    small = xs < 1.0 / 65536.0
+    xs = xs * 65536.0 if small else xs
+    g = g * _R2I_4 if small else g
+    small = xs < 1.0 / 256.0
+    xs = xs * 256.0 if small else xs
+    g = g * _R2I_3 if small else g
+    small = xs < 1.0 / 16.0
+    xs = xs * 16.0 if small else xs
+    g = g * _R2I_2 if small else g
+    small = xs < 0.25
+    xs = xs * 4.0 if small else xs
+    g = g * _R2I_1 if small else g
+    small = xs < 1.0
+    xs = xs * 2.0 if small else xs
+    g = g * _R2I_0 if small else g
+    y = g * (1.0 - 0.12942 * (xs - 1.0))  # chord of xs ** -0.2 on [1, 2): within 1.2 %
+    for _ in range(4):
+        y5 = y * y
+        y5 = y5 * y5 * y
+        y = y * (1.2 - 0.2 * (x * y5))
+    y = 6.3 if x < 1e-4 else y
+    y = 0.09 if x > 1e5 else y
+    return y
+
+
 @njit(cache=True, fastmath=False, inline="always")
 def _f3(a0, a2, a3, gamma, k, c, phsp, a1):
     """phi_dd of eqs. (9), (10) at (a0, a1, a2, a3) = (theta, theta_dot, phi, phi_dot), with theta_dd =
@@ -180,7 +234,8 @@ def _commit_steps(wk, t_max):
     state, f, t, the running flag and the next h). Every other lane (a heel-strike bracket to test, a
     failure, NaN, t_max) is left untouched with wk[_SP] = 1 for the per-lane control in ``_run_lanes``,
     which then runs the whole step logic as before. The same floating-point operations as that control
-    (fastmath off: no fused multiply-add), so the results are bit for bit those of the per-lane path."""
+    (fastmath off: no fused multiply-add) except err ** -0.2, which is :func:`_inv_fifth_root` (within 4 ulp
+    of libm's pow; a step size one ulp off changes the solution by round-off only)."""
     W = LANES
     for j in range(W):
         err = wk[_ERR * W + j]
@@ -194,7 +249,7 @@ def _commit_steps(wk, t_max):
         n1 = wk[(_YN + 1) * W + j]
         n2 = wk[(_YN + 2) * W + j]
         n3 = wk[(_YN + 3) * W + j]
-        pw = 0.9 * err ** -0.2  # err = 0: inf (error_model "numpy"), not used then
+        pw = 0.9 * _inv_fifth_root(err)  # the controller's 0.9 err ** -0.2 (err = 0: not used)
         acc = err <= 1.0
         # rejected: as the control's "not (err <= 1.0)" branch; NaN and h < 1e-12 go to the control
         h_rej = h * max(0.1, pw)

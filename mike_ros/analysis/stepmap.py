@@ -7,7 +7,7 @@ the heel-strike rule, the failure classification and the setpoint sign conventio
 - :func:`step_map` -- one step, compiled Dormand-Prince 5(4) with located heel strike.
 - :func:`step_map_batch` -- many initial conditions at once (numba ``prange`` over both cores): the kernel
   behind the cell mapping. ``kernel="lanes"`` (default, point feet): cells advanced in lockstep with a
-  vectorised trial step (:mod:`mike_ros.models.simplest_lanes`, ~2.8x less CPU, same cell-mapping labels);
+  vectorised trial step and step control (:mod:`mike_ros.models.simplest_lanes`, ~3x less CPU, same cell-mapping labels);
   ``kernel="reference"``: one cell after the other (:func:`mike_ros.models.simplest.step_map_batch_kernel`),
   the reference the lanes kernel is tested against. Circular feet always run the reference.
 - :func:`reference_step` -- the same step with scipy ``solve_ivp`` (DOP853, tight tolerances, event

@@ -6,9 +6,13 @@ other. Each Dormand-Prince stage needs the previous stage's sines, so a cell is 
 right-hand sides are ~95 ns. Here ``LANES`` cells are held in a structure-of-arrays work array and advanced
 together: the trial step (six right-hand sides, the 5th-order solution, f there and the error norm) is one
 branch-free loop across the lanes that LLVM vectorises (AVX2: 4 doubles), with sin and cos evaluated
-in-line (:func:`_sincos`); the control (accept/reject, heel-strike bracketing and location, the failure
-tests, the next step size) stays per lane, as in :func:`mike_ros.models.simplest._integrate`, and a lane
-that finishes its cell takes the next one from its share of the grid.
+in-line (:func:`_sincos`). The common outcomes of a trial step (rejected; accepted with no heel strike near,
+no failure, not at t_max: ~97 % of them) are then committed for all lanes in a second branch-free pass
+(:func:`_commit_steps`); only the other lanes go through the per-lane control (heel-strike bracketing and
+location, the failure tests), as in :func:`mike_ros.models.simplest._integrate`, and a lane that finishes
+its cell takes the next one from its share of the grid. Profiled at grid 1000, k = 100 (one thread, before
+the commit pass): the trial steps ~45 % of the map's CPU, the per-lane control ~30 % (unpredictable
+branches and a libm ``pow`` per lane-step), heel-strike location ~10 %.
 
 What is and is not the same as the reference:
 
@@ -21,6 +25,9 @@ What is and is not the same as the reference:
   reference's at grids 300 and 1000, k = 0 and 100 (``test/test_basin_lanes.py``); an image could only change
   for a walking image within ~1e-11 of a cell edge. ``kernel="reference"`` in
   :func:`mike_ros.analysis.stepmap.step_map_batch` (``mike-ros basin --kernel reference``) runs the old kernel;
+- the step-size factor 0.9 err^-0.2 of the commit pass is :func:`_inv_fifth_root` instead of libm's pow:
+  within 4 ulp; a step size one ulp off moves the solution by round-off only (labels identical at the four
+  tested grids/stiffnesses);
 - the trial step may fuse a multiply and an add (``fastmath={"contract"}``, FMA; no other fast-math flag:
   no reassociation, no finite-math assumptions), ~15 % less CPU, again a round-off-level change (labels
   identical at the four tested grids/stiffnesses);

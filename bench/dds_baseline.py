@@ -15,7 +15,7 @@ import subprocess
 import sys
 import time
 
-from host_jitter import HiccupMeter, percentile  # bench/ is on sys.path: this runs as a script
+from host_jitter import HiccupMeter, percentile, quantile_ci  # bench/ is on sys.path: this runs as a script
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = os.path.join(REPO, ".venv", "bin", "python")
@@ -23,8 +23,10 @@ PY = os.path.join(REPO, ".venv", "bin", "python")
 
 def stats(lat):
     lat = sorted(lat)
+    lo, hi = quantile_ci(lat, 0.99)
     return dict(n=len(lat), **{f"{k}_ms": percentile(lat, q) * 1e3
-                               for k, q in (("p50", 0.5), ("p99", 0.99), ("p999", 0.999), ("max", 1.0))})
+                               for k, q in (("p50", 0.5), ("p99", 0.99), ("p999", 0.999), ("max", 1.0))},
+                p99_ci95_ms=[lo * 1e3, hi * 1e3] if lat else None)
 
 
 def rclpy_child(mode, seconds, priority):

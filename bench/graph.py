@@ -32,7 +32,7 @@ import tempfile
 import threading
 import time
 
-from host_jitter import HiccupMeter, percentile  # bench/ is on sys.path: this runs as a script
+from host_jitter import HiccupMeter, percentile, quantile_ci  # bench/ is on sys.path: this runs as a script
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MIKE_ROS = os.path.join(REPO, ".venv", "bin", "mike-ros")
@@ -213,6 +213,8 @@ def main():
         "slipped_s": rt["slipped_s"],
         "latency_ms_p50_clear": pct(clear, 0.5),
         "latency_ms_p99_clear": pct(clear, 0.99),
+        "latency_ms_p99_clear_ci95": [round(x, 3) for x in quantile_ci(clear, 0.99)] if clear else None,
+        "latency_samples_clear": len(clear),
         "latency_ms_max_clear": pct(clear, 1.0),
         "missed_events_clear": sum(1 for v in clear if v > budget * 1e3),
         "samples_overlapped_by_host_hiccups": len(hit),
@@ -230,6 +232,11 @@ def main():
             "baseline_samples_clear": bc["n"],
             "graph_overhead_ms_p50": None if p50 is None else round(p50 - b["p50_ms"], 3),
             "graph_overhead_ms_p99_clear": None if p99c is None else round(p99c - bc["p99_ms"], 3),
+            # how far the p99s themselves are known (the graph's from ~1 sample per step, the baseline's
+            # from 200 per second): the overhead's interval from both intervals' ends
+            "graph_overhead_ms_p99_clear_ci95": None if p99c is None or not bc.get("p99_ci95_ms") else [
+                round(out["latency_ms_p99_clear_ci95"][0] - bc["p99_ci95_ms"][1], 3),
+                round(out["latency_ms_p99_clear_ci95"][1] - bc["p99_ci95_ms"][0], 3)],
             "baseline_host": base["host"],
         })
     print(json.dumps(out))

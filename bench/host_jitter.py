@@ -17,6 +17,7 @@ Used two ways:
 import argparse
 import bisect
 import json
+import math
 import os
 import signal
 import subprocess
@@ -30,6 +31,19 @@ PERIOD_S = 0.0005
 def percentile(sorted_values, q):
     """The q-quantile of an ascending list (the element at index q*n, clamped; q = 1 is the maximum)."""
     return sorted_values[min(len(sorted_values) - 1, int(q * len(sorted_values)))]
+
+
+def quantile_ci(sorted_values, q, z=1.96):
+    """Distribution-free ~95 % confidence interval of the q-quantile of an ascending list: the order
+    statistics at ranks n q -/+ z sqrt(n q (1 - q)) (normal approximation of the binomial). With 200
+    samples the p99's interval runs from the 5th-largest value to the maximum."""
+    n = len(sorted_values)
+    if not n:
+        return None, None
+    d = z * math.sqrt(n * q * (1.0 - q))
+    lo = min(n - 1, max(0, math.floor(n * q - d)))
+    hi = min(n - 1, max(0, math.ceil(n * q + d)))
+    return sorted_values[lo], sorted_values[hi]
 
 
 def meter(out_path, threshold_s, seconds, cpu):

@@ -19,7 +19,7 @@ from mike_ros.control.valve_controller import ControllerParams, ValveControllerC
 from mike_ros.errors import UserError
 from mike_ros.msg import FootSwitches, ValveCommand
 from mike_ros.nodes._common import REALTIME_PARAMS, REALTIME_RULES, Each, OneOf, Range, StoppableNode, TopicName, \
-    apply_realtime, check_params, declare, parse_cli, reliable_qos, run_node, s_to_stamp, stamp_to_s, \
+    apply_realtime, check_params, declare, parse_cli, reliable_qos, run_node, stamp_to_s, \
     warn_unknown_parameters
 
 PARAMS = {
@@ -53,6 +53,15 @@ RULES = {
     "safe_valves": Each(OneOf(True, False), min_len=4, max_len=4),
     **REALTIME_RULES,
 }
+
+def _set_stamp(stamp, t):
+    """``stamp`` (a builtin_interfaces/Time) := ``t`` [s] as :func:`mike_ros.nodes._common.s_to_stamp` rounds it; None: zero."""
+    if t is None:
+        stamp.sec, stamp.nanosec = 0, 0
+        return
+    ns = max(int(round(t * 1e9)), 0)
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+
 
 def _read_only(name):
     """Topics and the real-time execution knobs are fixed for the life of the node."""
@@ -89,6 +98,7 @@ class ControllerNode(StoppableNode, Node):
         self.core = ValveControllerCore(params)
         self.values = values
         self.pub = self.create_publisher(ValveCommand, values["valve_command_topic"], reliable_qos())
+        self._msg = ValveCommand()
         self.sub = self.create_subscription(FootSwitches, values["foot_switch_topic"], self.on_sample,
                                             reliable_qos())
         self.deadline_timer = None
@@ -104,7 +114,11 @@ class ControllerNode(StoppableNode, Node):
             f"{'sim' if self.get_parameter('use_sim_time').value else 'wall'}")
 
     def clock_s(self):
-        return self.get_clock().now().nanoseconds * 1e-9
+        # the clock's handle, not Clock.now(): the same reading without building a Python Time (measured
+        # ~18 us of a sample's answer in the realtime graph, with cold caches)
+        h = self.get_clock().handle
+        with h:
+            return h.get_now().nanoseconds * 1e-9
 
     def now_s(self):
         """Current time in the samples' time base: the last stamp plus node-clock time since it.
@@ -117,15 +131,16 @@ class ControllerNode(StoppableNode, Node):
 
     def publish(self, out, t):
         v = out.valves
-        msg = ValveCommand(hip_a=v.a, hip_b=v.b, knee_c=v.c, knee_d=v.d,
-                                foot_switch_seq=self.core.last_seq, reason=out.reason)
-        msg.header.stamp = s_to_stamp(t)
+        # one message, refilled: publish() serialises it before it returns, and building a ValveCommand
+        # (a Header and two Times) was a third of the Python time between a sample and its answer
+        msg = self._msg
+        msg.hip_a, msg.hip_b, msg.knee_c, msg.knee_d = v.a, v.b, v.c, v.d
+        msg.foot_switch_seq = self.core.last_seq
+        msg.reason = out.reason
+        _set_stamp(msg.header.stamp, t)
         deadline = self.core.next_deadline()
-        if deadline is not None:
-            msg.next_deadline = s_to_stamp(deadline)
-        due = self.core.next_sample_due()  # the lockstep contract: no sample needed before this
-        if due is not None:
-            msg.sample_due = s_to_stamp(due)
+        _set_stamp(msg.next_deadline, deadline)  # zero when none is pending
+        _set_stamp(msg.sample_due, self.core.next_sample_due())  # the lockstep contract: no sample needed before
         self.pub.publish(msg)
         for level, text in out.log:
             if level == "warn":

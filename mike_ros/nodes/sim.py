@@ -233,12 +233,12 @@ class SimNode(StoppableNode, Node):
 
     # ---------------------------------------------------------------- inputs
     def on_command(self, msg):
+        now = time.monotonic()  # the answer's arrival (the latency's end), before any work on it
         self.commands += 1
         valves = ValveState(msg.hip_a, msg.hip_b, msg.knee_c, msg.knee_d)
         deadline = msg.next_deadline.sec + msg.next_deadline.nanosec * 1e-9
         due = msg.sample_due.sec + msg.sample_due.nanosec * 1e-9
         seq = msg.foot_switch_seq
-        now = time.monotonic()
         for s in [s for s in self.sent_edges if s <= seq]:
             t_pub = self.sent_edges.pop(s)
             self.latency_log.append((t_pub, now - t_pub, s))
@@ -634,7 +634,11 @@ class SimNode(StoppableNode, Node):
         stalled = False
         while (self.context.ok() if closing else self.running()) and seq in self.sent_edges \
                 and time.monotonic() < t_end:
-            self.spin_once(timeout_sec=max(0.0, t_end - time.monotonic()))
+            # the answer straight from its subscription (as lockstep's wait_ack): the executor would first
+            # rebuild, in Python, a wait set of every entity and run whatever else is ready (issue 13:
+            # most of the graph's latency over a bare ping-pong); the other callbacks get their turn at the
+            # loop's next spin_once, at most latency_budget_s later
+            self.take_command(timeout_s=max(0.0, t_end - time.monotonic()))
             now = time.monotonic()
             if not stalled and now > t_end + self.v["max_catch_up_s"]:
                 # the machine stalled during the wait (both ends stood still): the answer is on its way

@@ -3,7 +3,8 @@ ValveCommand back, 200 Hz, reliable) between two processes, and of a raw UDP pin
 Tells how much of the graph's latency tail is the transport and executor rather than the nodes.
 Both rclpy processes run as bench/graph.py runs the nodes (SCHED_FIFO 40, --realtime-priority 0 for
 ordinary scheduling), beside bench/host_jitter.py's per-CPU hiccup meter; ``rclpy_clear`` are the round
-trips that no CPU hiccup overlapped.
+trips that no CPU hiccup (a meter wake-up more than --hiccup-threshold-ms late, default 0.2 ms) overlapped,
+``rclpy_clear_0.5ms`` the same with only the hiccups over 0.5 ms (the filter before issue 13's follow-up).
 Prints one JSON line: {"rclpy": {...}, "rclpy_clear": {...}, "udp": {...}, "host": {...}} with
 p50/p99/p999/max in ms."""
 
@@ -109,6 +110,8 @@ def main():
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--child", choices=["echo", "ping"])
     ap.add_argument("--realtime-priority", type=int, default=40)
+    ap.add_argument("--hiccup-threshold-ms", type=float, default=0.2,
+                    help="a meter wake-up later than this is a host stall (bench/host_jitter.py)")
     a = ap.parse_args()
     if a.child:
         return rclpy_child(a.child, a.seconds, a.realtime_priority)
@@ -118,7 +121,7 @@ def main():
     env = dict(os.environ)
     lock = isolate(env)
     prio = ["--realtime-priority", str(a.realtime_priority)]
-    with HiccupMeter() as meter:
+    with HiccupMeter(a.hiccup_threshold_ms) as meter:
         echo = subprocess.Popen([PY, __file__, "--child", "echo", *prio], env=env, stderr=subprocess.DEVNULL,
                                 start_new_session=True)
         try:
@@ -128,8 +131,12 @@ def main():
             os.killpg(echo.pid, 9)
             lock.close()
     r = json.loads(out.strip().splitlines()[-1])
-    clear = [lat for t, lat in r.pop("log") if not meter.overlaps(t, t + lat)]
-    print(json.dumps({"rclpy": r, "rclpy_clear": stats(clear), "realtime_priority": a.realtime_priority,
+    log = r.pop("log")
+    clear = [lat for t, lat in log if not meter.overlaps(t, t + lat)]
+    coarse = meter.coarser(max(0.5, a.hiccup_threshold_ms))  # the filter before issue 13's follow-up
+    clear_05 = [lat for t, lat in log if not coarse.overlaps(t, t + lat)]
+    print(json.dumps({"rclpy": r, "rclpy_clear": stats(clear), "rclpy_clear_0.5ms": stats(clear_05),
+                      "realtime_priority": a.realtime_priority,
                       "udp": udp(a.seconds), "host": meter.summary()}))
 
 

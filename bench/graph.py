@@ -21,6 +21,12 @@ stalled during the walk. In the same invocation, after the realtime walk, the ba
 bench/dds_baseline.py runs (--baseline-seconds, same priority) and ``graph_overhead_ms_p50`` /
 ``graph_overhead_ms_p99_clear`` are the graph's latency minus the baseline's (p50 over all samples, p99
 over the samples no hiccup overlapped, each run classified by its own hiccup meter).
+
+A hiccup is a meter wake-up more than --hiccup-threshold-ms late (default 0.2 ms; it was 0.5 ms before,
+which left the host's 0.2-0.5 ms stalls, ~2 a second per vCPU here, inside the "clear" samples, where they
+made much of the p99: ``*_clear_0.5ms`` still give that filter's figures). The graph gives about one
+latency sample per step, so its p99 over 200 steps is its third-largest value: ``*_ci95`` say how far the
+p99s are known (order statistics), and the default 1000 steps (~1000 samples) are what a p99 needs.
 """
 
 import argparse
@@ -106,10 +112,11 @@ def in_process(steps, exchange_every_stop=False):
     return core, time.process_time() - c0, plant.t - 0.1
 
 
-def baseline(seconds, priority):
+def baseline(seconds, priority, hiccup_threshold_ms):
     """bench/dds_baseline.py in this invocation: the bare rclpy ping-pong's JSON line."""
     r = subprocess.run([sys.executable, os.path.join(REPO, "bench", "dds_baseline.py"), "--seconds", str(seconds),
-                        "--realtime-priority", str(priority)], capture_output=True, text=True,
+                        "--realtime-priority", str(priority), "--hiccup-threshold-ms", str(hiccup_threshold_ms)],
+                       capture_output=True, text=True,
                        timeout=seconds + 180)
     if r.returncode != 0:
         raise SystemExit(f"bench/graph.py: bench/dds_baseline.py failed: {r.stderr[-500:]}")
@@ -125,6 +132,9 @@ def main():
     ap.add_argument("--no-lock-memory", action="store_true", help="do not mlockall() the nodes in the realtime walk")
     ap.add_argument("--baseline-seconds", type=float, default=30.0,
                     help="length of the bare rclpy ping-pong run after the realtime walk (0 = none)")
+    ap.add_argument("--hiccup-threshold-ms", type=float, default=0.2,
+                    help="a hiccup meter wake-up later than this is a host stall; the *_clear figures leave out "
+                         "the samples such a stall overlapped (the *_clear_0.5ms ones: only stalls over 0.5 ms)")
     args = ap.parse_args()
     global CHILDREN
     CHILDREN = ProcessGroup(timeouts=(10.0, 5.0, 5.0))
@@ -143,7 +153,7 @@ def main():
         print(f"bench/graph.py: realtime walk of {args.realtime_steps} steps (about "
               f"{args.realtime_steps * 0.58 / 60:.0f} min) ...", file=sys.stderr)
         t0 = time.monotonic()
-        with HiccupMeter() as meter:
+        with HiccupMeter(args.hiccup_threshold_ms) as meter:
             rt_params = ("-p", f"realtime_priority:={args.realtime_priority}", "-p",
                          f"lock_memory:={'false' if args.no_lock_memory else 'true'}")
             rt = walk("realtime", args.realtime_steps, extra_sim=rt_params, extra_ctl=rt_params)
@@ -152,7 +162,7 @@ def main():
         if args.baseline_seconds > 0:
             print(f"bench/graph.py: bare rclpy ping-pong for {args.baseline_seconds:.0f} s (bench/dds_baseline.py) ...",
                   file=sys.stderr)
-            base = baseline(args.baseline_seconds, args.realtime_priority)
+            base = baseline(args.baseline_seconds, args.realtime_priority, args.hiccup_threshold_ms)
     out = {"lockstep_real_time_factor": ls["real_time_factor"], "lockstep_steps": ls["steps"]}
     if args.lockstep_steps:
         core, ip_cpu, ip_sim = ls["inprocess"]
@@ -193,6 +203,8 @@ def main():
         else:
             clear_log.append((t, lat))
     clear = sorted(lat * 1e3 for _t, lat in clear_log)
+    coarse = meter.coarser(max(0.5, args.hiccup_threshold_ms))  # the filter before issue 13's follow-up
+    clear_05 = sorted(lat * 1e3 for t, lat in rt["latency_log"] if lat is not None and not coarse.overlaps(t, t + lat))
     slow = [t for t, lat in clear_log if lat > 0.002]
 
     def pct(v, q):
@@ -215,6 +227,8 @@ def main():
         "latency_ms_p99_clear": pct(clear, 0.99),
         "latency_ms_p99_clear_ci95": [round(x, 3) for x in quantile_ci(clear, 0.99)] if clear else None,
         "latency_samples_clear": len(clear),
+        "latency_ms_p99_clear_0.5ms": pct(clear_05, 0.99),
+        "latency_samples_clear_0.5ms": len(clear_05),
         "latency_ms_max_clear": pct(clear, 1.0),
         "missed_events_clear": sum(1 for v in clear if v > budget * 1e3),
         "samples_overlapped_by_host_hiccups": len(hit),
@@ -237,6 +251,8 @@ def main():
             "graph_overhead_ms_p99_clear_ci95": None if p99c is None or not bc.get("p99_ci95_ms") else [
                 round(out["latency_ms_p99_clear_ci95"][0] - bc["p99_ci95_ms"][1], 3),
                 round(out["latency_ms_p99_clear_ci95"][1] - bc["p99_ci95_ms"][0], 3)],
+            "graph_overhead_ms_p99_clear_0.5ms": None if not clear_05 or "rclpy_clear_0.5ms" not in base else round(
+                out["latency_ms_p99_clear_0.5ms"] - base["rclpy_clear_0.5ms"]["p99_ms"], 3),
             "baseline_host": base["host"],
         })
     print(json.dumps(out))

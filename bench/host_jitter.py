@@ -120,6 +120,17 @@ class HiccupMeter:
         self._dir.cleanup()
         return False
 
+    def coarser(self, threshold_ms):
+        """The record a meter with the larger threshold ``threshold_ms`` would have taken in the same run: the
+        hiccups longer than it (a hiccup's length is the wake-up's lateness, the quantity the threshold cuts)."""
+        m = HiccupMeter(threshold_ms)
+        cut = threshold_ms * 1e-3
+        m.per_cpu = [dict(r, threshold_s=cut, hiccups=[h for h in r["hiccups"] if h[1] - h[0] > cut])
+                     for r in self.per_cpu]
+        m.hiccups = _union(m.per_cpu)
+        m._starts = [a for a, _b in m.hiccups]
+        return m
+
     def overlaps(self, t0, t1):
         """True when a hiccup of any CPU overlapped the interval [t0, t1] (CLOCK_MONOTONIC seconds)."""
         i = bisect.bisect_left(self._starts, t1)  # hiccups starting before t1 are [0, i); merged, so sorted ends

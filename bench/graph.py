@@ -204,7 +204,7 @@ def main():
             clear_log.append((t, lat))
     clear = sorted(lat * 1e3 for _t, lat in clear_log)
     coarse = meter.coarser(max(0.5, args.hiccup_threshold_ms))  # the filter before issue 13's follow-up
-    clear_05 = sorted(lat * 1e3 for t, lat in rt["latency_log"] if lat is not None and not coarse.overlaps(t, t + lat))
+    clear_05 = sorted(lat * 1e3 for t, lat, _seq in rt["latency_log"] if lat is not None and not coarse.overlaps(t, t + lat))
     slow = [t for t, lat in clear_log if lat > 0.002]
 
     def pct(v, q):

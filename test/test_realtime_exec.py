@@ -16,7 +16,7 @@ from conftest import MIKE_ROS, REPO, run, wait_for
 from observe import Lines, watch
 
 sys.path.insert(0, os.path.join(REPO, "bench"))
-from host_jitter import HiccupMeter, _intersection, _union  # noqa: E402
+from host_jitter import HiccupMeter, _intersection, _union, quantile_ci  # noqa: E402
 
 
 def test_machine_stall_slips_simulated_time_instead_of_running_blind(procs, tmp_path):
@@ -90,3 +90,22 @@ def test_hiccup_meter_interval_arithmetic_and_a_real_run():
     assert 0.4 < s["wall_s"] < 5.0 and 0.0 <= s["all_cpus_frozen_fraction"] <= s["some_cpu_frozen_fraction"] <= 1.0
     m.hiccups, m._starts = [[10.0, 11.0]], [10.0]
     assert m.overlaps(10.5, 12.0) and m.overlaps(9.0, 10.1) and not m.overlaps(11.5, 12.0)
+
+
+def test_hiccup_meter_coarser_threshold_and_the_p99_interval():
+    """bench/graph.py's clear filters (issue 13): a record taken at 0.2 ms, cut at 0.5 ms, is what a 0.5 ms meter
+    would have recorded (a hiccup's length is the wake-up's lateness); the p99's interval from order statistics."""
+    m = HiccupMeter(threshold_ms=0.2)
+    m.per_cpu = [{"cpu": 0, "policy": "SCHED_FIFO", "start": 0.0, "end": 10.0, "threshold_s": 2e-4,
+                  "hiccups": [[1.0, 1.0003], [2.0, 2.0008], [3.0, 3.0006]]},
+                 {"cpu": 1, "policy": "SCHED_FIFO", "start": 0.0, "end": 10.0, "threshold_s": 2e-4,
+                  "hiccups": [[2.0004, 2.0010], [4.0, 4.0004]]}]
+    c = m.coarser(0.5)
+    assert [r["hiccups"] for r in c.per_cpu] == [[[2.0, 2.0008], [3.0, 3.0006]], [[2.0004, 2.0010]]]
+    assert c.hiccups == [[2.0, 2.0010], [3.0, 3.0006]]
+    assert c.overlaps(2.0009, 2.5) and not c.overlaps(1.0, 1.5) and not c.overlaps(3.0007, 3.9)
+    assert c.summary()["threshold_ms"] == 0.5
+    v = list(range(1000))
+    lo, hi = quantile_ci(v, 0.99)
+    assert (lo, hi) == (983, 997)  # ranks 990 -/+ 1.96 sqrt(9.9)
+    assert quantile_ci(list(range(200)), 0.99) == (195, 199) and quantile_ci([], 0.99) == (None, None)

@@ -112,3 +112,30 @@ def test_cell_mapping_finds_the_period_two_gait_beyond_the_doubling():
     assert att["converged"] and att["period"] == 2
     (a1, b1), (a2, b2) = att["orbit"]
     assert abs(a1 - a2) > 1e-3  # two distinct steps alternate
+
+
+def test_attractor_iteration_copies_an_exact_cycle_bit_for_bit():
+    """iterate_batch (the attractor refinement's kernel) stops computing once an iterate repeats one of the
+    last 16 bit for bit and copies the cycle (issue 13): the history equals applying the step map n_iter times."""
+    from mike_ros.analysis import stepmap
+    from mike_ros.models.simplest import WALK
+
+    p = SimplestParams(gamma=0.004, k=100.0)
+    rng = np.random.default_rng(11)
+    th = np.concatenate([[0.2003109, 0.2003], rng.uniform(0.1, 0.3, 10)])  # the k = 100 gait, and around it
+    thd = np.concatenate([[-0.1998325, -0.2], rng.uniform(-0.35, -0.1, 10)])
+    n_iter, n_keep = 400, 17  # the refinement's (its orbits reach an exact fixed point between ~150 and 400)
+    alive, hth, hthd = stepmap.iterate_batch(th, thd, n_iter, n_keep, p)
+    a, b, ok = th.copy(), thd.copy(), np.ones(th.size, bool)
+    ref_th, ref_thd = np.full((n_keep, th.size), np.nan), np.full((n_keep, th.size), np.nan)
+    for it in range(n_iter):  # the same step map, one iteration at a time
+        code, a1, b1, _ = stepmap.step_map_batch(a, b, p, kernel="reference")
+        ok &= code == WALK
+        a, b = np.where(ok, a1, a), np.where(ok, b1, b)
+        if it >= n_iter - n_keep:
+            ref_th[it - (n_iter - n_keep)], ref_thd[it - (n_iter - n_keep)] = a, b
+    assert np.array_equal(alive, ok) and alive.sum() >= 2
+    assert np.array_equal(hth[:, alive], ref_th[:, alive]) and np.array_equal(hthd[:, alive], ref_thd[:, alive])
+    cycled = [i for i in np.flatnonzero(alive) if any(hth[-1, i] == hth[-1 - q, i] and hthd[-1, i] == hthd[-1 - q, i]
+                                                      for q in range(1, 17))]
+    assert cycled  # orbits reach an exact cycle before the end, so the copy path ran (and gave the same history)

@@ -555,15 +555,23 @@ def step_map_batch_kernel(theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max
 
 @njit(cache=True, parallel=True, fastmath=False)
 def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol, t_max, R, alive, hist_th, hist_thd):
-    """Iterate S n_iter times from each start (prange over starts); keep the last hist_th.shape[0] iterates."""
+    """Iterate S n_iter times from each start (prange over starts); keep the last hist_th.shape[0] iterates.
+
+    S is a deterministic function of (theta, theta_dot): once an iterate equals, bit for bit, the one p <= 16
+    iterations before it, every later iterate repeats that cycle, so the rest is copied instead of computed
+    (issue 13: the basin's attractor refinement, which iterates 400 times, converges in far fewer); the
+    output is the same as iterating all n_iter times."""
     n = theta.size
     n_keep = hist_th.shape[0]
+    P = 17  # ring of the last iterates (periods up to 16)
     for i in prange(n):
         K = np.empty((8, 4))
         y = np.empty(4)
         ynew = np.empty(4)
         ytmp = np.empty(4)
         yev = np.empty(4)
+        ring_th = np.empty(P)
+        ring_thd = np.empty(P)
         th = theta[i]
         thd = theta_dot[i]
         ok = True
@@ -578,6 +586,23 @@ def iterate_batch_kernel(theta, theta_dot, n_iter, gamma, k, c, phsp, rtol, atol
             if q >= 0:
                 hist_th[q, i] = th
                 hist_thd[q, i] = thd
+            period = 0
+            for p in range(1, P):
+                if it - p < 0:
+                    break
+                if ring_th[(it - p) % P] == th and ring_thd[(it - p) % P] == thd:
+                    period = p
+                    break
+            ring_th[it % P] = th
+            ring_thd[it % P] = thd
+            if period > 0:  # iterate it + m equals iterate it - p + (m mod p)
+                for j in range(it + 1, n_iter):
+                    src = it - period + (j - it) % period
+                    q = j - (n_iter - n_keep)
+                    if q >= 0:
+                        hist_th[q, i] = ring_th[src % P]
+                        hist_thd[q, i] = ring_thd[src % P]
+                break
         alive[i] = ok
 
 

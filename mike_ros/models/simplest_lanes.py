@@ -6,9 +6,13 @@ other. Each Dormand-Prince stage needs the previous stage's sines, so a cell is 
 right-hand sides are ~95 ns. Here ``LANES`` cells are held in a structure-of-arrays work array and advanced
 together: the trial step (six right-hand sides, the 5th-order solution, f there and the error norm) is one
 branch-free loop across the lanes that LLVM vectorises (AVX2: 4 doubles), with sin and cos evaluated
-in-line (:func:`_sincos`); the control (accept/reject, heel-strike bracketing and location, the failure
-tests, the next step size) stays per lane, as in :func:`mike_ros.models.simplest._integrate`, and a lane
-that finishes its cell takes the next one from its share of the grid.
+in-line (:func:`_sincos`). The common outcomes of a trial step (rejected; accepted with no heel strike near,
+no failure, not at t_max: ~97 % of them) are then committed for all lanes in a second branch-free pass
+(:func:`_commit_steps`); only the other lanes go through the per-lane control (heel-strike bracketing and
+location, the failure tests), as in :func:`mike_ros.models.simplest._integrate`, and a lane that finishes
+its cell takes the next one from its share of the grid. Profiled at grid 1000, k = 100 (one thread, before
+the commit pass): the trial steps ~45 % of the map's CPU, the per-lane control ~30 % (unpredictable
+branches and a libm ``pow`` per lane-step), heel-strike location ~10 %.
 
 What is and is not the same as the reference:
 
@@ -21,6 +25,9 @@ What is and is not the same as the reference:
   reference's at grids 300 and 1000, k = 0 and 100 (``test/test_basin_lanes.py``); an image could only change
   for a walking image within ~1e-11 of a cell edge. ``kernel="reference"`` in
   :func:`mike_ros.analysis.stepmap.step_map_batch` (``mike-ros basin --kernel reference``) runs the old kernel;
+- the step-size factor 0.9 err^-0.2 of the commit pass is :func:`_inv_fifth_root` instead of libm's pow:
+  within 4 ulp; a step size one ulp off moves the solution by round-off only (labels identical at the four
+  tested grids/stiffnesses);
 - the trial step may fuse a multiply and an add (``fastmath={"contract"}``, FMA; no other fast-math flag:
   no reassociation, no finite-math assumptions), ~15 % less CPU, again a round-off-level change (labels
   identical at the four tested grids/stiffnesses);
@@ -46,9 +53,9 @@ from mike_ros.models.simplest import (_A21, _A31, _A32, _A41, _A42, _A43, _A51, 
 
 LANES = 8  # cells advanced together (a multiple of the SIMD width; more lanes: more overlap, longer tails)
 # rows of the work array (each LANES long): state, f(state), step size, trial state, f(trial), error norm,
-# cos(theta_trial - gamma)
-_Y, _F, _H, _YN, _FN, _ERR, _CG = 0, 4, 8, 9, 13, 17, 18
-_ROWS = 19
+# cos(theta_trial - gamma), time in the step, "f_v < 0 seen" (0/1), "needs the per-lane control" (0/1)
+_Y, _F, _H, _YN, _FN, _ERR, _CG, _T, _RAN, _SP = 0, 4, 8, 9, 13, 17, 18, 19, 20, 21
+_ROWS = 22
 MAX_PERIOD = 16  # as mike_ros.analysis.direct
 UNRESOLVED = -1
 
@@ -77,6 +84,60 @@ def _sincos(x):
     sv = -sv if q >= 2.0 else sv
     cv = -cv if (q == 1.0) | (q == 2.0) else cv
     return sv, cv
+
+
+_R2 = (2.0 ** -0.2, 4.0 ** -0.2, 16.0 ** -0.2, 256.0 ** -0.2, 65536.0 ** -0.2)
+_R2I = (2.0 ** 0.2, 4.0 ** 0.2, 16.0 ** 0.2, 256.0 ** 0.2, 65536.0 ** 0.2)
+_R2_0, _R2_1, _R2_2, _R2_3, _R2_4 = _R2
+_R2I_0, _R2I_1, _R2I_2, _R2I_3, _R2I_4 = _R2I
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _inv_fifth_root(x):
+    """x ** -0.2 without a library call (so that the loop over lanes vectorises), for the step-size factor
+    0.9 err ** -0.2: a guess from scaling x into [1, 2) by powers of two, then Newton's iteration for
+    inverse roots, y <- y (1.2 - 0.2 x y^5), to round-off (a few ulp of pow). Outside [1e-4, 1e5] (where
+    the factor is clamped to 5 or 0.1 anyway) it returns 6.3 or 0.09, beyond those clamps."""
+    xs = x
+    g = 1.0
+    big = xs >= 65536.0
+    xs = xs * (1.0 / 65536.0) if big else xs
+    g = g * _R2_4 if big else g
+    big = xs >= 256.0
+    xs = xs * (1.0 / 256.0) if big else xs
+    g = g * _R2_3 if big else g
+    big = xs >= 16.0
+    xs = xs * (1.0 / 16.0) if big else xs
+    g = g * _R2_2 if big else g
+    big = xs >= 4.0
+    xs = xs * 0.25 if big else xs
+    g = g * _R2_1 if big else g
+    big = xs >= 2.0
+    xs = xs * 0.5 if big else xs
+    g = g * _R2_0 if big else g
+    small = xs < 1.0 / 65536.0
+    xs = xs * 65536.0 if small else xs
+    g = g * _R2I_4 if small else g
+    small = xs < 1.0 / 256.0
+    xs = xs * 256.0 if small else xs
+    g = g * _R2I_3 if small else g
+    small = xs < 1.0 / 16.0
+    xs = xs * 16.0 if small else xs
+    g = g * _R2I_2 if small else g
+    small = xs < 0.25
+    xs = xs * 4.0 if small else xs
+    g = g * _R2I_1 if small else g
+    small = xs < 1.0
+    xs = xs * 2.0 if small else xs
+    g = g * _R2I_0 if small else g
+    y = g * (1.0 - 0.12942 * (xs - 1.0))  # chord of xs ** -0.2 on [1, 2): within 1.2 %
+    for _ in range(4):
+        y5 = y * y
+        y5 = y5 * y5 * y
+        y = y * (1.2 - 0.2 * (x * y5))
+    y = 6.3 if x < 1e-4 else y
+    y = 0.09 if x > 1e5 else y
+    return y
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -173,6 +234,56 @@ def _trial_steps(wk, gamma, k, c, phsp, rtol, atol):
         wk[_CG * W + j] = cg
 
 
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _commit_steps(wk, t_max):
+    """The common outcomes of a trial step, in every lane without a branch per lane: a rejected step (its
+    smaller h) and an accepted one with no heel strike near, no failure and no end of the time span (the
+    state, f, t, the running flag and the next h). Every other lane (a heel-strike bracket to test, a
+    failure, NaN, t_max) is left untouched with wk[_SP] = 1 for the per-lane control in ``_run_lanes``,
+    which then runs the whole step logic as before. The same floating-point operations as that control
+    (fastmath off: no fused multiply-add) except err ** -0.2, which is :func:`_inv_fifth_root` (within 4 ulp
+    of libm's pow; a step size one ulp off changes the solution by round-off only)."""
+    W = LANES
+    for j in range(W):
+        err = wk[_ERR * W + j]
+        h = wk[_H * W + j]
+        tj = wk[_T * W + j]
+        y0 = wk[(_Y + 0) * W + j]
+        y1 = wk[(_Y + 1) * W + j]
+        y2 = wk[(_Y + 2) * W + j]
+        y3 = wk[(_Y + 3) * W + j]
+        n0 = wk[(_YN + 0) * W + j]
+        n1 = wk[(_YN + 1) * W + j]
+        n2 = wk[(_YN + 2) * W + j]
+        n3 = wk[(_YN + 3) * W + j]
+        pw = 0.9 * _inv_fifth_root(err)  # the controller's 0.9 err ** -0.2 (err = 0: not used)
+        acc = err <= 1.0
+        # rejected: as the control's "not (err <= 1.0)" branch; NaN and h < 1e-12 go to the control
+        h_rej = h * max(0.1, pw)
+        sp_rej = (err != err) | (h_rej < 1e-12) | (tj + h_rej > t_max)
+        # accepted: heel-strike bracket candidates (the control's test before the bracketing) go to the control
+        g0 = y2 - 2.0 * y0
+        g1 = n2 - 2.0 * n0
+        d0 = h * (y3 - 2.0 * y1)
+        d1 = h * (n3 - 2.0 * n1)
+        cand = ((n2 < 0.0) | (y2 < 0.0)) & (((g0 < 0.0) & (g1 >= 0.0)) | (abs(g0) + abs(g1) < abs(d0) + abs(d1)))
+        fac = 5.0 if err == 0.0 else min(5.0, max(0.2, pw))
+        h_acc = h * fac
+        t_acc = tj + h
+        sp_acc = cand | (abs(n0) >= 1.5) | (n1 >= 0.0) | (not (t_acc < t_max)) | (t_acc + h_acc > t_max)
+        ran = 1.0 if n1 * n1 - wk[_CG * W + j] > 0.0 else 0.0
+        sp = sp_acc if acc else sp_rej
+        wk[_SP * W + j] = 1.0 if sp else 0.0
+        if not sp:
+            wk[_H * W + j] = h_acc if acc else h_rej
+            if acc:
+                wk[_T * W + j] = t_acc
+                wk[_RAN * W + j] = max(wk[_RAN * W + j], ran)
+                for q in range(4):
+                    wk[(_Y + q) * W + j] = wk[(_YN + q) * W + j]
+                    wk[(_F + q) * W + j] = wk[(_FN + q) * W + j]
+
+
 @njit(cache=True, fastmath=False)
 def _start_lane(wk, j, theta, theta_dot, gamma, k, c, phsp):
     """Put a cell's start (eq. (2): phi = 2 theta, phi_dot = (1 - cos 2 theta) theta_dot) into lane j, with
@@ -191,6 +302,8 @@ def _start_lane(wk, j, theta, theta_dot, gamma, k, c, phsp):
     wk[(_F + 2) * W + j] = y3
     wk[(_F + 3) * W + j] = pdd
     wk[_H * W + j] = 0.05
+    wk[_T * W + j] = 0.0
+    wk[_RAN * W + j] = 0.0
 
 
 @njit(cache=True, fastmath=False)
@@ -226,8 +339,6 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
     P = MAX_PERIOD + 1
     iterate = n_max >= 1
     wk = np.zeros(_ROWS * W)
-    t = np.zeros(W)
-    ran = np.zeros(W, dtype=np.bool_)
     cell = np.full(W, -1, dtype=np.int64)
     m_it = np.zeros(W, dtype=np.int64)  # steps done by the lane's cell (iterate mode)
     hth = np.empty((W, P))
@@ -260,17 +371,16 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                     continue
                 _start_lane(wk, j, theta[i], theta_dot[i], gamma, k, c, phsp)
                 cell[j] = i
-                t[j] = 0.0
-                ran[j] = False
                 m_it[j] = 0
                 active += 1
                 break
         if active == 0:
             break
         _trial_steps(wk, gamma, k, c, phsp, rtol, atol)
+        _commit_steps(wk, t_max)
         for j in range(W):
             i = cell[j]
-            if i < 0:
+            if i < 0 or wk[_SP * W + j] == 0.0:  # idle, or the step's outcome committed in _commit_steps
                 continue
             h = wk[_H * W + j]
             err = wk[_ERR * W + j]
@@ -315,10 +425,10 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                     # swing foot in front (phi < 0), coming down (g increasing): heel strike
                     if yev[2] < 0.0 and abs(yev[2] - 2.0 * yev[0]) < 1e-9 and yev[3] - 2.0 * yev[1] >= 0.0:
                         heel = True
-                        t[j] += s
+                        wk[_T * W + j] += s
                         if sm.contact_force(yev[0], yev[1], gamma) < 0.0:
-                            ran[j] = True
-                        if ran[j]:
+                            wk[_RAN * W + j] = 1.0
+                        if wk[_RAN * W + j] != 0.0:
                             code = RUNNING
                             rth = yev[0]
                             rthd = yev[1]
@@ -327,15 +437,15 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                             rth = -yev[0]
                             rthd = math.cos(2.0 * yev[0]) * yev[1]
                 if not heel:
-                    t[j] += h
+                    wk[_T * W + j] += h
                     for q in range(4):
                         wk[(_Y + q) * W + j] = wk[(_YN + q) * W + j]
                         wk[(_F + q) * W + j] = wk[(_FN + q) * W + j]  # = f(y) also after a rejected candidate
                     if abs(n0) < 1.5:  # cos(theta) > 0: f_v < 0 iff theta_dot^2 - cos(theta - gamma) > 0
                         if n1 * n1 - wk[_CG * W + j] > 0.0:
-                            ran[j] = True
+                            wk[_RAN * W + j] = 1.0
                     elif sm.contact_force(n0, n1, gamma) < 0.0:
-                        ran[j] = True
+                        wk[_RAN * W + j] = 1.0
                     if n1 >= 0.0:
                         code = BACKWARD
                     elif n0 <= -HALF_PI:
@@ -345,7 +455,7 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                         h *= fac
                         wk[_H * W + j] = h
             if code < 0:  # the top of the reference's loop: stop at t_max, or shorten the last step
-                tj = t[j]
+                tj = wk[_T * W + j]
                 if not (tj < t_max):
                     code = BACKWARD
                 elif tj + h > t_max:
@@ -363,11 +473,11 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                 out_code[i] = code
                 out_theta[i] = rth
                 out_theta_dot[i] = rthd
-                out_time[i] = t[j]
+                out_time[i] = wk[_T * W + j]
             else:
                 m = m_it[j]
                 out_steps[i] = m + 1
-                out_time[i] = t[j]
+                out_time[i] = wk[_T * W + j]
                 if code != WALK:
                     out_code[i] = code
                 else:
@@ -405,8 +515,6 @@ def _run_lanes(cells, theta, theta_dot, gamma, k, c, phsp, rtol, atol, t_max, n_
                         else:
                             done = False
                             _start_lane(wk, j, rth, rthd, gamma, k, c, phsp)
-                            t[j] = 0.0
-                            ran[j] = False
             if done:
                 cell[j] = -1
                 active -= 1

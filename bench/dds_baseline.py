@@ -63,7 +63,24 @@ def rclpy_child(mode, seconds, priority):
             lat.append(time.monotonic() - t)
             log.append((t, lat[-1]))
 
-    node.create_subscription(ValveCommand, "baseline/vc", on, q)
+    sub = node.create_subscription(ValveCommand, "baseline/vc", on, q)
+    # the answer is taken straight from its subscription, waiting on it alone, as the sim node takes the
+    # controller's (SimNode.take_command): the baseline is the best bare rclpy does, so the graph's
+    # overhead over it is our code's, not a difference in how the two wait
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    ws = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, node.context.handle)
+
+    def take(timeout_s):
+        info = sub.handle.take_message(sub.msg_type, sub.raw)
+        if info is None:
+            ws.clear_entities()
+            ws.add_subscription(sub.handle)
+            ws.wait(int(timeout_s * 1e9))
+            info = sub.handle.take_message(sub.msg_type, sub.raw)
+        if info is not None:
+            on(info[0])
+
     while pub.get_subscription_count() == 0 or node.count_publishers("baseline/vc") == 0:
         rclpy.spin_once(node, timeout_sec=0.05)
     time.sleep(0.5)
@@ -77,7 +94,7 @@ def rclpy_child(mode, seconds, priority):
         # a slot missed while the machine stalled is skipped, not sent in a burst afterwards
         nxt = max(nxt + 0.005, time.monotonic() + 0.001)
         while time.monotonic() < nxt:
-            rclpy.spin_once(node, timeout_sec=max(0.0, nxt - time.monotonic()))
+            take(max(0.0, nxt - time.monotonic()))
     print(json.dumps(dict(stats(lat), lost=len(sent), log=log)))
 
 

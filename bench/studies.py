@@ -13,7 +13,7 @@
   engine first on odd ones, so that a drift of the machine's load hits both); the figure is the median
   over the repetitions, from CPU time (time.process_time: less affected by the other processes on a shared
   machine) and from wall time. The engine runs with its automatic batch size (a pilot measures the trial
-  cost), and again with `--fixed-batch-size` (32, the size before the automatic one) for comparison;
+  cost), and again with `--fixed-batch-size` (64) for comparison;
   `engine_overhead_paired` is the median of the per-repetition ratios, and `engine_overhead_direct` the
   median of (engine run CPU time - the CPU time the batches report inside the trial function) / the latter:
   the engine's own cost, free of the run-to-run noise of the trials' CPU time;
@@ -53,10 +53,14 @@ def _cpu(res):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grid", type=int, default=30, help="cells per axis of the rate study (default 30: 900 trials)")
-    ap.add_argument("--fixed-batch-size", type=int, default=32,
-                    help="cells per batch of the comparison run in-process and of the LocalCluster runs (default 32: "
-                         "29 batches); the main in-process figure uses the engine's automatic size")
+    # 60 x 60: since the Mike model got ~1.6x faster a cell costs ~0.55 ms, and 900 cells (the former 30 x 30)
+    # were ~0.5 s of work on one worker, where the cluster's task latency and start-up of the run weigh more
+    # than in any real study (that small a study runs in-process by default). Measured near idle: 1 -> 2
+    # workers 0.76 at 30 x 30 / batches of 32, 0.97 at 60 x 60 / batches of 64.
+    ap.add_argument("--grid", type=int, default=60, help="cells per axis of the rate study (default 60: 3600 trials)")
+    ap.add_argument("--fixed-batch-size", type=int, default=64,
+                    help="cells per batch of the comparison run in-process and of the LocalCluster runs (default 64: "
+                         "57 batches); the main in-process figure uses the engine's automatic size")
     ap.add_argument("--basin-grid", type=int, default=40, help="slice measured for the 100 x 100 estimate")
     ap.add_argument("--repeat", type=int, default=7, help="repetitions of the in-process figures (median)")
     args = ap.parse_args()

@@ -49,19 +49,10 @@ def rclpy_child(mode, seconds, priority):
         node.create_subscription(FootSwitches, "baseline/fs", lambda m: pub.publish(ValveCommand(foot_switch_seq=m.seq)), q)
         gc.collect()
         gc.freeze()
-        # the echo waits and dispatches as the controller node does (rclpy's EventsExecutor, C++ wait and
-        # dispatch; ControllerNode.events_executor), so the baseline is the best bare rclpy on both sides
+        # rclpy.spin (SingleThreadedExecutor): rclpy's EventsExecutor spun one CPU at 95 % here at
+        # SCHED_FIFO 40, starving the machine
         try:
-            from rclpy.experimental import EventsExecutor
-
-            ex = EventsExecutor()
-        except ImportError:
-            from rclpy.executors import SingleThreadedExecutor
-
-            ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        try:
-            ex.spin()
+            rclpy.spin(node)
         except Exception:
             pass
         return

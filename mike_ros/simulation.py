@@ -53,6 +53,14 @@ class AdvanceResult:
 # ------------------------------------------------------------------------------------------------
 # Mike
 # ------------------------------------------------------------------------------------------------
+def _check_ahead(positions, hip_x, walker):
+    """A step-down edge must lie ahead of the walker's hip (``hip_x`` [m]); ``walker`` names it in the error."""
+    for x in positions:
+        if x <= hip_x:
+            raise UserError(f"step-down position {x:.3f} m is behind {walker} (hip at {hip_x:.3f} m); "
+                            "give a position ahead of it")
+
+
 class MikePlant:
     model_name = "mike"
     joint_names = ["hip", "knee_inner", "knee_outer"]
@@ -111,14 +119,9 @@ class MikePlant:
             from mike_ros.models.mike import MikeModel
 
             if getattr(self, "_scratch", None) is None:
-                self._scratch = MikeModel(self.params)
-            self._scratch.set_floor(Floor(leg_length=self.params.leg_length))
+                self._scratch = MikeModel(self.params)  # its floor stays level
             self._scratch.reset(ic)
-            hip_x = self._scratch.points()["hip"][0]
-            for x, _ in steps:
-                if x <= hip_x:
-                    raise UserError(f"step-down position {x:.3f} m is behind the launched walker (hip at "
-                                    f"{hip_x:.3f} m); give a position ahead of it")
+            _check_ahead([x for x, _ in steps], self._scratch.points()["hip"][0], "the launched walker")
         self.model.set_floor(floor)
         self.model.reset(ic)
         self._step_downs = steps
@@ -144,10 +147,7 @@ class MikePlant:
     def inject_step_down(self, position, height):
         from mike_ros.models.terrain import Floor
 
-        hip_x = self.model.points()["hip"][0]
-        if position <= hip_x:
-            raise UserError(f"step-down position {position:.3f} m is behind the walker (hip at {hip_x:.3f} m); "
-                            "give a position ahead of it")
+        _check_ahead([position], self.model.points()["hip"][0], "the walker")
         steps = self._step_downs + [(float(position), float(height))]
         floor = Floor(step_downs=steps, leg_length=self.params.leg_length)  # validates the height
         self.model.set_floor(floor)

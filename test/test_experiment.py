@@ -110,3 +110,40 @@ def test_demo_quick(tmp_path):
     # every node of the lockstep graph ran on the simulation clock (issue 12 item 2)
     assert "clock sim" in (latest / "logs" / "controller.log").read_text()
     assert len(list((latest / "bags").glob("*.mcap"))) == s["trials"]
+
+
+STAND_IN_SIM = """
+import rclpy
+rclpy.init()
+node = rclpy.create_node("mike_sim")  # the sim's name, and no services: a sim still compiling its model
+print("up", flush=True)
+try:
+    rclpy.spin(node)
+except KeyboardInterrupt:
+    pass
+finally:
+    node.destroy_node()
+    rclpy.try_shutdown()
+"""
+
+
+def test_experiment_waits_for_a_sim_that_is_still_compiling(procs, tmp_path):
+    """A sim joins the graph before it serves (a cold numba cache compiles its model for ~46 s, longer than
+    startup_timeout_s): the experiment keeps waiting while the sim node is there, says so, and reports the sim
+    leaving the graph in one line. The old wait gave up after startup_timeout_s."""
+    from observe import Lines
+
+    stand_in = procs.start([PYTHON, "-c", STAND_IN_SIM], env=ENV, cwd=REPO)
+    Lines(stand_in.stdout, "stand-in sim").wait("up", timeout=60)
+    exp = procs.start(CLI + ["experiment", "--protocol", "launch", "--out", str(tmp_path / "exp"), "--ros-args",
+                             "-p", "startup_timeout_s:=1.0"], env=ENV, cwd=REPO)
+    err = Lines(exp.stderr, "experiment")
+    err.wait("is in the graph but does not serve sim/reset", timeout=60)
+    # two notes, one per startup_timeout_s: the wait outlived the startup timeout twice over
+    first = err.wait("still waiting for mike_sim", timeout=60)
+    err.wait(lambda ln: "still waiting for mike_sim" in ln and ln != first, timeout=60)
+    assert exp.poll() is None
+    procs.stop(stand_in)
+    assert exp.wait(timeout=60) == 2
+    err.join()
+    assert "left the graph before it served sim/reset" in err.text() and "Traceback" not in err.text()

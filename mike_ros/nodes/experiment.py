@@ -68,6 +68,8 @@ PARAMS = {
     "service_timeout_s": (10.0, "wall time to wait for a service answer [s]"),
     "stall_timeout_s": (20.0, "wall time without a heel strike or fall before giving up [s]"),
     "startup_timeout_s": (30.0, "wall time to discover the sim [s]"),
+    "sim_warm_up_timeout_s": (600.0, "wall time a sim in the graph may take to serve (it compiles its model "
+                                     "first, about a minute on a cold numba cache) [s]"),
 }
 
 # Bag names carry the step-down height in mm to 4 decimals (0.1 um): a finer bisection would give two
@@ -93,6 +95,7 @@ RULES = {
     "service_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
     "stall_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
     "startup_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
+    "sim_warm_up_timeout_s": Range(0.0, 3600.0, lo_open=True, why=_TIMEOUT),
 }
 # command-line option -> the parameter it overrides (checked by the same rule before ROS starts)
 OPTION_PARAMS = {"height": "height_m", "resolution": "resolution_m", "max_height": "max_height_m"}
@@ -191,7 +194,8 @@ def make_node(args):
             refuse_existing_bags(v["out_dir"], v["protocol"])
             self.rig = RosRig(self, v["out_dir"], record_markers=v["record_markers"], compression=v["compression"],
                               service_timeout_s=v["service_timeout_s"], stall_timeout_s=v["stall_timeout_s"],
-                              startup_timeout_s=v["startup_timeout_s"])
+                              startup_timeout_s=v["startup_timeout_s"],
+                              sim_warm_up_timeout_s=v["sim_warm_up_timeout_s"])
 
         def spin(self):
             self.rig.wait_for_graph()

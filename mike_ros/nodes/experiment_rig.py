@@ -46,6 +46,7 @@ RUNNING_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/muscles
 # controller's answers): a trial without any is a recording loss
 ALWAYS_TOPICS = ("foot_switches", "valve_command", "joint_states", "sim/walker")
 TRIAL_TOPIC = "/experiment/trial"
+SIM_NODE = "mike_sim"  # the sim's node name (nodes/sim.py), looked for while its services are not up yet
 
 
 def stamp_ns_of(data, offset=4):
@@ -92,7 +93,7 @@ class RosRig:
     """The graph behind ``node`` (an rclpy Node this rig adds its clients and subscriptions to)."""
 
     def __init__(self, node, out_dir, record_markers=False, compression="zstd", service_timeout_s=10.0,
-                 stall_timeout_s=20.0, startup_timeout_s=30.0):
+                 stall_timeout_s=20.0, startup_timeout_s=30.0, sim_warm_up_timeout_s=600.0):
         import rclpy
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         from rclpy.serialization import deserialize_message, serialize_message
@@ -107,6 +108,7 @@ class RosRig:
         self.compression = compression
         self.service_timeout_s, self.stall_timeout_s, self.startup_timeout_s = \
             service_timeout_s, stall_timeout_s, startup_timeout_s
+        self.sim_warm_up_timeout_s = sim_warm_up_timeout_s
         os.makedirs(out_dir, exist_ok=True)
         self.cli_reset = node.create_client(Reset, "sim/reset")
         self.cli_pressure = node.create_client(SetPressure, "sim/set_pressure")
@@ -204,10 +206,7 @@ class RosRig:
     def wait_for_graph(self):
         """Wait until the sim's services are there and the walker walks (a controller subscribed)."""
         tmo = self.startup_timeout_s
-        for cli, name in ((self.cli_reset, "sim/reset"), (self.cli_pressure, "sim/set_pressure")):
-            self.spin_for(cli.service_is_ready, tmo,
-                          f"no {name} service after {tmo:.0f} s: start the sim first "
-                          "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
+        self._wait_for_sim_services()
         js = self.node.resolve_topic_name("joint_states")
         self.spin_for(lambda: self.seen.get(js, 0) > 0, tmo,
                       f"no messages on {js} after {tmo:.0f} s: is the controller running "
@@ -229,6 +228,50 @@ class RosRig:
         except UserError:  # e.g. a publisher with an incompatible QoS: say so, record what can be recorded
             self.node.get_logger().warning(f"publishers on {unmatched()} are in the graph but not matched after "
                                            f"{tmo:.0f} s (incompatible QoS?); their messages are not recorded")
+
+    def _sim_in_graph(self):
+        ns = self.node.get_namespace()
+        return any(n == SIM_NODE and s == ns for n, s in self.node.get_node_names_and_namespaces())
+
+    def _wait_for_sim_services(self):
+        """The sim's services, observed. A sim joins the graph before it serves: it compiles (or loads from
+        numba's cache) its model first, about a minute on a cold cache, longer than ``startup_timeout_s``.
+        So ``startup_timeout_s`` bounds the wait for the sim to appear; a sim node in the graph is then given
+        ``sim_warm_up_timeout_s`` to serve, with a note every ``startup_timeout_s``, and a sim that leaves
+        the graph first is reported at once."""
+        tmo, warm = self.startup_timeout_s, self.sim_warm_up_timeout_s
+        clients = ((self.cli_reset, "sim/reset"), (self.cli_pressure, "sim/set_pressure"))
+
+        def waiting():
+            return [name for cli, name in clients if not cli.service_is_ready()]
+
+        self.spin_for(lambda: not waiting() or self._sim_in_graph(), tmo,
+                      f"no sim/reset service after {tmo:.0f} s: start the sim first "
+                      "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
+        if not waiting():
+            return
+        log = self.node.get_logger()
+        log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {', '.join(waiting())} yet: it is "
+                 f"compiling or loading its model (about a minute on a cold numba cache); waiting up to "
+                 f"{warm:.0f} s (sim_warm_up_timeout_s)")
+        t0 = time.monotonic()
+        next_note, next_graph = t0 + tmo, t0
+        while waiting():
+            if not self.rclpy.ok():
+                raise KeyboardInterrupt
+            now = time.monotonic()
+            if now >= next_graph:  # a graph query walks every node: a few times a second is enough
+                if not self._sim_in_graph():
+                    raise UserError(f"the sim ({SIM_NODE}) left the graph before it served {waiting()[0]}: "
+                                    "did it exit? (see its output)")
+                next_graph = now + 0.2
+            if now - t0 > warm:
+                raise UserError(f"the sim ({SIM_NODE}) is in the graph but served no {waiting()[0]} within "
+                                f"{warm:.0f} s (raise -p sim_warm_up_timeout_s if its model compiles slower)")
+            if now >= next_note:
+                log.info(f"still waiting for {SIM_NODE} to serve {', '.join(waiting())} ({now - t0:.0f} s)")
+                next_note += tmo
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
 
     # ------------------------------------------------------------ the Rig interface
     def begin_trial(self, name, meta):

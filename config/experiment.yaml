@@ -24,5 +24,6 @@ mike_experiment:
     service_timeout_s: 10.0      # EST: a sim that does not answer a service for 10 s is not running
     stall_timeout_s: 20.0        # EST: wall seconds without a heel strike or a fall = the graph is stuck
     startup_timeout_s: 30.0      # EST: time to discover the sim's services and topics
-    sim_warm_up_timeout_s: 600.0 # EST: a sim in the graph compiles its model before it serves: ~46 s on a cold
-                                 # numba cache on these 2-vCPU VMs (measured), < 1 s warm; 10x margin for slower hosts
+    sim_warm_up_timeout_s: 600.0 # EST: a sim in the graph compiles its model before it serves: 29 s (quiet) to 46 s
+                                 # (loaded) on a cold numba cache on these 2-vCPU VMs (measured), < 1 s warm; range
+                                 # 60-3600 s; 600 s leaves >10x margin for slower hosts

@@ -69,7 +69,7 @@ PARAMS = {
     "stall_timeout_s": (20.0, "wall time without a heel strike or fall before giving up [s]"),
     "startup_timeout_s": (30.0, "wall time to discover the sim [s]"),
     "sim_warm_up_timeout_s": (600.0, "wall time a sim in the graph may take to serve (it compiles its model "
-                                     "first, about a minute on a cold numba cache) [s]"),
+                                     "first: 29-46 s on a cold numba cache here) [s]"),
 }
 
 # Bag names carry the step-down height in mm to 4 decimals (0.1 um): a finer bisection would give two

@@ -235,7 +235,7 @@ class RosRig:
 
     def _wait_for_sim_services(self):
         """The sim's services, observed. A sim joins the graph before it serves: it compiles (or loads from
-        numba's cache) its model first, about a minute on a cold cache, longer than ``startup_timeout_s``.
+        numba's cache) its model first, 30-50 s on a cold cache here, longer than ``startup_timeout_s``.
         So ``startup_timeout_s`` bounds the wait for the sim to appear; a sim node in the graph is then given
         ``sim_warm_up_timeout_s`` to serve, with a note every ``startup_timeout_s``, and a sim that leaves
         the graph first is reported at once."""
@@ -252,7 +252,7 @@ class RosRig:
             return
         log = self.node.get_logger()
         log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {', '.join(waiting())} yet: it is "
-                 f"compiling or loading its model (about a minute on a cold numba cache); waiting up to "
+                 f"compiling or loading its model (30-50 s on a cold numba cache); waiting up to "
                  f"{warm:.0f} s (sim_warm_up_timeout_s)")
         t0 = time.monotonic()
         next_note, next_graph = t0 + tmo, t0

@@ -235,7 +235,7 @@ class RosRig:
 
     def _wait_for_sim_services(self):
         """The sim's services, observed. A sim joins the graph before it serves: it compiles (or loads from
-        numba's cache) its model first, 30-50 s on a cold cache here, longer than ``startup_timeout_s``.
+        numba's cache) its model first, 30-50 s on a cold cache here, as long as ``startup_timeout_s`` or longer.
         So ``startup_timeout_s`` bounds the wait for the sim to appear; a sim node in the graph is then given
         ``sim_warm_up_timeout_s`` to serve, with a note every ``startup_timeout_s``, and a sim that leaves
         the graph first is reported at once."""

@@ -46,21 +46,31 @@ def _walk10(params):
     return r, np.array([(s["t"], s["theta"], s["theta_dot"], s["swing_rate"], s["x"]) for s in r["steps"]])
 
 
+# Host-independent tolerances (t [s], theta [rad], theta_dot, swing_rate [rad/s], x [m]). The walk was bit for
+# bit the same where it was recorded, but another CPU rounds some last bit differently, and the adaptive
+# integrator turns that into a different step sequence (test_mike_speed_regression's docstring). Measured on
+# an AVX-512 host, launches nudged by -3..3 ulp spread this walk by at most 5.1e-8 s, 4.1e-9 rad, 8.3e-9 rad/s,
+# 4.5e-9 rad/s and 6.6e-9 m; the tolerances are about 20 times that.
+WALK10_TOL = np.array([1e-6, 1e-7, 2e-7, 1e-7, 1e-7])
+
+
 def test_zero_offsets_reproduce_the_collinear_model(params):
-    """Bit-for-bit when recorded; the 1e-12 tolerance only admits a reordering of floating-point sums
-    elsewhere (an offset of 1e-7 m already moves these by more, next test)."""
+    """Bit for bit where recorded; elsewhere within the last-bit spread (WALK10_TOL). A 0.1 mm knee offset
+    moves the walk by more (next test)."""
     assert params.knee_axis_offset == 0.0 and params.foot_centre_offset == 0.0
     r, got = _walk10(params)
     assert not r["fell"] and got.shape == (10, 5)
-    assert np.allclose(got, np.array(REF_MAIN_10_STEPS), rtol=1e-12, atol=1e-13)
+    d = np.abs(got - np.array(REF_MAIN_10_STEPS))
+    assert np.all(d <= WALK10_TOL), d.max(axis=0)
 
 
 def test_a_tiny_offset_moves_the_walk(params):
-    """The reference test can fail: a 0.1 um knee offset changes the walk measurably but only slightly (the
-    offset terms are live and continuous at zero)."""
-    _r, got = _walk10(replace(params, knee_axis_offset=1e-7))
-    d = np.max(np.abs(got - np.array(REF_MAIN_10_STEPS)))
-    assert 1e-11 < d < 1e-4
+    """The reference test can fail: a 0.1 mm knee offset moves the heel strikes by more than its tolerance
+    (3.3e-6 s, measured), and a 1 mm offset by about ten times that (2.8e-5 s): the offset terms are live and
+    continuous at zero. Compared with the zero-offset walk on this machine."""
+    _r, zero = _walk10(params)
+    d = [np.max(np.abs(_walk10(replace(params, knee_axis_offset=off))[1] - zero)[:, 0]) for off in (1e-4, 1e-3)]
+    assert WALK10_TOL[0] < d[0] < 1e-4 and 5 < d[1] / d[0] < 20, d
 
 
 def _pair(params):

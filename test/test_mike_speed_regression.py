@@ -14,8 +14,7 @@ over today's, so that a later re-estimate in config/mike.yaml does not move the 
 added since keeps today's value (a new mechanism that is not off by default changes the walk, and the
 reference must then be re-recorded). The integrator's own
 error against rtol 1e-12 is ~7e-8 s in the heel-strike times, so the tolerances below (1e-10 s / rad /
-rad/s, 1e-4 Pa) catch any change of the step sequence, while leaving room for a libm that rounds a last bit
-differently on another machine. If a deliberate change of the model or its parameters moves these values,
+rad/s, 1e-4 Pa) were meant to catch any change of the step sequence. If a deliberate change of the model or its parameters moves these values,
 re-record them the same way and say why in the commit.
 
 A second reference, test/data/mike_walk40_98b26a1.json: 40-step walks at 0.55 and 0.35 MPa and the fall at
@@ -23,7 +22,19 @@ A second reference, test/data/mike_walk40_98b26a1.json: 40-step walks at 0.55 an
 error_model="numpy", scalar/tuple forms of the generated EOM and of the muscle terms, the parameters as a
 tuple: fewer atomic reference counts per right-hand side). On this machine those walks were bit for bit the
 same (heel-strike times, sections, pre-impact states, final state and the integrator's step counts); the
-test allows 1e-9 relative (1e-12 absolute) for a libm that rounds a last bit differently elsewhere.
+test allowed 1e-9 relative (1e-12 absolute) for a libm that rounds a last bit differently elsewhere.
+
+Another machine is not bit for bit, and a last bit does not stay a last bit (found 2026-12-23 on an AVX-512
+AMD EPYC host, where all four walks failed those tolerances: heel-strike times off by up to 8e-8 s). The
+adaptive integrator turns any one-ulp difference into a different step sequence, and so into a difference
+of the size of its own error. Measured on that host, 54 launches each nudged by -5..5 ulp in theta and
+-2..2 ulp in theta_dot, 40 steps: the walks spread by at most 2.2e-7 s in heel-strike times, 5.2e-8 rad or
+rad/s in the section's kinematics, 0.10 Pa in the pressures, 1.7e-8 rad in pre-impact q and 5.1e-7 rad/s in
+pre-impact u. The host's walks differ from the references by less than that (8.0e-8 s, 1.3e-8, 0.0098 Pa,
+3.6e-9, 1.4e-7). So the tolerances (TOL) are about five times those spreads. They still refuse a model
+change: a hip mass 1e-5 larger moves the heel strikes by 1.2e-5 s, 12 times TOL (test below), hip damping
+1e-4 larger by 4.3e-6 s, a 10 um knee offset by 3.8e-6 s. Same-machine bit-for-bit claims (two lockstep
+runs, the graph against the in-process rig) are tested elsewhere and are unaffected.
 """
 
 import dataclasses
@@ -35,6 +46,16 @@ import pytest
 
 from mike_ros.analysis.mike_gait import run_closed_loop, start_closed_loop
 from mike_ros.models.mike import InitialCondition, MikeModel
+
+# host-independent tolerances (module docstring): heel-strike time [s], section kinematics (theta [rad],
+# theta_dot, swing_rate [rad/s]), pressures [Pa], pre-impact q [rad], pre-impact u [rad/s]
+TOL = dict(t=1e-6, kin=3e-7, p=1.0, q=1e-7, u=3e-6)
+# columns of a heel-strike row [t, section (7), q (3), u (3)] and their tolerances
+ROW_TOL = np.array([TOL["t"]] + [TOL["kin"]] * 3 + [TOL["p"]] * 4 + [TOL["q"]] * 3 + [TOL["u"]] * 3)
+# the end state (mike_core.Y_*): q, u; 4 pressures [Pa]; gas from the regulator [kg], work [J], gas vented
+# [kg]; the energy ledger [J] (5); stance-knee flexion and rate. Spread over the nudged launches at most 7e-8
+# in q, u, 5e-3 Pa, 1e-10 kg, 2.4e-8 J of work, 9.8e-5 J in the ledger (the fall at 0.25 MPa).
+Y_END_TOL = np.array([TOL["u"]] * 6 + [TOL["p"]] * 4 + [1e-9, 1e-6, 1e-9] + [1e-3] * 5 + [TOL["u"]] * 2)
 
 # (heel-strike time [s], section after it (theta, theta_dot, swing_rate [rad, rad/s], 4 pressures [Pa]),
 #  pre-impact q [rad], pre-impact u [rad/s])
@@ -150,12 +171,12 @@ def test_ten_step_walk_equals_pre_optimisation_reference(ref_params, pressure, r
     assert not m.fallen, m.fall_reason
     assert len(heels) == len(ref) == 10
     for h, (t, sec, q, u) in zip(heels, ref):
-        assert abs(h.t - t) <= 1e-10, (h.data["step"], h.t, t)
+        assert abs(h.t - t) <= TOL["t"], (h.data["step"], h.t, t)
         s = np.asarray(h.data["section"], dtype=float)
-        np.testing.assert_allclose(s[:3], sec[:3], rtol=0, atol=1e-10)
-        np.testing.assert_allclose(s[3:], sec[3:], rtol=0, atol=1e-4)
-        np.testing.assert_allclose(h.data["pre"]["q"], q, rtol=0, atol=1e-10)
-        np.testing.assert_allclose(h.data["pre"]["u"], u, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(s[:3], sec[:3], rtol=0, atol=TOL["kin"])
+        np.testing.assert_allclose(s[3:], sec[3:], rtol=0, atol=TOL["p"])
+        np.testing.assert_allclose(h.data["pre"]["q"], q, rtol=0, atol=TOL["q"])
+        np.testing.assert_allclose(h.data["pre"]["u"], u, rtol=0, atol=TOL["u"])
 
 
 WALK40 = os.path.join(os.path.dirname(__file__), "data", "mike_walk40_98b26a1.json")
@@ -181,6 +202,18 @@ def test_forty_step_walks_equal_the_reference(ref_params, pressure):
     fallen, reason, t, y, heels = record_walk40(ref_params, float(pressure))
     assert (fallen, reason) == (ref["fallen"], ref["reason"])
     assert len(heels) == len(ref["heels"])
-    np.testing.assert_allclose(np.array(heels), np.array(ref["heels"]), rtol=1e-9, atol=1e-12)
-    assert abs(t - ref["t_end"]) <= 1e-9 * abs(ref["t_end"])
-    np.testing.assert_allclose(y, ref["y_end"], rtol=1e-9, atol=1e-12)
+    d = np.abs(np.array(heels) - np.array(ref["heels"]))
+    assert np.all(d <= ROW_TOL), [(i, j, d[i, j]) for i, j in zip(*np.nonzero(d > ROW_TOL))][:5]
+    assert abs(t - ref["t_end"]) <= TOL["t"]
+    d = np.abs(y - np.array(ref["y_end"]))
+    assert np.all(d <= Y_END_TOL), [(i, d[i]) for i in np.nonzero(d > Y_END_TOL)[0]]
+
+
+def test_the_tolerances_refuse_a_small_model_change(ref_params):
+    """The host-independent tolerances still see a parameter change of 1e-5 (the hip mass)."""
+    with open(WALK40) as f:
+        ref = json.load(f)["walks"]["0.55"]
+    p = dataclasses.replace(ref_params, M_h=ref_params.M_h * (1 + 1e-5))
+    _fallen, _reason, _t, _y, heels = record_walk40(p, 0.55)
+    d = np.abs(np.array(heels) - np.array(ref["heels"]))[:, 0]
+    assert d.max() > 5 * TOL["t"], d.max()

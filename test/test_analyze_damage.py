@@ -211,7 +211,7 @@ def test_fifo_is_refused_not_read(tmp_path):
 def test_split_rosbag2_directory_is_one_bag(bags, tmp_path):
     from mike_ros.bag import copy_bag
 
-    copy_bag(bags["walk"], str(tmp_path / "launch_0.550MPa.mcap"), split_size_bytes=8192)
+    copy_bag(bags["walk"], str(tmp_path / "launch_0.550MPa.mcap"), split_size_bytes=16384)  # 25 files
     d = tmp_path / "launch_0.550MPa"
     assert (d / "metadata.yaml").is_file() and len(list(d.glob("*.mcap"))) >= 3
     r = run(CLI + [str(d), "--json"], env=ENV, cwd=REPO)

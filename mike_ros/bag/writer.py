@@ -117,6 +117,16 @@ ROS_DISTRO = os.environ.get("ROS_DISTRO") or "jazzy"
 METADATA_VERSION = 9  # rosbag2 Jazzy (rosbag2_storage/bag_metadata.hpp)
 
 
+# libyaml's emitter where PyYAML was built with it: the metadata is dumped again at every split (into the
+# file's rosbag2 record and metadata.yaml) and lists every file so far; the pure-Python emitter took 0.2 s a
+# dump at 900 files (a 69 kB bag split at 8 kB: 115 s of test time)
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+
+def _dump_yaml(data, stream=None):
+    return yaml.dump(data, stream, Dumper=_YAML_DUMPER, sort_keys=False)
+
+
 def bag_directory(path):
     """The rosbag2 bag directory of a split bag ``path``: ``path`` without ``.mcap``."""
     return path[:-5] if path.endswith(".mcap") else path
@@ -343,7 +353,7 @@ class BagWriter:
         target = os.path.join(self.directory, "metadata.yaml")
         tmp = target + ".tmp"
         with open(tmp, "w", encoding="utf-8") as f:
-            yaml.safe_dump({"rosbag2_bagfile_information": self.metadata()}, f, sort_keys=False)
+            _dump_yaml({"rosbag2_bagfile_information": self.metadata()}, f)
         os.replace(tmp, target)
 
     def remove_files(self):
@@ -455,8 +465,7 @@ class BagWriter:
             self.chunks_written += 1
             self._chunk_messages = 0
             self._chunk_bytes = 0
-        self._writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self.metadata(),
-                                                                                      sort_keys=False)})
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": _dump_yaml(self.metadata())})
         self._writer.finish()
         if self.fsync:
             try:

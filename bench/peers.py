@@ -91,7 +91,8 @@ def mike_compass_params(rtol):
     p = load_params()
     zero = {f.name: 0.0 for f in dataclasses.fields(p)
             if f.name.startswith(("hip_", "knee_")) and isinstance(getattr(p, f.name), float)
-            and f.name not in ("knee_release_s", "knee_land_tol")}
+            and f.name not in ("knee_release_s", "knee_land_tol", "knee_psi_ref")}  # timers, tolerances, and
+    # the knee muscles' loss-weighting flexion (must be positive; no effect with the muscles off)
     return dataclasses.replace(
         p, M_h=10.0, m_t=5.0, m_s=1e-9, l_t=0.5, l_s=0.5, c_t=0.5, c_s=0.0, I_t=0.0, I_s=0.0, R=0.0, g=9.81,
         gamma=SLOPE, knees_locked=True, knee_buckling=False, scuff_tol=-1.0, rtol=rtol, atol=rtol * 1e-2,

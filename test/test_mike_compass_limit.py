@@ -163,3 +163,27 @@ def test_rigid_knee_point_foot_limit_is_the_compass_walker(params, gamma, guess)
     ev_c = np.sort(np.abs(np.linalg.eigvals(compass_jacobian(cw, x_c))))
     ev_m = np.sort(np.abs(np.linalg.eigvals(fp["jacobian"][:3, :3])))
     assert np.max(np.abs(ev_c - ev_m)) < 1e-4 * max(1.0, ev_c[-1])
+
+
+# Drake 1.51.1's CompassGait limit cycle (default parameters, accuracy 1e-11), printed by `make bench-peers`
+# on 2026-12-23: post-impact (stance, swing, stancedot, swingdot) in Drake's coordinates, and the period [s]
+DRAKE_FIXED_POINT = (-0.218774617941921, 0.3237746179886, 1.0928668104534551, 0.37613459316884695)
+DRAKE_PERIOD_S = 0.7344606213502303
+
+
+def test_bench_peers_mike_half_runs_and_meets_drakes_cycle():
+    """bench/peers.py needs Drake only for Drake's half; its configuration of our model must stay valid
+    (a parameter check added later refused it once: knee_psi_ref = 0), and its cycle is Drake's to 1e-8."""
+    import importlib.util
+    import os
+
+    path = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench", "peers.py")
+    spec = importlib.util.spec_from_file_location("bench_peers", path)
+    peers = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(peers)
+    impacts, _t, _wall, fall = peers.mike_cycle(30.0, 1e-10, peers.DRAKE_START)
+    assert fall is None, fall
+    fp, period = peers.fixed_point(impacts)
+    got = (fp["stance"], fp["swing"], fp["stancedot"], fp["swingdot"])
+    assert np.max(np.abs(np.array(got) - DRAKE_FIXED_POINT)) < 1e-8, got
+    assert abs(period - DRAKE_PERIOD_S) < 1e-8

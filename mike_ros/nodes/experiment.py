@@ -68,7 +68,7 @@ PARAMS = {
     "service_timeout_s": (10.0, "wall time to wait for a service answer [s]"),
     "stall_timeout_s": (20.0, "wall time without a heel strike or fall before giving up [s]"),
     "startup_timeout_s": (30.0, "wall time to discover the sim [s]"),
-    "sim_warm_up_timeout_s": (600.0, "wall time a sim in the graph may take to serve (it compiles its model "
+    "sim_warm_up_timeout_s": (600.0, "wall time more for a sim in the graph to serve (it compiles its model "
                                      "first: 29-46 s on a cold numba cache here) [s]"),
 }
 

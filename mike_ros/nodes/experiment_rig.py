@@ -236,8 +236,8 @@ class RosRig:
     def _wait_for_sim_services(self):
         """The sim's services, observed. A sim joins the graph before it serves: it compiles (or loads from
         numba's cache) its model first, 30-50 s on a cold cache here, as long as ``startup_timeout_s`` or longer.
-        So ``startup_timeout_s`` bounds the wait for the sim to appear; a sim node in the graph is then given
-        ``sim_warm_up_timeout_s`` to serve, with a note every ``startup_timeout_s``, and a sim that leaves
+        So a sim node that is in the graph when ``startup_timeout_s`` has passed is given
+        ``sim_warm_up_timeout_s`` more to serve, with a note every ``startup_timeout_s``; a sim that leaves
         the graph first is reported at once."""
         tmo, warm = self.startup_timeout_s, self.sim_warm_up_timeout_s
         clients = ((self.cli_reset, "sim/reset"), (self.cli_pressure, "sim/set_pressure"))
@@ -245,15 +245,17 @@ class RosRig:
         def waiting():
             return [name for cli, name in clients if not cli.service_is_ready()]
 
-        self.spin_for(lambda: not waiting() or self._sim_in_graph(), tmo,
-                      f"no sim/reset service after {tmo:.0f} s: start the sim first "
-                      "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller")
-        if not waiting():
+        try:
+            self.spin_for(lambda: not waiting(), tmo, "")
             return
+        except UserError:
+            if not self._sim_in_graph():
+                raise UserError(f"no sim/reset service after {tmo:.0f} s: start the sim first "
+                                "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller") from None
         log = self.node.get_logger()
-        log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {', '.join(waiting())} yet: it is "
-                 f"compiling or loading its model (30-50 s on a cold numba cache); waiting up to "
-                 f"{warm:.0f} s (sim_warm_up_timeout_s)")
+        log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {', '.join(waiting())} after "
+                 f"{tmo:.0f} s: it is compiling or loading its model (30-50 s on a cold numba cache); waiting up "
+                 f"to {warm:.0f} s more (sim_warm_up_timeout_s)")
         t0 = time.monotonic()
         next_note, next_graph = t0 + tmo, t0
         while waiting():

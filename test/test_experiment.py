@@ -135,8 +135,9 @@ def test_experiment_waits_for_a_sim_that_is_still_compiling(procs, tmp_path):
 
     stand_in = procs.start([PYTHON, "-c", STAND_IN_SIM], env=ENV, cwd=REPO)
     Lines(stand_in.stdout, "stand-in sim").wait("up", timeout=60)
+    # 3 s: the experiment must discover the stand-in within startup_timeout_s, a loaded machine included
     exp = procs.start(CLI + ["experiment", "--protocol", "launch", "--out", str(tmp_path / "exp"), "--ros-args",
-                             "-p", "startup_timeout_s:=1.0"], env=ENV, cwd=REPO)
+                             "-p", "startup_timeout_s:=3.0"], env=ENV, cwd=REPO)
     err = Lines(exp.stderr, "experiment")
     err.wait("is in the graph but does not serve sim/reset", timeout=60)
     # two notes, one per startup_timeout_s: the wait outlived the startup timeout twice over

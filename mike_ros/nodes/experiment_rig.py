@@ -184,12 +184,14 @@ class RosRig:
 
     # ------------------------------------------------------------ services
     def spin_for(self, pred, timeout, what):
+        """Spin until ``pred()``; after ``timeout`` s a UserError with ``what`` (a string, or a callable
+        that says what is still missing at that moment)."""
         t_end = time.monotonic() + timeout
         while self.rclpy.ok():
             if pred():
                 return
             if time.monotonic() > t_end:
-                raise UserError(what)
+                raise UserError(what() if callable(what) else what)
             self.rclpy.spin_once(self.node, timeout_sec=0.02)
         raise KeyboardInterrupt
 
@@ -245,6 +247,9 @@ class RosRig:
         def waiting():
             return [name for cli, name in clients if not cli.service_is_ready()]
 
+        def missing():  # the graph changes under us: a service may come up between a check and a message
+            return ", ".join(waiting()) or "its services"
+
         try:
             self.spin_for(lambda: not waiting(), tmo, "")
             return
@@ -253,27 +258,29 @@ class RosRig:
                 raise UserError(f"no sim/reset service after {tmo:.0f} s: start the sim first "
                                 "(mike-ros sim --ros-args -p time_mode:=lockstep) and the controller") from None
         log = self.node.get_logger()
-        log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {', '.join(waiting())} after "
+        log.info(f"the sim ({SIM_NODE}) is in the graph but does not serve {missing()} after "
                  f"{tmo:.0f} s: it is compiling or loading its model (30-50 s on a cold numba cache); waiting up "
                  f"to {warm:.0f} s more (sim_warm_up_timeout_s)")
         t0 = time.monotonic()
-        next_note, next_graph = t0 + tmo, t0
-        while waiting():
-            if not self.rclpy.ok():
-                raise KeyboardInterrupt
+        due = dict(note=t0 + tmo, graph=t0)
+
+        def served():
+            if not waiting():
+                return True
             now = time.monotonic()
-            if now >= next_graph:  # a graph query walks every node: a few times a second is enough
+            if now >= due["graph"]:  # a graph query walks every node: a few times a second is enough
                 if not self._sim_in_graph():
-                    raise UserError(f"the sim ({SIM_NODE}) left the graph before it served {waiting()[0]}: "
+                    raise UserError(f"the sim ({SIM_NODE}) left the graph before it served {missing()}: "
                                     "did it exit? (see its output)")
-                next_graph = now + 0.2
-            if now - t0 > warm:
-                raise UserError(f"the sim ({SIM_NODE}) is in the graph but served no {waiting()[0]} within "
-                                f"{warm:.0f} s (raise -p sim_warm_up_timeout_s if its model compiles slower)")
-            if now >= next_note:
-                log.info(f"still waiting for {SIM_NODE} to serve {', '.join(waiting())} ({now - t0:.0f} s)")
-                next_note += tmo
-            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+                due["graph"] = now + 0.2
+            if now >= due["note"]:
+                log.info(f"still waiting for {SIM_NODE} to serve {missing()} ({now - t0:.0f} s)")
+                due["note"] += tmo
+            return False
+
+        self.spin_for(served, warm, lambda: f"the sim ({SIM_NODE}) is in the graph but served no {missing()} "
+                                            f"within {warm:.0f} s (raise -p sim_warm_up_timeout_s if its model "
+                                            "compiles slower)")
 
     # ------------------------------------------------------------ the Rig interface
     def begin_trial(self, name, meta):
